@@ -1,0 +1,38 @@
+# auv-ftc: two commands do everything on a fresh machine.
+#   make run   - the paper's scenario end to end: metrics, time series, Figures 1-7 (results/paper)
+#   make test  - every test
+# Both create .venv/ first when it is missing (make setup).
+
+PYTHON ?= python3
+VENV := .venv
+PY := $(VENV)/bin/python
+STAMP := $(VENV)/.installed
+PKGS := src/auv_msgs_py src/auv_plant_sim src/auv_ftc_ros
+OUT ?= results/paper
+
+.PHONY: setup run sim test lint bench clean
+
+setup: $(STAMP)
+
+$(STAMP): requirements.txt constraints.txt $(foreach p,$(PKGS),$(p)/setup.py)
+	test -x $(PY) || $(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install --quiet --upgrade pip
+	$(PY) -m pip install --quiet -r requirements.txt -c constraints.txt
+	$(PY) -m pip install --quiet --no-deps $(foreach p,$(PKGS),-e $(p))
+	touch $@
+
+run: setup
+	$(VENV)/bin/auv-ftc sim --scenario paper --out $(OUT) --compare
+
+test: setup
+	$(PY) -m pytest
+
+lint: setup
+	$(VENV)/bin/ruff check src test
+	$(VENV)/bin/ruff format --check src test
+
+bench: setup
+	$(VENV)/bin/auv-ftc bench sim --scenario paper
+
+clean:
+	rm -rf $(VENV) results .pytest_cache

@@ -1,0 +1,1 @@
+"""Offline analysis: figures (matplotlib) from time series."""

@@ -1,0 +1,156 @@
+"""``auv-ftc``: command-line entry point.
+
+- ``auv-ftc sim``: offline closed loop of a scenario, writing metrics, time series and figures.
+- ``auv-ftc bench sim``: real-time factor and control steps per second of the offline loop.
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import sys
+import time
+from collections.abc import Sequence
+from pathlib import Path
+
+from auv_ftc_ros.scenario import CONTROLLERS, Scenario, ScenarioError, list_scenarios
+
+
+class Progress:
+    """Progress on stderr for runs longer than a couple of seconds (wall clock, CLI only)."""
+
+    def __init__(self, label: str, total_s: float, after_s: float = 2.0) -> None:
+        self.label, self.total, self.after = label, total_s, after_s
+        self.t0 = time.monotonic()
+        self.shown = False
+        self.last_print = 0.0
+        self.tty = sys.stderr.isatty()
+
+    def __call__(self, sim_t: float) -> None:
+        """Report the simulated time reached."""
+        now = time.monotonic() - self.t0
+        if now < self.after or (not self.tty and now - self.last_print < 5.0):
+            return
+        self.last_print, self.shown = now, True
+        frac = min(1.0, sim_t / self.total) if self.total > 0 else 1.0
+        msg = f"{self.label}: t = {sim_t:7.1f} / {self.total:.1f} s ({100 * frac:3.0f} %)"
+        sys.stderr.write(("\r" + msg) if self.tty else (msg + "\n"))
+        sys.stderr.flush()
+
+    def done(self) -> None:
+        """End the progress line."""
+        if self.shown and self.tty:
+            sys.stderr.write("\n")
+
+
+def _add_run_options(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--scenario",
+        default="paper",
+        help=f"packaged name ({', '.join(list_scenarios())}) or path to a params-file YAML",
+    )
+    p.add_argument("--duration", type=float, help="override scenario.duration (s)")
+    p.add_argument("--controller", choices=CONTROLLERS, help="override controller.type")
+    p.add_argument("--variant", choices=("practical", "paper"), help="fxtnn variant")
+    p.add_argument(
+        "--set",
+        dest="overrides",
+        action="append",
+        default=[],
+        metavar="NODE.NAME=VALUE",
+        help="override a parameter, e.g. actuator_channel.fault.u.loe=0.5 (repeatable, YAML)",
+    )
+
+
+def _cmd_sim(args: argparse.Namespace) -> int:
+    from auv_ftc_ros.analysis.figures import write_figures
+    from auv_ftc_ros.offline import configure, run_offline, summary_line, write_run
+
+    base = Scenario.load(args.scenario)
+    scenario = configure(base, args.controller, args.variant, args.duration, args.overrides)
+    out = Path(args.out)
+    progress = Progress("sim", scenario.duration)
+    run = run_offline(scenario, progress)
+    progress.done()
+    write_run(run, out)
+    runs = [run]
+    if args.compare:
+        cmp_scn = configure(base, "baseline", None, args.duration, args.overrides)
+        progress = Progress("sim baseline", cmp_scn.duration)
+        cmp_run = run_offline(cmp_scn, progress)
+        progress.done()
+        write_run(cmp_run, out / "baseline")
+        runs.append(cmp_run)
+    if not args.no_figures:
+        fault = run.metrics["fault_time_s"]
+        write_figures(
+            [(r.label, r.result.series) for r in runs],
+            out / "figures",
+            fault if isinstance(fault, float) else None,
+        )
+    for r in runs:
+        print(summary_line(r.metrics))
+    return 0
+
+
+def _cmd_bench_sim(args: argparse.Namespace) -> int:
+    from auv_ftc_ros.offline import configure, run_offline
+
+    scenario = configure(
+        Scenario.load(args.scenario), args.controller, args.variant, args.duration, args.overrides
+    )
+    rtfs, rates = [], []
+    for i in range(args.repeat):
+        run = run_offline(scenario)
+        r = run.result
+        steps = len(r.series["t"])
+        rtfs.append(r.simulated_s / r.wall_time_s)
+        rates.append(steps / r.wall_time_s)
+        print(
+            f"run {i + 1}/{args.repeat}: {r.simulated_s:.0f} s simulated in {r.wall_time_s:.3f} s "
+            f"wall: real-time factor {rtfs[-1]:.1f}, {rates[-1]:.0f} control steps/s"
+        )
+    print(
+        f"bench sim {scenario.name} (Ts {scenario.control_period} s, "
+        f"dt {run.metrics['plant_dt_s']} s): real-time factor median {statistics.median(rtfs):.1f} "
+        f"best {max(rtfs):.1f}; control steps/s median {statistics.median(rates):.0f}"
+    )
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The ``auv-ftc`` argument parser."""
+    parser = argparse.ArgumentParser(prog="auv-ftc", description=__doc__.splitlines()[0])
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    sim = sub.add_parser("sim", help="offline closed loop: metrics, time series, Figures 1-7")
+    _add_run_options(sim)
+    sim.add_argument("--out", required=True, help="output directory")
+    sim.add_argument("--compare", action="store_true", help="also run the baseline and overlay it")
+    sim.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    sim.set_defaults(func=_cmd_sim)
+
+    bench = sub.add_parser("bench", help="benchmarks (print numbers)")
+    bench_sub = bench.add_subparsers(dest="what", required=True)
+    bsim = bench_sub.add_parser("sim", help="real-time factor of the offline loop")
+    _add_run_options(bsim)
+    bsim.add_argument("--repeat", type=int, default=3, help="number of runs (default 3)")
+    bsim.set_defaults(func=_cmd_bench_sim)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point; returns the process exit code (2 for a refused scenario or argument)."""
+    args = build_parser().parse_args(argv)
+    try:
+        return int(args.func(args))
+    except ScenarioError as exc:
+        print(f"auv-ftc: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("auv-ftc: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

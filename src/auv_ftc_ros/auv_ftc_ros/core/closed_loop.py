@@ -1,0 +1,151 @@
+"""Offline closed loop: controller sampled every ``Ts`` with a zero-order hold, plant integrated
+with RK4 at ``dt`` inside each period, the actuator chain applied once per sample.
+
+Per sample k (``t_k = k Ts``): measure the state, sample the reference, compute ``mu_k``, pass it
+through the actuator chain, hold the resulting ``tau_k`` over ``[t_k, t_k+1)``. Every recorded
+signal is the value at ``t_k``; ``tau`` is what the plant holds over the following period.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from auv_ftc_ros.core.actuator_chain import ActuatorChain
+from auv_ftc_ros.core.controllers.base import Controller, ControlOutput, FloatArray
+from auv_ftc_ros.core.trajectories import Trajectory
+from auv_plant_sim.simulator import PlantSimulator, SimulationDiverged
+
+# recorded at every control sample, in this order (see the module docstring)
+SIGNALS = (
+    "t", "x", "y", "psi", "u", "v", "r", "x1", "y1", "x_d", "y_d",
+    "mu_u", "mu_r", "q_u", "q_r", "tau_f_u", "tau_f_r", "tau_u", "tau_r",
+    "d_u", "d_v", "d_r", "gamma_u", "gamma_r", "chi_u", "chi_r",
+)  # fmt: skip
+# controller internals (pairs), recorded as NAME_1, NAME_2 when the controller reports them
+INTERNAL_SIGNALS = ("s1", "s2", "xi_hat", "h_hat", "w_norm")
+
+
+@dataclass
+class RunResult:
+    """Time series (one array per signal, sampled at every control step) and run facts."""
+
+    series: dict[str, FloatArray]
+    switches: dict[str, int]
+    diverged: bool
+    diverged_at_s: float | None
+    divergence_reason: str | None
+    wall_time_s: float
+    simulated_s: float
+    control_period_s: float
+    meta: dict[str, object] = field(default_factory=dict)
+
+
+def simulate(
+    plant: PlantSimulator,
+    chain: ActuatorChain,
+    controller: Controller,
+    trajectory: Trajectory,
+    duration: float,
+    control_period: float = 0.01,
+    l: float = 0.12,
+    progress: Callable[[float], None] | None = None,
+) -> RunResult:
+    """Run the closed loop for ``duration`` seconds (``round(duration / Ts)`` samples).
+
+    A divergence (plant state, controller output) ends the run early; the result then holds the
+    samples up to it and says where and why. Nothing non-finite reaches the plant: the chain
+    refuses a non-finite ``mu`` and the plant a non-finite ``tau``.
+
+    Args:
+        plant: the plant, at its initial state.
+        chain: actuator chain between controller and plant.
+        controller: any :class:`Controller`.
+        trajectory: the reference.
+        duration: simulated time (s).
+        control_period: ``Ts`` (s), a multiple of the plant's ``dt``.
+        l: hand-position offset used to record ``x1, y1`` (eq. (8)).
+        progress: called with the simulated time about once per simulated second.
+
+    """
+    if not (control_period > 0.0 and math.isfinite(duration) and duration > 0.0):
+        raise ValueError("duration and control_period must be finite and > 0")
+    n = round(duration / control_period)
+    plant.substeps(control_period)  # validate the period against dt before starting
+    # one row per sample: SIGNALS, then the internals' pairs (NaN where not reported)
+    rows = np.full((n, len(SIGNALS) + 2 * len(INTERNAL_SIGNALS)), np.nan)
+    reported: set[str] = set()
+    missing = (math.nan, math.nan)
+    diverged_at: float | None = None
+    reason: str | None = None
+    every = max(1, round(1.0 / control_period))
+    cos, sin = math.cos, math.sin
+    wall0 = time.perf_counter()
+    k = 0
+    with np.errstate(over="ignore", invalid="ignore"):
+        while k < n:
+            t = plant.t
+            st = plant.state
+            ref = trajectory.sample(t)
+            try:
+                out = controller.compute(t, st, ref)
+                act = chain.apply(t, out.mu)
+            except SimulationDiverged as exc:
+                diverged_at, reason = exc.t, exc.detail
+                break
+            except ValueError as exc:  # non-finite mu refused by the chain
+                diverged_at, reason = t, str(exc)
+                break
+            mu, q, tf, tau = out.mu, act.q, act.dead_zone, act.tau
+            fu, fr = act.faults
+            x, y, psi = st[0], st[1], st[2]
+            try:
+                plant.step(tau, control_period)
+            except SimulationDiverged as exc:
+                diverged_at, reason = exc.t, f"{exc.detail}; {_controller_context(out)}"
+                n = k + 1  # this sample's inputs are recorded below, then the loop ends
+            d = plant.last_disturbance  # acting at t_k, at the start of the period
+            row = [
+                t, x, y, psi, st[3], st[4], st[5], x + l * cos(psi), y + l * sin(psi),
+                ref.pos[0], ref.pos[1], mu[0], mu[1], q[0], q[1], tf[0], tf[1], tau[0], tau[1],
+                d[0], d[1], d[2], fu.gamma, fr.gamma, fu.chi, fr.chi,
+            ]  # fmt: skip
+            got = out.internals
+            if k == 0:
+                reported.update(name for name in INTERNAL_SIGNALS if name in got)
+            for name in INTERNAL_SIGNALS:
+                row.extend(got.get(name, missing))
+            rows[k] = row
+            k += 1
+            if progress is not None and k % every == 0:
+                progress(plant.t)
+    wall = time.perf_counter() - wall0
+    series = {name: rows[:k, j].copy() for j, name in enumerate(SIGNALS)}
+    for j, name in enumerate(INTERNAL_SIGNALS):
+        if name in reported:
+            col = len(SIGNALS) + 2 * j
+            series[name + "_1"] = rows[:k, col].copy()
+            series[name + "_2"] = rows[:k, col + 1].copy()
+    return RunResult(
+        series=series,
+        switches=chain.switches,
+        diverged=diverged_at is not None,
+        diverged_at_s=diverged_at,
+        divergence_reason=reason,
+        wall_time_s=wall,
+        simulated_s=k * control_period,
+        control_period_s=control_period,
+    )
+
+
+def _controller_context(out: ControlOutput) -> str:
+    """Sizes of the controller's signals behind a divergence, for the one-line reason."""
+    parts = [f"|mu|=[{abs(out.mu[0]):.3g}, {abs(out.mu[1]):.3g}]"]
+    for name in ("s1", "alpha", "s2", "beta", "xi_hat"):
+        if name in out.internals:
+            parts.append(f"|{name}|={math.hypot(*out.internals[name]):.3g}")
+    return "controller " + ", ".join(parts)

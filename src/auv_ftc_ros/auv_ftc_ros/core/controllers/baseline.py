@@ -1,0 +1,116 @@
+"""Baseline for comparison: conventional adaptive-NN backstepping with linear gains.
+
+The paper compares against its reference [56], which the text does not identify. This is the
+textbook scheme such papers improve on (Ge and Wang; Wang et al.), on the same hand-position
+output (8):
+
+- ``alpha = sat(-K1 s1) + eta_d'``, ``s2 = eta2 - alpha`` (``sat`` the same smooth bound on the
+  feedback velocity as the practical fxtnn variant, so the start is comparable);
+- ``mu = -xi0 R^T (K2 s2 + w^T phi)``, certainty equivalence with the nominal inverse control
+  gain ``xi0 = diag(m11, m33 / l)`` and no fault, dead-zone or quantizer compensation;
+- ``w' = Gamma (phi s2^T - sigma w)`` (sigma-modification), integrated implicitly;
+- run with a static logarithmic quantizer (the CLI selects it for this controller).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from auv_ftc_ros.core.adaptation import step_cubic_leak
+from auv_ftc_ros.core.controllers.base import ControlOutput, vector2
+from auv_ftc_ros.core.rbf import RBFBasis
+from auv_ftc_ros.core.trajectories import RefSample
+from auv_plant_sim.simulator import SimulationDiverged
+
+
+@dataclass(frozen=True)
+class BaselineGains:
+    """Linear backstepping gains and the sigma-modified NN law."""
+
+    k1: tuple[float, float] = (0.5, 0.5)
+    k2: tuple[float, float] = (2.0, 2.0)
+    gamma: float = 20.0
+    sigma: float = 0.05
+    l: float = 0.12
+    nodes: int = 64
+    nn_width: float = 0.5
+    m11_nominal: float = 200.0
+    m33_nominal: float = 80.0
+    mu_max: tuple[float, float] = (2000.0, 1500.0)
+    alpha_bound: float = 4.0  # m/s, same smooth bound on the feedback velocity as fxtnn/practical
+
+    def __post_init__(self) -> None:
+        for name in ("k1", "k2", "mu_max"):
+            if np.any(np.asarray(getattr(self, name), dtype=float) <= 0.0):
+                raise ValueError(f"baseline {name} must be > 0")
+        for name in (
+            "gamma",
+            "sigma",
+            "l",
+            "nn_width",
+            "m11_nominal",
+            "m33_nominal",
+            "alpha_bound",
+        ):
+            v = getattr(self, name)
+            if not (v > 0.0 and math.isfinite(v)):
+                raise ValueError(f"baseline {name} must be finite and > 0, got {v!r}")
+
+
+@dataclass
+class BaselineController:
+    """Conventional adaptive-NN backstepping (see module docstring)."""
+
+    gains: BaselineGains = field(default_factory=BaselineGains)
+    control_period: float = 0.01
+    ref_speed: float = 1.0
+    name: str = "baseline"
+
+    def __post_init__(self) -> None:
+        self.basis = RBFBasis(self.gains.nodes, 2, self.gains.nn_width)
+        g = self.gains
+        self._k1, self._k2 = vector2(g.k1, "k1").tolist(), vector2(g.k2, "k2").tolist()
+        self._xi0 = [g.m11_nominal, g.m33_nominal / g.l]
+        self._mu_max = [float(m) for m in g.mu_max]
+        self.reset()
+
+    def reset(self) -> None:
+        """Zero NN weights."""
+        self.w = np.zeros((2, self.gains.nodes))
+
+    def compute(self, t: float, state: Sequence[float], ref: RefSample) -> ControlOutput:
+        """Backstepping command, then one sigma-modification step of the NN weights."""
+        g = self.gains
+        x, y, psi, u, v, r = state.tolist() if isinstance(state, np.ndarray) else state
+        c, s = math.cos(psi), math.sin(psi)
+        vl = v + g.l * r
+        eta2 = (u * c - vl * s, u * s + vl * c)
+        s1 = (x + g.l * c - float(ref.pos[0]), y + g.l * s - float(ref.pos[1]))
+        fb = (-self._k1[0] * s1[0], -self._k1[1] * s1[1])
+        shrink = math.sqrt(1.0 + (fb[0] * fb[0] + fb[1] * fb[1]) / g.alpha_bound**2)
+        alpha = (fb[0] / shrink + float(ref.vel[0]), fb[1] / shrink + float(ref.vel[1]))
+        s2 = (eta2[0] - alpha[0], eta2[1] - alpha[1])
+        phi = self.basis((float(ref.vel[0]) / self.ref_speed, float(ref.vel[1]) / self.ref_speed))
+        nn = (self.w @ phi).tolist()
+        beta = (self._k2[0] * s2[0] + nn[0], self._k2[1] * s2[1] + nn[1])
+        b = (c * beta[0] + s * beta[1], -s * beta[0] + c * beta[1])
+        mu = tuple(
+            max(-self._mu_max[i], min(self._mu_max[i], -self._xi0[i] * b[i])) for i in (0, 1)
+        )
+        if not (math.isfinite(mu[0]) and math.isfinite(mu[1])):
+            raise SimulationDiverged(t, "baseline controller output mu is non-finite")
+        internals = {"s1": s1, "s2": s2, "alpha": alpha, "beta": beta}
+        self.w = step_cubic_leak(
+            self.w,
+            np.multiply.outer(s2, phi),
+            g.gamma,
+            g.sigma,
+            0.0,
+            self.control_period,
+            "implicit",
+        )
+        return ControlOutput((mu[0], mu[1]), internals)

@@ -1,0 +1,59 @@
+"""Actuator dead zone, eqs. (11)-(14), with separate right/left slopes per channel.
+
+The paper uses one slope ``a`` per channel; a real thruster often has different gains forward
+and reverse, so this module takes ``a_right`` (J >= b_A) and ``a_left`` (J <= b_P). With
+``a_right == a_left == a`` it is exactly (11).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class DeadZone:
+    """One channel of eq. (11): ``a_R (J - b_A)`` for ``J >= b_A``, 0 in between,
+    ``a_L (J - b_P)`` for ``J <= b_P``. Requires ``b_P <= b_A`` and positive slopes.
+
+    Section IV: ``a = 1.2``, ``b_A = 10``, ``b_P = -5`` on both channels.
+    """
+
+    a_right: float = 1.2
+    a_left: float = 1.2
+    b_right: float = 10.0  # b_A
+    b_left: float = -5.0  # b_P
+
+    def __post_init__(self) -> None:
+        for name in ("a_right", "a_left", "b_right", "b_left"):
+            if not math.isfinite(getattr(self, name)):
+                raise ValueError(f"dead-zone {name} must be finite")
+        if self.a_right <= 0.0 or self.a_left <= 0.0:
+            raise ValueError(
+                f"dead-zone slopes must be > 0, got a_right={self.a_right}, a_left={self.a_left}"
+            )
+        if self.b_left > self.b_right:
+            raise ValueError(
+                f"dead zone needs b_P <= b_A, got b_P={self.b_left} > b_A={self.b_right}"
+            )
+
+    def __call__(self, j: float) -> float:
+        """``H(J)``, eq. (11)."""
+        if j >= self.b_right:
+            return self.a_right * (j - self.b_right)
+        if j <= self.b_left:
+            return self.a_left * (j - self.b_left)
+        return 0.0
+
+    def decomposition(self, j: float, a: float | None = None) -> tuple[float, float]:
+        """``H(J) = a J + L(J)``, eqs. (12)-(13); returns ``(a, L)``.
+
+        ``a`` defaults to ``a_right`` (the paper's single slope). (14) bounds ``|L|`` by
+        :meth:`l_bound` when both slopes are equal.
+        """
+        slope = self.a_right if a is None else a
+        return slope, self(j) - slope * j
+
+    def l_bound(self) -> float:
+        """``L*`` of eq. (14): ``max(a b_A, -a b_P)`` (for equal slopes)."""
+        return max(self.a_right * abs(self.b_right), self.a_left * abs(self.b_left))

@@ -1,0 +1,170 @@
+"""Offline closed-loop runs of a scenario (``auv-ftc sim``) and the files they write."""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from auv_ftc_ros.core.closed_loop import RunResult, simulate
+from auv_ftc_ros.core.metrics import all_finite, compute_metrics
+from auv_ftc_ros.scenario import (
+    COMMON_KEYS,
+    CONTROLLER_PRESETS,
+    Scenario,
+    build_chain,
+    build_controller,
+    build_plant,
+    build_trajectory,
+    fault_time,
+    hand_offset,
+)
+
+
+@dataclass
+class OfflineRun:
+    """One finished run: what was asked, the time series and the metrics."""
+
+    scenario: Scenario
+    result: RunResult
+    metrics: dict[str, object]
+
+    @property
+    def label(self) -> str:
+        """``controller/variant`` for legends and tables."""
+        m = self.metrics
+        return str(m["controller"]) + (f"/{m['variant']}" if m["controller"] == "fxtnn" else "")
+
+
+def configure(
+    scenario: Scenario,
+    controller: str | None = None,
+    variant: str | None = None,
+    duration: float | None = None,
+    overrides: Sequence[str] = (),
+) -> Scenario:
+    """Apply the CLI's choices: controller preset first, then ``--set`` (which wins)."""
+    sets: list[str] = []
+    if controller is not None:
+        sets.append(f"controller.type={controller}")
+        sets += [f"{k}={v}" for k, v in CONTROLLER_PRESETS.get(controller, {}).items()]
+    if variant is not None:
+        sets.append(f"controller.variant={variant}")
+    if duration is not None:
+        sets.append(f"scenario.duration={duration!r}")
+    return scenario.with_overrides([*sets, *overrides])
+
+
+def run_offline(scenario: Scenario, progress: Callable[[float], None] | None = None) -> OfflineRun:
+    """Build every part from the scenario and run the closed loop.
+
+    Raises:
+        ScenarioError: for a parameter that is unknown, mistyped or out of range.
+
+    """
+    pp, rp, ap, cp = (
+        scenario.params(n) for n in ("plant", "reference", "actuator_channel", "controller")
+    )
+    ts = scenario.control_period
+    plant = build_plant(pp)
+    trajectory = build_trajectory(rp)
+    chain = build_chain(ap)
+    controller = build_controller(cp, ts, max(trajectory.max_speed, 1e-6))
+    t_fault = fault_time(ap)
+    for p in (pp, rp, ap, cp):
+        p.check_unused(COMMON_KEYS)
+    result = simulate(
+        plant, chain, controller, trajectory, scenario.duration, ts, hand_offset(cp), progress
+    )
+    metrics = assemble_metrics(
+        result.series,
+        scenario=scenario.name,
+        controller=str(cp.values.get("type", "fxtnn")),
+        variant=str(cp.values.get("variant", "practical")),
+        duration_s=scenario.duration,
+        control_period_s=ts,
+        fault_time=t_fault,
+        switches=result.switches,
+        diverged_at_s=result.diverged_at_s,
+        divergence_reason=result.divergence_reason,
+        wall_time_s=result.wall_time_s,
+    )
+    metrics["plant_dt_s"] = plant.dt
+    return OfflineRun(scenario, result, metrics)
+
+
+def assemble_metrics(
+    series: dict[str, np.ndarray],
+    *,
+    scenario: str,
+    controller: str,
+    variant: str,
+    duration_s: float,
+    control_period_s: float,
+    fault_time: float | None,
+    switches: dict[str, int],
+    diverged_at_s: float | None,
+    divergence_reason: str | None,
+    wall_time_s: float,
+) -> dict[str, object]:
+    """The content of ``metrics.json`` (shared by ``sim``, ``sil`` and ``analyze``)."""
+    simulated = len(series["t"]) * control_period_s
+    out: dict[str, object] = {
+        "scenario": scenario,
+        "controller": controller,
+        "variant": variant if controller == "fxtnn" else None,
+        "diverged": diverged_at_s is not None,
+        "diverged_at_s": diverged_at_s,
+        "divergence_reason": divergence_reason,
+        "duration_s": duration_s,
+        "simulated_s": simulated,
+        "control_period_s": control_period_s,
+        "fault_time_s": fault_time,
+    }
+    out.update(compute_metrics(series, fault_time, switches))
+    out["all_finite"] = all_finite(series)
+    out["wall_time_s"] = wall_time_s
+    out["real_time_factor"] = simulated / wall_time_s if wall_time_s > 0 else None
+    return out
+
+
+def _json_safe(value: object) -> object:
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    if isinstance(value, dict):
+        return {k: _json_safe(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_json_safe(v) for v in value]
+    return value
+
+
+def write_run(run: OfflineRun, out_dir: Path) -> None:
+    """``metrics.json``, ``timeseries.npz`` and the scenario actually run (``scenario.yaml``)."""
+    out_dir.mkdir(parents=True, exist_ok=True)
+    (out_dir / "metrics.json").write_text(json.dumps(_json_safe(run.metrics), indent=2) + "\n")
+    np.savez_compressed(out_dir / "timeseries.npz", **run.result.series)
+    (out_dir / "scenario.yaml").write_text(run.scenario.to_yaml())
+
+
+def summary_line(m: dict[str, object]) -> str:
+    """One human line per run."""
+
+    def f(key: str, fmt: str) -> str:
+        v = m.get(key)
+        return "n/a" if v is None else format(v, fmt)
+
+    head = f"{m['scenario']} {m['controller']}" + (f"/{m['variant']}" if m.get("variant") else "")
+    if m["diverged"]:
+        return f"{head}: DIVERGED at t={f('diverged_at_s', '.3f')} s: {m['divergence_reason']}"
+    return (
+        f"{head}: rms {f('rms_error_m', '.4f')} m, settle {f('settle_time_s', '.2f')} s, "
+        f"max post-fault {f('max_error_post_fault_m', '.4f')} m, "
+        f"peak u {f('peak_surge_speed_m_s', '.2f')} m/s, "
+        f"peak r {f('peak_yaw_rate_rad_s', '.2f')} rad/s, "
+        f"switches u/r {m['quantizer_switches']['u']}/{m['quantizer_switches']['r']}, "  # type: ignore[index]
+        f"RTF {f('real_time_factor', '.0f')}"
+    )

@@ -1,0 +1,22 @@
+<?xml version="1.0"?>
+<?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
+<package format="3">
+  <name>auv_ftc_ros</name>
+  <version>0.1.0</version>
+  <description>Quantized fault-tolerant AUV control: actuator channel, controllers, reference, CLI.</description>
+  <maintainer email="auv-ftc@example.org">auv-ftc developers</maintainer>
+  <license>Apache-2.0</license>
+
+  <exec_depend>auv_plant_sim</exec_depend>
+  <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-yaml</exec_depend>
+  <exec_depend>python3-matplotlib</exec_depend>
+
+  <test_depend>python3-pytest</test_depend>
+  <test_depend>python3-scipy</test_depend>
+  <test_depend>python3-hypothesis</test_depend>
+
+  <export>
+    <build_type>ament_python</build_type>
+  </export>
+</package>

@@ -1,0 +1,27 @@
+"""ament_python package: actuator chain, controllers, trajectories, metrics, CLI and ROS nodes."""
+
+from glob import glob
+
+from setuptools import find_packages, setup
+
+package_name = "auv_ftc_ros"
+
+setup(
+    name=package_name,
+    version="0.1.0",
+    packages=find_packages(exclude=["test"]),
+    data_files=[
+        ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
+        ("share/" + package_name, ["package.xml"]),
+        ("share/" + package_name + "/config", glob("config/*.yaml")),
+        ("share/" + package_name + "/launch", glob("launch/*.py")),
+    ],
+    install_requires=["setuptools", "numpy", "pyyaml", "matplotlib"],
+    extras_require={"test": ["pytest", "hypothesis", "scipy"]},
+    zip_safe=False,
+    maintainer="auv-ftc developers",
+    maintainer_email="auv-ftc@example.org",
+    description="Fixed-time adaptive NN fault-tolerant control of underactuated AUVs: SIL testbed.",
+    license="Apache-2.0",
+    entry_points={"console_scripts": ["auv-ftc = auv_ftc_ros.cli:main"]},
+)

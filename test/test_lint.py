@@ -1,0 +1,28 @@
+"""The code stays ruff-clean (lint and format), as the project asks."""
+
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _ruff() -> list[str]:
+    exe = shutil.which("ruff", path=str(Path(sys.executable).parent))
+    assert exe, "ruff is pinned in requirements.txt and must be installed by make setup"
+    return [exe]
+
+
+def test_ruff_check():
+    res = subprocess.run(
+        [*_ruff(), "check", "src", "test"], cwd=ROOT, capture_output=True, text=True
+    )
+    assert res.returncode == 0, res.stdout + res.stderr
+
+
+def test_ruff_format():
+    res = subprocess.run(
+        [*_ruff(), "format", "--check", "src", "test"], cwd=ROOT, capture_output=True, text=True
+    )
+    assert res.returncode == 0, res.stdout + res.stderr
