@@ -7,6 +7,7 @@
   <maintainer email="auv-ftc@example.org">auv-ftc developers</maintainer>
   <license>Apache-2.0</license>
 
+  <exec_depend>auv_msgs_py</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
 
   <test_depend>python3-pytest</test_depend>

@@ -93,6 +93,12 @@ def _cmd_sim(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_sil(args: argparse.Namespace) -> int:
+    from auv_ftc_ros.launcher import main_sil
+
+    return main_sil(args)
+
+
 def _cmd_bench_sim(args: argparse.Namespace) -> int:
     from auv_ftc_ros.offline import configure, run_offline
 
@@ -129,6 +135,16 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument("--compare", action="store_true", help="also run the baseline and overlay it")
     sim.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     sim.set_defaults(func=_cmd_sim)
+
+    sil = sub.add_parser("sil", help="run a scenario over the ROS 2 node graph (four processes)")
+    _add_run_options(sil)
+    sil.add_argument("--out", required=True, help="output directory")
+    sil.add_argument("--mode", choices=("lockstep", "realtime"), default="lockstep")
+    sil.set_defaults(func=_cmd_sil)
+
+    from auv_ftc_ros.param_cli import add_parser as add_param_parser
+
+    add_param_parser(sub)
 
     bench = sub.add_parser("bench", help="benchmarks (print numbers)")
     bench_sub = bench.add_subparsers(dest="what", required=True)

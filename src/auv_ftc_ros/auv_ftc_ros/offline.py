@@ -10,11 +10,15 @@ from pathlib import Path
 
 import numpy as np
 
+from auv_ftc_ros.core.actuator_chain import ActuatorChain
 from auv_ftc_ros.core.closed_loop import RunResult, simulate
+from auv_ftc_ros.core.controllers.base import Controller
+from auv_ftc_ros.core.trajectories import Trajectory
 from auv_ftc_ros.core.metrics import all_finite, compute_metrics
 from auv_ftc_ros.scenario import (
     COMMON_KEYS,
     CONTROLLER_PRESETS,
+    NODES,
     Scenario,
     build_chain,
     build_controller,
@@ -23,6 +27,7 @@ from auv_ftc_ros.scenario import (
     fault_time,
     hand_offset,
 )
+from auv_plant_sim.simulator import PlantSimulator
 
 
 @dataclass
@@ -59,26 +64,42 @@ def configure(
     return scenario.with_overrides([*sets, *overrides])
 
 
-def run_offline(scenario: Scenario, progress: Callable[[float], None] | None = None) -> OfflineRun:
-    """Build every part from the scenario and run the closed loop.
+@dataclass
+class Parts:
+    """Every core object a scenario describes."""
+
+    plant: PlantSimulator
+    trajectory: Trajectory
+    chain: ActuatorChain
+    controller: Controller
+    fault_time: float | None
+    l: float
+
+
+def build_all(scenario: Scenario) -> Parts:
+    """Build every part from the scenario, refusing unknown or invalid parameters.
 
     Raises:
         ScenarioError: for a parameter that is unknown, mistyped or out of range.
-
     """
-    pp, rp, ap, cp = (
-        scenario.params(n) for n in ("plant", "reference", "actuator_channel", "controller")
-    )
-    ts = scenario.control_period
+    pp, rp, ap, cp = (scenario.params(n) for n in NODES)
     plant = build_plant(pp)
     trajectory = build_trajectory(rp)
     chain = build_chain(ap)
-    controller = build_controller(cp, ts, max(trajectory.max_speed, 1e-6))
-    t_fault = fault_time(ap)
+    controller = build_controller(cp, scenario.control_period, max(trajectory.max_speed, 1e-6))
     for p in (pp, rp, ap, cp):
         p.check_unused(COMMON_KEYS)
+    return Parts(plant, trajectory, chain, controller, fault_time(ap), hand_offset(cp))
+
+
+def run_offline(scenario: Scenario, progress: Callable[[float], None] | None = None) -> OfflineRun:
+    """Build every part from the scenario and run the closed loop (see :func:`build_all`)."""
+    parts = build_all(scenario)
+    cp = scenario.params("controller")
+    ts = scenario.control_period
+    plant, t_fault = parts.plant, parts.fault_time
     result = simulate(
-        plant, chain, controller, trajectory, scenario.duration, ts, hand_offset(cp), progress
+        plant, parts.chain, parts.controller, parts.trajectory, scenario.duration, ts, parts.l, progress
     )
     metrics = assemble_metrics(
         result.series,
@@ -142,10 +163,15 @@ def _json_safe(value: object) -> object:
     return value
 
 
+def write_json(path: Path, obj: object) -> None:
+    """JSON with non-finite floats written as null (strict JSON has no NaN)."""
+    path.write_text(json.dumps(_json_safe(obj), indent=2) + "\n")
+
+
 def write_run(run: OfflineRun, out_dir: Path) -> None:
     """``metrics.json``, ``timeseries.npz`` and the scenario actually run (``scenario.yaml``)."""
     out_dir.mkdir(parents=True, exist_ok=True)
-    (out_dir / "metrics.json").write_text(json.dumps(_json_safe(run.metrics), indent=2) + "\n")
+    write_json(out_dir / "metrics.json", run.metrics)
     np.savez_compressed(out_dir / "timeseries.npz", **run.result.series)
     (out_dir / "scenario.yaml").write_text(run.scenario.to_yaml())
 

@@ -34,9 +34,8 @@ from auv_ftc_ros.core.dead_zone import DeadZone
 from auv_ftc_ros.core.faults import ChannelFault, FaultSpec
 from auv_ftc_ros.core.quantizer import make_quantizer
 from auv_ftc_ros.core.trajectories import Circle, Lemniscate, StraightLine, Trajectory, WaypointPath
-from auv_plant_sim.disturbances import make_disturbance
-from auv_plant_sim.model import PlantParams
-from auv_plant_sim.simulator import DivergenceLimits, PlantSimulator
+from auv_plant_sim.config import plant_from_params
+from auv_plant_sim.simulator import PlantSimulator
 
 NODES = ("plant", "reference", "actuator_channel", "controller")
 SHARED = "/**"
@@ -240,33 +239,9 @@ def list_scenarios() -> list[str]:
 
 
 def build_plant(p: Params) -> PlantSimulator:
-    """Plant from ``plant`` parameters."""
-    m = p.get("mass", [200.0, 250.0, 80.0])
-    d = p.get("damping", [70.0, 100.0, 50.0])
-    kind = p.get("disturbance.type", "paper")
-    dist_kwargs = {
-        "scale": p.get("disturbance.scale", 1.0),
-        "mean_speed": p.get("disturbance.current.mean_speed", 0.5),
-        "direction": p.get("disturbance.current.direction", 0.0),
-        "sigma": p.get("disturbance.current.sigma", 0.1),
-        "time_constant": p.get("disturbance.current.time_constant", 20.0),
-        "update_period": p.get("disturbance.current.update_period", 0.1),
-        "seed": p.get("disturbance.current.seed", 0),
-    }
-    limits = DivergenceLimits(
-        max_speed=p.get("divergence.max_speed", 100.0),
-        max_yaw_rate=p.get("divergence.max_yaw_rate", 20.0),
-        max_position=p.get("divergence.max_position", 1.0e6),
-    )
+    """Plant from ``plant`` parameters (:func:`auv_plant_sim.config.plant_from_params`)."""
     try:
-        params = PlantParams(m11=m[0], m22=m[1], m33=m[2], d11=d[0], d22=d[1], d33=d[2])
-        return PlantSimulator(
-            params,
-            p.get("initial_state", [0.0] * 6),
-            make_disturbance(kind, **dist_kwargs),
-            dt=p.get("dt", 0.001),
-            limits=limits,
-        )
+        return plant_from_params(p.get)
     except ValueError as exc:
         raise ScenarioError(f"plant: {exc}") from None
 
@@ -368,7 +343,7 @@ def _gains(p: Params, cls: type, prefix: str = "") -> Any:
 
 def controller_keys() -> set[str]:
     """Every parameter name of every controller type (a scenario may carry them all)."""
-    keys = {"type", "variant", "open_loop.tau_u", "open_loop.tau_r"}
+    keys = {"type", "variant", "ref_speed", "open_loop.tau_u", "open_loop.tau_r"}
     keys.update(f.name for f in fields(FxtnnGains))
     keys.update("options." + f.name for f in fields(FxtnnOptions))
     keys.update("baseline." + f.name for f in fields(BaselineGains))
@@ -381,13 +356,18 @@ def hand_offset(p: Params) -> float:
     return float(p.values.get("baseline.l" if kind == "baseline" else "l", FxtnnGains().l))
 
 
-def build_controller(p: Params, control_period: float, ref_speed: float) -> Controller:
+def build_controller(p: Params, control_period: float, ref_speed: float = 0.0) -> Controller:
     """Controller from ``controller`` parameters: ``type`` and its gains and options.
 
-    The keys of the other controller types are accepted (and ignored), so one scenario file
-    can carry the gains of every controller it is compared with.
+    ``ref_speed`` (m/s, normalises the NN input) is the parameter of that name when it is > 0,
+    else the argument (the offline runner passes the reference's top speed). The keys of the
+    other controller types are accepted (and ignored), so one scenario file can carry the gains
+    of every controller it is compared with.
     """
     kind = p.get("type", "fxtnn")
+    ref_speed = p.get("ref_speed", 0.0) or ref_speed
+    if not ref_speed > 0.0:
+        raise ScenarioError("controller: ref_speed (the reference's top speed, m/s) must be > 0")
     p.used.update(controller_keys())
     try:
         if kind == "fxtnn":

@@ -16,6 +16,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from auv_msgs_py.frames import quaternion_from_yaw, yaw_from_quaternion
+
 FloatArray = NDArray[np.float64]
 
 STATE_NAMES = ("x", "y", "psi", "u", "v", "r")
@@ -129,3 +131,14 @@ def hand_acceleration(
 def wrap_angle(angle: float) -> float:
     """Smallest signed angle, in [-pi, pi) (Fossen's ``ssa``)."""
     return (angle + math.pi) % (2.0 * math.pi) - math.pi
+
+
+def measured_state(state: FloatArray | list[float]) -> list[float]:
+    """The state as a controller sees it through ``nav_msgs/Odometry``.
+
+    The heading goes through the quaternion and back, so it is wrapped to (-pi, pi] and carries
+    the round trip's last-bit rounding. The offline loop and the ROS nodes both measure through
+    this function, so they feed the controller bit-identical numbers.
+    """
+    x, y, psi, u, v, r = (float(s) for s in state)
+    return [x, y, yaw_from_quaternion(*quaternion_from_yaw(psi)), u, v, r]

@@ -14,6 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from auv_msgs_py.timebase import period_ns, seconds, to_ns
 from auv_plant_sim.disturbances import Disturbance, NoDisturbance
 from auv_plant_sim.model import STATE_NAMES, PlantParams
 
@@ -162,16 +163,18 @@ class PlantSimulator:
             raise ValueError(f"dt must be finite and > 0, got {dt!r}")
         self.params = params
         self.dt = float(dt)
+        self.dt_ns = period_ns(dt, "plant dt")
         self.limits = limits or DivergenceLimits()
         self.disturbance: Disturbance = disturbance or NoDisturbance()
         self._x0 = x0.copy()
-        self._t0 = float(t0)
+        self._t0_ns = to_ns(t0)
         self.reset()
 
     def reset(self) -> None:
         """Back to the initial state, time and disturbance state."""
         self._state = [float(v) for v in self._x0]
-        self.t = self._t0
+        self.t_ns = self._t0_ns
+        self.t = seconds(self.t_ns)
         self._steps = 0
         self.disturbance.reset()
         self.last_disturbance = np.zeros(3)
@@ -188,7 +191,7 @@ class PlantSimulator:
     def substeps(self, period: float) -> int:
         """Number of RK4 steps per control period; the period must be a multiple of ``dt``."""
         n = round(period / self.dt)
-        if n < 1 or abs(n * self.dt - period) > 1e-9 * max(1.0, period):
+        if n < 1 or to_ns(period) != n * self.dt_ns:
             raise ValueError(
                 f"control period {period} s must be a positive integer multiple of dt {self.dt} s"
             )
@@ -230,7 +233,8 @@ class PlantSimulator:
                 self.state,
             ) from None
         self._steps += n
-        self.t = self._t0 + self._steps * self.dt
+        self.t_ns = self._t0_ns + self._steps * self.dt_ns
+        self.t = seconds(self.t_ns)
         self._check(new, t0, tau_u, tau_r)
         self._state = new
         return np.array(new)
@@ -248,7 +252,7 @@ class PlantSimulator:
         end = self._chunk_start + len(self._chunk_forces)
         if first < self._chunk_start or first + count > end:
             size = max(count, (count - 1) * self.CHUNK_PERIODS + 1)
-            times = self._t0 + 0.5 * self.dt * np.arange(first, first + size)
+            times = seconds(self._t0_ns) + 0.5 * self.dt * np.arange(first, first + size)
             forces, current = self.disturbance.sample(times)
             self._chunk_start = first
             self._chunk_forces = forces.tolist()

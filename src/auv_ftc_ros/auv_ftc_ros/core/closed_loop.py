@@ -1,9 +1,12 @@
 """Offline closed loop: controller sampled every ``Ts`` with a zero-order hold, plant integrated
 with RK4 at ``dt`` inside each period, the actuator chain applied once per sample.
 
-Per sample k (``t_k = k Ts``): measure the state, sample the reference, compute ``mu_k``, pass it
-through the actuator chain, hold the resulting ``tau_k`` over ``[t_k, t_k+1)``. Every recorded
-signal is the value at ``t_k``; ``tau`` is what the plant holds over the following period.
+Per sample k (``t_k = k Ts`` on the plant's nanosecond grid): measure the state as odometry
+carries it (:func:`auv_plant_sim.model.measured_state`: heading wrapped through the quaternion),
+sample the reference, compute ``mu_k``, pass it through the actuator chain, hold the resulting
+``tau_k`` over ``[t_k, t_k+1)``. Every recorded signal is the value at ``t_k`` (``psi`` the measured,
+wrapped heading); ``tau`` is what the plant holds over the following period. The SIL node graph
+does exactly these operations in the same order, so its time series match these bit for bit.
 """
 
 from __future__ import annotations
@@ -18,6 +21,7 @@ import numpy as np
 from auv_ftc_ros.core.actuator_chain import ActuatorChain
 from auv_ftc_ros.core.controllers.base import Controller, ControlOutput, FloatArray
 from auv_ftc_ros.core.trajectories import Trajectory
+from auv_plant_sim.model import measured_state
 from auv_plant_sim.simulator import PlantSimulator, SimulationDiverged
 
 # recorded at every control sample, in this order (see the module docstring)
@@ -89,7 +93,7 @@ def simulate(
     with np.errstate(over="ignore", invalid="ignore"):
         while k < n:
             t = plant.t
-            st = plant.state
+            st = measured_state(plant.state)  # what odometry carries (wrapped yaw)
             ref = trajectory.sample(t)
             try:
                 out = controller.compute(t, st, ref)

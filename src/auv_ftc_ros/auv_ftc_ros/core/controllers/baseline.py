@@ -71,12 +71,18 @@ class BaselineController:
     name: str = "baseline"
 
     def __post_init__(self) -> None:
-        self.basis = RBFBasis(self.gains.nodes, 2, self.gains.nn_width)
-        g = self.gains
+        self.retune(self.gains)
+        self.reset()
+
+    def retune(self, gains: BaselineGains) -> None:
+        """Change gains mid-run, keeping the NN weights (the node count cannot change)."""
+        if hasattr(self, "w") and gains.nodes != self.gains.nodes:
+            raise ValueError("the number of RBF nodes cannot change during a run")
+        self.gains = g = gains
+        self.basis = RBFBasis(g.nodes, 2, g.nn_width)
         self._k1, self._k2 = vector2(g.k1, "k1").tolist(), vector2(g.k2, "k2").tolist()
         self._xi0 = [g.m11_nominal, g.m33_nominal / g.l]
         self._mu_max = [float(m) for m in g.mu_max]
-        self.reset()
 
     def reset(self) -> None:
         """Zero NN weights."""

@@ -180,6 +180,23 @@ class FxtnnController:
         self.w = np.zeros((2, g.nodes))  # rows: omega_1^T, omega_2^T of (27)
         self.h = [0.0, 0.0]
         self.xi = [o.xi_init, o.xi_init]
+        self._cache()
+
+    def retune(self, gains: FxtnnGains, options: FxtnnOptions) -> None:
+        """Change gains and options mid-run, keeping the adaptive estimates (live parameters).
+
+        Raises:
+            ValueError: if the number of nodes would change (the weights have that shape).
+        """
+        if gains.nodes != self.gains.nodes:
+            raise ValueError("the number of RBF nodes cannot change during a run")
+        self.gains, self.options = gains, options
+        self.basis = RBFBasis(gains.nodes, 2, options.nn_width)
+        self._cache()
+
+    def _cache(self) -> None:
+        """Python-float copies of the gains for the per-sample arithmetic."""
+        g, o = self.gains, self.options
         self._k11, self._k12 = vector2(g.k11, "k11").tolist(), vector2(g.k12, "k12").tolist()
         self._k21, self._k22 = vector2(g.k21, "k21").tolist(), vector2(g.k22, "k22").tolist()
         self._phi_gain, self._h_gain = vector2(g.phi, "phi").tolist(), vector2(g.h, "h").tolist()

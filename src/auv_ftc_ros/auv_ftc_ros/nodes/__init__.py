@@ -1,0 +1,1 @@
+"""Thin rclpy nodes: they translate messages and parameters into calls on the core."""

@@ -1,0 +1,137 @@
+"""``auv-ftc param list|get|set NODE [NAME] [VALUE]``: ``ros2 param`` for installs without it.
+
+Talks to the standard ``rcl_interfaces`` parameter services of the node, so it works on any
+ROS 2 node, and the real ``ros2 param`` works on ours. Values are parsed as YAML like
+``ros2 param set`` does (``0.5``, ``true``, ``[2.0, 2.0]``, ``step``); an integer given for a
+double parameter is sent as a double (``ros2 param`` would refuse it as a type change).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+from typing import Any
+
+import yaml
+
+TYPE_NAMES = {
+    1: "Boolean value is: {}",
+    2: "Integer value is: {}",
+    3: "Double value is: {}",
+    4: "String value is: {}",
+    5: "Byte array value is: {}",
+    6: "Boolean values are: {}",
+    7: "Integer values are: {}",
+    8: "Double values are: {}",
+    9: "String values are: {}",
+}
+
+
+def _node_name(name: str) -> str:
+    return name if name.startswith("/") else "/" + name
+
+
+def _value_of(pv: Any) -> Any:
+    from rclpy.parameter import parameter_value_to_python
+
+    return parameter_value_to_python(pv)
+
+
+def _to_parameter(name: str, text: str, current_type: int) -> Any:
+    from rcl_interfaces.msg import Parameter as ParameterMsg
+    from rclpy.parameter import Parameter
+
+    try:
+        value = yaml.safe_load(text)
+    except yaml.YAMLError:
+        value = text
+    if current_type == 3 and isinstance(value, int) and not isinstance(value, bool):
+        value = float(value)
+    if current_type == 8 and isinstance(value, list):
+        value = [float(v) if isinstance(v, int) and not isinstance(v, bool) else v for v in value]
+    msg: ParameterMsg = Parameter(name, value=value).to_parameter_msg()
+    return msg
+
+
+class _Client:
+    def __init__(self, node_name: str, timeout: float) -> None:
+        import rclpy
+
+        self.rclpy = rclpy
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context)
+        from rclpy.executors import SingleThreadedExecutor
+
+        self.node = rclpy.create_node(f"auv_ftc_param_{os.getpid()}", context=self.context)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self.target = _node_name(node_name)
+        self.timeout = timeout
+
+    def call(self, srv_type: Any, service: str, request: Any) -> Any:
+        cli = self.node.create_client(srv_type, f"{self.target}/{service}")
+        if not cli.wait_for_service(timeout_sec=self.timeout):
+            raise SystemExit(f"Node not found: {self.target} (no {service} service within {self.timeout:g} s)")
+        fut = cli.call_async(request)
+        self.executor.spin_until_future_complete(fut, timeout_sec=self.timeout)
+        if not fut.done():
+            raise SystemExit(f"{self.target}/{service} did not answer within {self.timeout:g} s")
+        return fut.result()
+
+    def close(self) -> None:
+        self.executor.shutdown()
+        self.node.destroy_node()
+        self.rclpy.try_shutdown(context=self.context)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Execute one ``param`` subcommand; returns the exit code."""
+    from rcl_interfaces.srv import GetParameters, ListParameters, SetParameters
+
+    if args.domain_id is not None:
+        os.environ["ROS_DOMAIN_ID"] = str(args.domain_id)
+    client = _Client(args.node, args.timeout)
+    try:
+        if args.action == "list":
+            res = client.call(ListParameters, "list_parameters", ListParameters.Request())
+            print(f"{client.target}:")
+            for name in sorted(res.result.names):
+                print(f"  {name}")
+            return 0
+        if not args.name:
+            print("auv-ftc param: NAME is required", file=sys.stderr)
+            return 2
+        got = client.call(GetParameters, "get_parameters", GetParameters.Request(names=[args.name]))
+        if not got.values or got.values[0].type == 0:
+            print(f"Parameter not set: {args.name}", file=sys.stderr)
+            return 1
+        current = got.values[0]
+        if args.action == "get":
+            print(TYPE_NAMES.get(current.type, "{}").format(_value_of(current)))
+            return 0
+        if args.value is None:
+            print("auv-ftc param set: VALUE is required", file=sys.stderr)
+            return 2
+        req = SetParameters.Request(parameters=[_to_parameter(args.name, args.value, current.type)])
+        res = client.call(SetParameters, "set_parameters", req)
+        result = res.results[0]
+        if result.successful:
+            print("Set parameter successful")
+            return 0
+        print(f"Setting parameter failed: {result.reason}", file=sys.stderr)
+        return 1
+    finally:
+        client.close()
+
+
+def add_parser(sub: Any) -> None:
+    """Register ``param`` on the CLI's subparsers."""
+    p = sub.add_parser("param", help="list, get or set a node's parameters (like ros2 param)")
+    p.add_argument("action", choices=("list", "get", "set"))
+    p.add_argument("node", help="node name, e.g. /actuator_channel")
+    p.add_argument("name", nargs="?", help="parameter name")
+    p.add_argument("value", nargs="?", help="new value (YAML)")
+    p.add_argument("--domain-id", type=int, help="ROS_DOMAIN_ID of the graph (default: environment)")
+    p.add_argument("--timeout", type=float, default=5.0, help="service timeout (s)")
+    p.set_defaults(func=run)

@@ -1,0 +1,241 @@
+"""Hand-written CDR for the per-sample messages: the lock-step fast path.
+
+rclpy turns a serialized ``nav_msgs/Odometry`` into Python objects in ~100 us and a
+``WrenchStamped`` in ~40 us, more than the whole control law costs. The nodes therefore
+subscribe ``raw=True`` and publish bytes, and this module packs and unpacks the few fields the
+contract uses directly (little-endian XCDR1, the encoding rmw_fastrtps uses). The bytes decode
+with rclpy to the same messages and equal ``rclpy.serialization.serialize_message`` except in
+padding bytes, which are zero here and uninitialised there (tested); anything unexpected (a
+big-endian peer) falls back to rclpy's deserializer.
+"""
+
+from __future__ import annotations
+
+import struct
+from typing import Any
+
+from rclpy.serialization import deserialize_message
+
+from auv_msgs_py.frames import quaternion_from_yaw, yaw_from_quaternion
+from auv_msgs_py.timebase import NS_PER_S
+
+_LE_HEADER = b"\x00\x01\x00\x00"
+_U32 = struct.Struct("<I")
+_STAMP = struct.Struct("<iI")
+_D2 = struct.Struct("<2d")
+_D3 = struct.Struct("<3d")
+_D6 = struct.Struct("<6d")
+_D7 = struct.Struct("<7d")
+_ZEROS36 = bytes(36 * 8)
+
+
+def _align(pos: int, n: int) -> int:
+    return (pos + n - 1) & ~(n - 1)
+
+
+class _Writer:
+    """Appends CDR fields with alignment relative to the payload start."""
+
+    __slots__ = ("buf",)
+
+    def __init__(self) -> None:
+        self.buf = bytearray(_LE_HEADER)
+
+    def pad(self, n: int) -> None:
+        pos = len(self.buf) - 4
+        self.buf += bytes(_align(pos, n) - pos)
+
+    def string(self, s: bytes) -> None:
+        self.pad(4)
+        self.buf += _U32.pack(len(s) + 1)
+        self.buf += s + b"\x00"
+
+    def u32(self, v: int) -> None:
+        self.pad(4)
+        self.buf += _U32.pack(v)
+
+    def doubles(self, packer: struct.Struct, *vals: float) -> None:
+        self.pad(8)
+        self.buf += packer.pack(*vals)
+
+    def header(self, ns: int, frame: bytes) -> None:
+        self.buf += _STAMP.pack(ns // NS_PER_S, ns % NS_PER_S)
+        self.string(frame)
+
+
+class _Reader:
+    """Reads CDR fields back (payload offsets)."""
+
+    __slots__ = ("data", "pos")
+
+    def __init__(self, data: bytes) -> None:
+        self.data = data
+        self.pos = 0
+
+    def align(self, n: int) -> None:
+        self.pos = _align(self.pos, n)
+
+    def u32(self) -> int:
+        self.align(4)
+        (v,) = _U32.unpack_from(self.data, 4 + self.pos)
+        self.pos += 4
+        return int(v)
+
+    def string(self) -> None:
+        n = self.u32()  # length includes the terminating NUL
+        self.pos += n
+
+    def doubles(self, packer: struct.Struct) -> tuple[float, ...]:
+        self.align(8)
+        vals = packer.unpack_from(self.data, 4 + self.pos)
+        self.pos += packer.size
+        return vals
+
+    def header(self) -> int:
+        sec, nanosec = _STAMP.unpack_from(self.data, 4)
+        self.pos = 8
+        self.string()
+        return sec * NS_PER_S + nanosec
+
+
+def _little_endian(data: bytes) -> bool:
+    return data[:2] == b"\x00\x01"
+
+
+# --- geometry_msgs/WrenchStamped: (u, r) pairs on force.x / torque.z -----------------------
+
+
+def pack_wrench(ns: int, pair: tuple[float, float], frame: bytes, force_y: float = 0.0) -> bytes:
+    """``WrenchStamped`` with ``force.x = pair[0]``, ``torque.z = pair[1]`` (and ``force.y``)."""
+    w = _Writer()
+    w.header(ns, frame)
+    w.doubles(_D6, float(pair[0]), force_y, 0.0, 0.0, 0.0, float(pair[1]))
+    return bytes(w.buf)
+
+
+def unpack_wrench(data: bytes) -> tuple[int, tuple[float, float, float, float, float, float]]:
+    """``(stamp ns, (fx, fy, fz, tx, ty, tz))``."""
+    if not _little_endian(data):
+        from geometry_msgs.msg import WrenchStamped
+
+        m = deserialize_message(data, WrenchStamped)
+        f, t = m.wrench.force, m.wrench.torque
+        return m.header.stamp.sec * NS_PER_S + m.header.stamp.nanosec, (f.x, f.y, f.z, t.x, t.y, t.z)
+    r = _Reader(data)
+    ns = r.header()
+    return ns, r.doubles(_D6)  # type: ignore[return-value]
+
+
+# --- nav_msgs/Odometry ----------------------------------------------------------------------
+
+
+def pack_odometry(ns: int, state: Any, world: bytes, body: bytes) -> bytes:
+    """``Odometry`` of ``[x, y, psi, u, v, r]`` (covariances zero)."""
+    w = _Writer()
+    w.header(ns, world)
+    w.string(body)
+    qx, qy, qz, qw = quaternion_from_yaw(float(state[2]))
+    w.doubles(_D7, float(state[0]), float(state[1]), 0.0, qx, qy, qz, qw)
+    w.buf += _ZEROS36
+    w.buf += _D6.pack(float(state[3]), float(state[4]), 0.0, 0.0, 0.0, float(state[5]))
+    w.buf += _ZEROS36
+    return bytes(w.buf)
+
+
+def unpack_odometry(data: bytes) -> tuple[int, list[float]]:
+    """``(stamp ns, [x, y, psi, u, v, r])``, psi from the quaternion (wrapped)."""
+    if not _little_endian(data):
+        from nav_msgs.msg import Odometry
+
+        from auv_msgs_py.convert import ns_from_stamp, state_from_odometry
+
+        m = deserialize_message(data, Odometry)
+        return ns_from_stamp(m.header.stamp), state_from_odometry(m)
+    r = _Reader(data)
+    ns = r.header()
+    r.string()
+    x, y, _, qx, qy, qz, qw = r.doubles(_D7)
+    r.pos += 36 * 8
+    u, v, _, _, _, rr = r.doubles(_D6)
+    return ns, [x, y, yaw_from_quaternion(qx, qy, qz, qw), u, v, rr]
+
+
+# --- trajectory_msgs/MultiDOFJointTrajectory: one point, joint "eta_d" ------------------------
+
+
+def pack_reference(ns: int, pos: Any, vel: Any, acc: Any, frame: bytes) -> bytes:
+    """One-point ``MultiDOFJointTrajectory`` (see :func:`auv_msgs_py.convert.reference_msg`)."""
+    w = _Writer()
+    w.header(ns, frame)
+    w.u32(1)
+    w.string(b"eta_d")
+    w.u32(1)  # points
+    w.u32(1)  # transforms
+    w.doubles(_D7, float(pos[0]), float(pos[1]), 0.0, 0.0, 0.0, 0.0, 1.0)
+    w.u32(1)  # velocities
+    w.doubles(_D6, float(vel[0]), float(vel[1]), 0.0, 0.0, 0.0, 0.0)
+    w.u32(1)  # accelerations
+    w.doubles(_D6, float(acc[0]), float(acc[1]), 0.0, 0.0, 0.0, 0.0)
+    w.buf += _STAMP.pack(0, 0)  # time_from_start
+    return bytes(w.buf)
+
+
+def unpack_reference(
+    data: bytes,
+) -> tuple[int, tuple[float, float], tuple[float, float], tuple[float, float]]:
+    """``(stamp ns, eta_d, eta_d', eta_d'')`` of the first point of the first joint."""
+    if not _little_endian(data):
+        from trajectory_msgs.msg import MultiDOFJointTrajectory
+
+        from auv_msgs_py.convert import ns_from_stamp, reference_from_msg
+
+        m = deserialize_message(data, MultiDOFJointTrajectory)
+        return (ns_from_stamp(m.header.stamp), *reference_from_msg(m))
+    r = _Reader(data)
+    ns = r.header()
+    for _ in range(r.u32()):  # joint names
+        r.string()
+    if r.u32() < 1:
+        raise ValueError("reference message without points")
+    n_tf = r.u32()
+    tf = r.doubles(_D7)
+    r.pos += (n_tf - 1) * 56
+    n_v = r.u32()
+    vel = r.doubles(_D6)
+    r.pos += (n_v - 1) * 48
+    r.u32()
+    acc = r.doubles(_D6)
+    return ns, (tf[0], tf[1]), (vel[0], vel[1]), (acc[0], acc[1])
+
+
+# --- rosgraph_msgs/Clock ---------------------------------------------------------------------
+
+
+def pack_clock(ns: int) -> bytes:
+    """``/clock`` message."""
+    return _LE_HEADER + _STAMP.pack(ns // NS_PER_S, ns % NS_PER_S)
+
+
+def unpack_clock(data: bytes) -> int:
+    """Stamp of a ``/clock`` message (ns)."""
+    sec, nanosec = _STAMP.unpack_from(data, 4)
+    return sec * NS_PER_S + nanosec
+
+
+# --- std_msgs/Float64MultiArray as a labelled vector ----------------------------------------
+
+
+def pack_labelled(label: bytes, values: Any) -> bytes:
+    """Labelled vector (see :func:`auv_msgs_py.convert.labelled_msg`); ``label`` is the
+    comma-joined field names."""
+    n = len(values)
+    w = _Writer()
+    w.buf += _U32.pack(1)  # layout.dim: one dimension
+    w.string(label)
+    w.u32(n)  # size
+    w.u32(n)  # stride
+    w.u32(0)  # data_offset
+    w.u32(n)
+    w.pad(8)
+    w.buf += struct.pack(f"<{n}d", *values)
+    return bytes(w.buf)

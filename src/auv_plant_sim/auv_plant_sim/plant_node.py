@@ -1,0 +1,215 @@
+"""``plant`` node: the AUV simulator, the clock of the graph.
+
+Publishes ``/clock``, ``/auv/odometry`` and the disturbance ground truth; applies
+``/auv/actuator/tau``. Two modes (parameter ``mode``):
+
+- ``lockstep``: the plant advances one control period only when it holds the ``tau`` stamped with
+  the current sample, so a run is deterministic and as fast as the graph allows.
+- ``realtime``: a steady wall-clock timer advances one period every ``Ts``, holding the latest
+  ``tau`` (zero-order hold). The loop latency (odometry published -> its ``tau`` received) and the
+  deadline misses (no ``tau`` for the previous sample at a tick) are measured and published on
+  ``/diagnostics``.
+
+The run starts on the ``/plant/start`` service (``std_srvs/Trigger``), or by itself with
+``autostart`` once the controller and the actuator channel are connected.
+"""
+
+from __future__ import annotations
+
+import statistics
+from typing import Any
+
+from rclpy.clock import Clock, ClockType
+from rclpy.node import Node
+from std_srvs.srv import Trigger
+
+from auv_msgs_py import contract as c
+from auv_msgs_py.cdr import pack_clock, pack_odometry, pack_wrench, unpack_wrench
+from auv_msgs_py.node_tools import (
+    LEVEL_ERROR,
+    LEVEL_OK,
+    LEVEL_WARN,
+    SCENARIO_SPECS,
+    ParamSpec,
+    declare,
+    diagnostic,
+    diagnostics_publisher,
+    run,
+    values,
+)
+from auv_msgs_py.timebase import period_ns
+from auv_plant_sim.config import plant_from_params
+from auv_plant_sim.simulator import SimulationDiverged
+
+MODES = ("lockstep", "realtime")
+
+
+def plant_specs() -> list[ParamSpec]:
+    """Every parameter of the plant (structural ones read-only)."""
+    ro = {"read_only": True}
+    return [
+        *SCENARIO_SPECS,
+        ParamSpec("mode", "lockstep", "lockstep | realtime", **ro),
+        ParamSpec("autostart", False, "start without /plant/start once the graph is connected", **ro),
+        ParamSpec("world_frame", c.DEFAULT_WORLD_FRAME, "ENU world frame id (REP-105)", **ro),
+        ParamSpec("body_frame", c.DEFAULT_BODY_FRAME, "FLU body frame id (REP-103)", **ro),
+        ParamSpec("dt", 0.001, "RK4 step (s)", lo=1e-6, hi=1.0, **ro),
+        ParamSpec("mass", [200.0, 250.0, 80.0], "m11, m22 (kg), m33 (kg m^2)", **ro),
+        ParamSpec("damping", [70.0, 100.0, 50.0], "d11, d22 (kg/s), d33 (kg m^2/s)", **ro),
+        ParamSpec("initial_state", [0.0] * 6, "x, y (m), psi (rad), u, v (m/s), r (rad/s)", **ro),
+        ParamSpec("disturbance.type", "paper", "none | paper | current", **ro),
+        ParamSpec("disturbance.scale", 1.0, "scale of the paper's sinusoids", **ro),
+        ParamSpec("disturbance.current.mean_speed", 0.5, "mean current speed (m/s)", **ro),
+        ParamSpec("disturbance.current.direction", 0.0, "current direction (rad, ENU)", **ro),
+        ParamSpec("disturbance.current.sigma", 0.1, "Gauss-Markov std (m/s)", **ro),
+        ParamSpec("disturbance.current.time_constant", 20.0, "Gauss-Markov time constant (s)", **ro),
+        ParamSpec("disturbance.current.update_period", 0.1, "Gauss-Markov grid (s)", **ro),
+        ParamSpec("disturbance.current.seed", 0, "random seed", **ro),
+        ParamSpec("divergence.max_speed", 100.0, "divergence bound on |u|, |v| (m/s)", **ro),
+        ParamSpec("divergence.max_yaw_rate", 20.0, "divergence bound on |r| (rad/s)", **ro),
+        ParamSpec("divergence.max_position", 1.0e6, "divergence bound on |x|, |y| (m)", **ro),
+    ]
+
+
+class PlantNode(Node):
+    """The plant (see module docstring)."""
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__("plant", **kwargs)
+        self.specs = plant_specs()
+        declare(self, self.specs)
+        vals = values(self, self.specs)
+        if vals["mode"] not in MODES:
+            raise ValueError(f"plant mode must be one of {MODES}, got {vals['mode']!r}")
+        self.plant = plant_from_params(lambda k, d: vals.get(k, d))
+        self.mode = vals["mode"]
+        self.ts = vals["scenario.control_period"]
+        self.ts_ns = period_ns(self.ts, "scenario.control_period")
+        self.plant.substeps(self.ts)  # Ts must be a multiple of dt
+        self.n_steps = round(vals["scenario.duration"] / self.ts)
+        self.world, self.body = vals["world_frame"].encode(), vals["body_frame"].encode()
+
+        self.pub_clock = self.create_publisher(c.CLOCK.msg_type, c.CLOCK.name, c.CLOCK.qos)
+        self.pub_odom = self.create_publisher(c.ODOMETRY.msg_type, c.ODOMETRY.name, c.ODOMETRY.qos)
+        self.pub_dist = self.create_publisher(
+            c.DISTURBANCE.msg_type, c.DISTURBANCE.name, c.DISTURBANCE.qos
+        )
+        self.pub_diag = diagnostics_publisher(self)
+        self.create_subscription(c.TAU.msg_type, c.TAU.name, self._on_tau, c.TAU.qos, raw=True)
+        self.create_service(Trigger, c.START_SERVICE, self._on_start)
+        self._steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self.state = "waiting"  # waiting | running | finished | diverged
+        self.k = 0
+        self.stats: dict[str, Any] = {"duplicate_tau": 0, "unexpected_tau": 0, "deadline_misses": 0}
+        self._tau = (0.0, 0.0)  # realtime: held input
+        self._tau_for = -1  # realtime: stamp of the held tau
+        self._sent_at: dict[int, int] = {}  # realtime: stamp -> steady ns of its odometry
+        self.latencies_ms: list[float] = []
+        self.create_timer(1.0, self._report, clock=self._steady)
+        if vals["autostart"]:
+            self._autostart = self.create_timer(0.1, self._try_autostart, clock=self._steady)
+
+    # --- run control ------------------------------------------------------------------
+    def _try_autostart(self) -> None:
+        if self.pub_odom.get_subscription_count() >= 1 and self.count_publishers(c.TAU.name) >= 1:
+            self._autostart.cancel()
+            self.start()
+
+    def _on_start(self, request: Any, response: Any) -> Any:
+        response.success = self.state == "waiting"
+        response.message = "started" if response.success else f"already {self.state}"
+        if response.success:
+            self.start()
+        return response
+
+    def start(self) -> None:
+        """Publish the initial sample; in real time, start the wall-clock ticks."""
+        self.state = "running"
+        self.get_logger().info(f"start: {self.mode}, {self.n_steps} samples of {self.ts} s")
+        self._publish_sample()
+        if self.mode == "realtime":
+            self.create_timer(self.ts, self._tick, clock=self._steady)
+
+    def _publish_sample(self) -> None:
+        ns = self.plant.t_ns
+        self.pub_odom.publish(pack_odometry(ns, self.plant.state, self.world, self.body))
+        self.pub_clock.publish(pack_clock(ns))
+        if self.mode == "realtime":
+            self._sent_at[ns] = self._steady.now().nanoseconds
+
+    def _advance(self, tau: tuple[float, float]) -> None:
+        ns = self.plant.t_ns
+        try:
+            self.plant.step(tau, self.ts)
+        except (SimulationDiverged, ValueError) as exc:
+            self.state = "diverged"
+            detail = getattr(exc, "detail", str(exc))
+            self.get_logger().error(f"diverged at t={self.plant.t:.4f} s: {detail}")
+            self.pub_diag.publish(
+                diagnostic(self, LEVEL_ERROR, f"diverged: {detail}", {"t": self.plant.t}, ns)
+            )
+            return
+        self.k += 1
+        done = self.k >= self.n_steps
+        if not done:
+            self._publish_sample()  # the next sample first: it is on the critical path
+        d = self.plant.last_disturbance
+        self.pub_dist.publish(pack_wrench(ns, (d[0], d[2]), self.body, force_y=d[1]))
+        if done:
+            self.state = "finished"
+            self.pub_diag.publish(
+                diagnostic(self, LEVEL_OK, "finished", self._summary(), self.plant.t_ns)
+            )
+
+    # --- lock-step --------------------------------------------------------------------
+    def _on_tau(self, data: bytes) -> None:
+        ns, w = unpack_wrench(data)
+        tau = (w[0], w[5])
+        if self.mode == "realtime":
+            if ns > self._tau_for:
+                self._tau, self._tau_for = tau, ns
+                sent = self._sent_at.pop(ns, None)
+                if sent is not None:
+                    self.latencies_ms.append((self._steady.now().nanoseconds - sent) / 1e6)
+            return
+        if self.state != "running":
+            return
+        if ns == self.plant.t_ns:
+            self._advance(tau)
+        elif ns < self.plant.t_ns:
+            self.stats["duplicate_tau"] += 1
+        else:
+            self.stats["unexpected_tau"] += 1
+            self.get_logger().error(f"tau for a future sample {ns} ns (now {self.plant.t_ns} ns)")
+
+    # --- real time --------------------------------------------------------------------
+    def _tick(self) -> None:
+        if self.state != "running":
+            return
+        if self._tau_for < self.plant.t_ns:
+            self.stats["deadline_misses"] += 1
+        self._sent_at = {k: v for k, v in self._sent_at.items() if k >= self.plant.t_ns - 100 * self.ts_ns}
+        self._advance(self._tau)
+
+    def _summary(self) -> dict[str, Any]:
+        out: dict[str, Any] = {"t": self.plant.t, "samples": self.k, **self.stats}
+        if self.latencies_ms:
+            lat = sorted(self.latencies_ms)
+            out["latency_median_ms"] = statistics.median(lat)
+            out["latency_p99_ms"] = lat[min(len(lat) - 1, int(0.99 * len(lat)))]
+            out["latency_max_ms"] = lat[-1]
+        return out
+
+    def _report(self) -> None:
+        level = LEVEL_WARN if self.stats["unexpected_tau"] else LEVEL_OK
+        if self.state == "running":
+            self.pub_diag.publish(diagnostic(self, level, "running", self._summary(), self.plant.t_ns))
+
+
+def main(args: list[str] | None = None) -> int:
+    """``ros2 run auv_plant_sim plant``."""
+    return run(PlantNode, args)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
