@@ -1,5 +1,6 @@
 # auv-ftc: two commands do everything on a fresh machine.
-#   make run   - the paper's scenario end to end: metrics, time series, Figures 1-7 (results/paper)
+#   make run   - the paper scenario over the ROS 2 node graph (four processes, lock-step):
+#                metrics, time series, Figures 1-7 in results/paper
 #   make test  - every test
 # Both create .venv/ first when it is missing (make setup).
 
@@ -22,7 +23,7 @@ $(STAMP): requirements.txt constraints.txt $(foreach p,$(PKGS),$(p)/setup.py)
 	touch $@
 
 run: setup
-	$(VENV)/bin/auv-ftc sim --scenario paper --out $(OUT) --compare
+	$(VENV)/bin/auv-ftc sil --scenario paper --out $(OUT) --compare
 
 test: setup
 	$(PY) -m pytest

@@ -1,11 +1,31 @@
-"""Shared fixtures: the packaged paper scenario and a short closed-loop runner."""
+"""Shared fixtures: the packaged paper scenario, a short closed-loop runner, DDS isolation.
+
+Every test session runs DDS on its own ``ROS_DOMAIN_ID`` (other users of this host use 0), and
+each multi-process test takes a fresh one from :func:`fresh_domain`, so parallel runs never
+cross-talk. Discovery stays on this host.
+"""
 
 from __future__ import annotations
+
+import itertools
+import os
+import random
 
 import pytest
 
 from auv_ftc_ros.offline import OfflineRun, configure, run_offline
 from auv_ftc_ros.scenario import Scenario
+
+if "ROS_DOMAIN_ID" not in os.environ:
+    os.environ["ROS_DOMAIN_ID"] = str(random.randint(100, 199))
+os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+_SESSION_DOMAIN = int(os.environ["ROS_DOMAIN_ID"])
+_next = itertools.count(1)
+
+
+def fresh_domain() -> int:
+    """A domain id for one multi-process test, distinct from the session's and each other's."""
+    return 100 + (_SESSION_DOMAIN - 100 + next(_next)) % 130
 
 
 @pytest.fixture(scope="session")

@@ -23,5 +23,12 @@ setup(
     maintainer_email="auv-ftc@example.org",
     description="Fixed-time adaptive NN fault-tolerant control of underactuated AUVs: SIL testbed.",
     license="Apache-2.0",
-    entry_points={"console_scripts": ["auv-ftc = auv_ftc_ros.cli:main"]},
+    entry_points={
+        "console_scripts": [
+            "auv-ftc = auv_ftc_ros.cli:main",
+            "reference = auv_ftc_ros.nodes.reference:main",
+            "actuator_channel = auv_ftc_ros.nodes.actuator_channel:main",
+            "controller = auv_ftc_ros.nodes.controller:main",
+        ]
+    },
 )

@@ -19,5 +19,5 @@ setup(
     maintainer_email="auv-ftc@example.org",
     description="3-DOF underactuated AUV plant (eqs. (1)-(3)) with RK4 and disturbances.",
     license="Apache-2.0",
-    entry_points={"console_scripts": []},
+    entry_points={"console_scripts": ["plant = auv_plant_sim.plant_node:main"]},
 )

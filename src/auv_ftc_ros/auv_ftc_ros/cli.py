@@ -99,6 +99,54 @@ def _cmd_sil(args: argparse.Namespace) -> int:
     return main_sil(args)
 
 
+def _cmd_bench_sil(args: argparse.Namespace) -> int:
+    import os
+    import tempfile
+
+    import numpy as np
+
+    from auv_ftc_ros.launcher import pick_domain_id, run_sil
+    from auv_ftc_ros.offline import configure, run_offline
+
+    duration = args.duration or (200.0 if args.mode == "lockstep" else 30.0)
+    scenario = configure(
+        Scenario.load(args.scenario), args.controller, args.variant, duration, args.overrides
+    )
+    os.environ["ROS_DOMAIN_ID"] = str(pick_domain_id())
+    with tempfile.TemporaryDirectory(prefix="auv-ftc-bench-") as tmp:
+        res = run_sil(scenario, Path(tmp), args.mode)
+    if res.metrics is None or res.series is None:
+        print(f"bench sil: no data ({res.message})", file=sys.stderr)
+        return 1
+    m = res.metrics
+    n = len(res.series["t"])
+    print(
+        f"bench sil {args.mode} {scenario.name} (Ts {scenario.control_period} s, four processes): "
+        f"{m['simulated_s']:.1f} s simulated in {m['wall_time_s']:.2f} s wall, "
+        f"real-time factor {m['real_time_factor']:.2f}, {n / m['wall_time_s']:.0f} control steps/s"
+    )
+    if args.mode == "realtime":
+        print(
+            f"loop latency (odometry out -> tau in, at the plant): median "
+            f"{m.get('latency_median_ms', float('nan')):.3f} ms, p99 "
+            f"{m.get('latency_p99_ms', float('nan')):.3f} ms, max "
+            f"{m.get('latency_max_ms', float('nan')):.3f} ms; deadline misses "
+            f"{m.get('deadline_misses', float('nan')):.0f} of {n}"
+        )
+    else:
+        off = run_offline(scenario).result.series
+        common = [k for k in off if k in res.series]
+        same_len = len(off["t"]) == n
+        worst = (
+            max(float(np.max(np.abs(res.series[k] - off[k]))) for k in common) if same_len else None
+        )
+        print(
+            f"equivalence with auv-ftc sim: {n} of {len(off['t'])} samples, {len(common)} signals, "
+            f"max |difference| {worst if worst is not None else 'n/a (length differs)'}"
+        )
+    return 0 if res.code == 0 else res.code
+
+
 def _cmd_bench_sim(args: argparse.Namespace) -> int:
     from auv_ftc_ros.offline import configure, run_offline
 
@@ -140,6 +188,8 @@ def build_parser() -> argparse.ArgumentParser:
     _add_run_options(sil)
     sil.add_argument("--out", required=True, help="output directory")
     sil.add_argument("--mode", choices=("lockstep", "realtime"), default="lockstep")
+    sil.add_argument("--compare", action="store_true", help="overlay the baseline (run offline)")
+    sil.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     sil.set_defaults(func=_cmd_sil)
 
     from auv_ftc_ros.param_cli import add_parser as add_param_parser
@@ -152,6 +202,12 @@ def build_parser() -> argparse.ArgumentParser:
     _add_run_options(bsim)
     bsim.add_argument("--repeat", type=int, default=3, help="number of runs (default 3)")
     bsim.set_defaults(func=_cmd_bench_sim)
+    bsil = bench_sub.add_parser(
+        "sil", help="lock-step real-time factor (and equivalence) or real-time loop latency"
+    )
+    _add_run_options(bsil)
+    bsil.add_argument("--mode", choices=("lockstep", "realtime"), default="lockstep")
+    bsil.set_defaults(func=_cmd_bench_sil)
     return parser
 
 

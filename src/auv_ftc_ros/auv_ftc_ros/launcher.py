@@ -33,7 +33,13 @@ from typing import Any
 import numpy as np
 
 from auv_ftc_ros.offline import assemble_metrics, build_all, write_json
-from auv_ftc_ros.scenario import Params, Scenario, ScenarioError, build_trajectory, fault_time, hand_offset
+from auv_ftc_ros.scenario import (
+    Scenario,
+    ScenarioError,
+    build_trajectory,
+    fault_time,
+    hand_offset,
+)
 from auv_msgs_py import contract as c
 
 NODE_MODULES = {
@@ -82,7 +88,9 @@ def prepare(scenario: Scenario, mode: str) -> tuple[Scenario, dict[str, Any]]:
     # use_sim_time is a plain parameter name, not scenario.*: move it
     shared = node_scn.sections.setdefault("/**", {})
     shared["use_sim_time"] = shared.pop("scenario.use_sim_time")
-    return node_scn, {k: v for k, v in inject.items() if ap.values.get(f"fault.{k.split('.')[1]}.enabled")}
+    return node_scn, {
+        k: v for k, v in inject.items() if ap.values.get(f"fault.{k.split('.')[1]}.enabled")
+    }
 
 
 @dataclass
@@ -100,9 +108,11 @@ class Recording:
         self.events.append({"kind": kind, "wall_time": time.time(), **info})
 
 
-def _spawn(name: str, params_file: Path, logs: Path, env: dict[str, str]) -> subprocess.Popen[bytes]:
+def _spawn(
+    name: str, params_file: Path, logs: Path, env: dict[str, str]
+) -> subprocess.Popen[bytes]:
     log = (logs / f"{name}.log").open("wb")
-    cmd = [sys.executable, "-m", NODE_MODULES[name], "--ros-args", "--params-file", str(params_file),
+    cmd = [sys.executable, "-m", NODE_MODULES[name], "--ros-args", "--params-file", params_file,
            "-r", f"__node:={name}"]  # fmt: skip
     return subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, env=env)
 
@@ -128,7 +138,9 @@ class Supervisor:
             self.node.create_subscription(
                 topic.msg_type, topic.name, self._raw_cb(topic.name), topic.qos, raw=True
             )
-        self.node.create_subscription(c.DIAGNOSTICS.msg_type, c.DIAGNOSTICS.name, self._on_diag, c.DIAGNOSTICS.qos)
+        self.node.create_subscription(
+            c.DIAGNOSTICS.msg_type, c.DIAGNOSTICS.name, self._on_diag, c.DIAGNOSTICS.qos
+        )
 
     def _raw_cb(self, name: str) -> Any:
         store = self.rec.raw[name]
@@ -177,14 +189,20 @@ class Supervisor:
                 if t.publisher in c.NODES and self.node.count_publishers(t.name) < 1:
                     missing.append(f"{t.name} has no publisher ({t.publisher})")
                 mine = 1 if t in RECORDED else 0
-                if self.node.count_subscribers(t.name) < len(t.subscribers) + mine and t.name != c.CLOCK.name:
+                if (
+                    self.node.count_subscribers(t.name) < len(t.subscribers) + mine
+                    and t.name != c.CLOCK.name
+                ):
                     missing.append(f"{t.name} lacks subscribers ({', '.join(t.subscribers)})")
             names = set(self.node.get_node_names())
             missing += [f"node /{n} not discovered" for n in c.NODES if n not in names]
             if not missing:
                 return
             self.spin(0.1)
-        raise LaunchError("graph not connected after {:.0f} s: {}".format(timeout, "; ".join(missing)), EXIT_NO_GRAPH)
+        raise LaunchError(
+            "graph not connected after {:.0f} s: {}".format(timeout, "; ".join(missing)),
+            EXIT_NO_GRAPH,
+        )
 
     def set_parameters(self, node: str, params: dict[str, Any], timeout: float = 10.0) -> None:
         """Set parameters on ``node`` atomically through its standard service."""
@@ -278,7 +296,9 @@ def run_sil(
     os.environ.update(ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
     rec = Recording()
     procs = {name: _spawn(name, params_file, logs, env) for name in NODE_MODULES}
-    (out / "pids.json").write_text(json.dumps({n: p.pid for n, p in procs.items()} | {"domain_id": domain}))
+    (out / "pids.json").write_text(
+        json.dumps({n: p.pid for n, p in procs.items()} | {"domain_id": domain})
+    )
     sup = None
     code, message = EXIT_OK, ""
     wall0 = time.monotonic()
@@ -311,13 +331,23 @@ def run_sil(
                     if p.poll() is not None:
                         dead = name
                         rec.event("node_died", node=name, exit_code=p.returncode)
-                        timeout = float(node_scn.params("actuator_channel").values.get("failsafe.timeout", 0.5))
+                        timeout = float(
+                            node_scn.params("actuator_channel").values.get("failsafe.timeout", 0.5)
+                        )
                         grace_end = time.monotonic() + timeout + 1.0
                         break
             elif grace_end is not None and time.monotonic() > grace_end:
                 rc = procs[dead].returncode
-                how = f"signal {signal.Signals(-rc).name}" if rc is not None and rc < 0 else f"exit code {rc}"
-                raise LaunchError(f"node '{dead}' died ({how}) at t={rec.samples * scenario.control_period:.2f} s", EXIT_NODE_DIED)
+                how = (
+                    f"signal {signal.Signals(-rc).name}"
+                    if rc is not None and rc < 0
+                    else f"exit code {rc}"
+                )
+                raise LaunchError(
+                    f"node '{dead}' died ({how}) "
+                    f"at t={rec.samples * scenario.control_period:.2f} s",
+                    EXIT_NODE_DIED,
+                )
     except KeyboardInterrupt:
         code, message = EXIT_INTERRUPTED, "interrupted"
     except LaunchError as exc:
@@ -405,11 +435,17 @@ def collect_series(rec: Recording, l: float) -> dict[str, np.ndarray] | None:
     for ns in stamps:
         x, y, psi, u, v, r = by[c.ODOMETRY.name][ns]
         pos = by[c.REFERENCE.name][ns]
-        for name, val in (("t", ns / 1e9), ("x", x), ("y", y), ("psi", psi), ("u", u), ("v", v), ("r", r),
+        for name, val in (("t", ns / 1e9), ("x", x), ("y", y), ("psi", psi), ("u", u), ("v", v),
+                          ("r", r),
                           ("x1", x + l * math.cos(psi)), ("y1", y + l * math.sin(psi)),
                           ("x_d", pos[0]), ("y_d", pos[1])):  # fmt: skip
             put(name, val)
-        for topic, prefix in ((c.MU, "mu"), (c.QUANTIZED, "q"), (c.DEAD_ZONE, "tau_f"), (c.TAU, "tau")):
+        for topic, prefix in (
+            (c.MU, "mu"),
+            (c.QUANTIZED, "q"),
+            (c.DEAD_ZONE, "tau_f"),
+            (c.TAU, "tau"),
+        ):
             w = by[topic.name][ns]
             put(f"{prefix}_u", w[0])
             put(f"{prefix}_r", w[5])
@@ -430,11 +466,18 @@ def collect_series(rec: Recording, l: float) -> dict[str, np.ndarray] | None:
 
 def main_sil(args: Any) -> int:
     """The ``auv-ftc sil`` command (argparse namespace from the CLI)."""
+    from auv_ftc_ros.analysis.figures import write_figures
     from auv_ftc_ros.cli import Progress
-    from auv_ftc_ros.offline import configure, summary_line
+    from auv_ftc_ros.offline import configure, run_offline, summary_line, write_run
 
     try:
-        scenario = configure(Scenario.load(args.scenario), args.controller, args.variant, args.duration, args.overrides)
+        scenario = configure(
+            Scenario.load(args.scenario),
+            args.controller,
+            args.variant,
+            args.duration,
+            args.overrides,
+        )
         build_all(scenario)  # a bad parameter is refused before any process starts
     except ScenarioError as exc:
         print(f"auv-ftc: error: {exc}", file=sys.stderr)
@@ -442,7 +485,8 @@ def main_sil(args: Any) -> int:
     out = Path(args.out)
     os.environ["ROS_DOMAIN_ID"] = str(pick_domain_id())
     print(
-        f"auv-ftc sil: {scenario.name}, mode {args.mode}, ROS_DOMAIN_ID={os.environ['ROS_DOMAIN_ID']}",
+        f"auv-ftc sil: {scenario.name}, mode {args.mode}, "
+        f"ROS_DOMAIN_ID={os.environ['ROS_DOMAIN_ID']}",
         file=sys.stderr,
     )
     progress = Progress(f"sil {args.mode}", scenario.duration)
@@ -450,7 +494,20 @@ def main_sil(args: Any) -> int:
     progress.done()
     if res.metrics is not None:
         print(summary_line(res.metrics))
+    runs = []
+    if res.series is not None:
+        runs.append((f"{res.metrics['controller']}/{res.metrics['variant']} (SIL)", res.series))  # type: ignore[index]
+    if args.compare and res.code == EXIT_OK:
+        base = configure(
+            Scenario.load(args.scenario), "baseline", None, args.duration, args.overrides
+        )
+        cmp_run = run_offline(base)
+        write_run(cmp_run, out / "baseline")
+        runs.append((cmp_run.label + " (offline)", cmp_run.result.series))
+        print(summary_line(cmp_run.metrics))
+    if runs and not args.no_figures:
+        fault = res.metrics.get("fault_time_s") if res.metrics else None
+        write_figures(runs, out / "figures", fault if isinstance(fault, float) else None)
     if res.code != EXIT_OK:
         print(f"auv-ftc sil: {res.message}", file=sys.stderr)
     return res.code
-

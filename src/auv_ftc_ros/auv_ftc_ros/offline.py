@@ -13,8 +13,8 @@ import numpy as np
 from auv_ftc_ros.core.actuator_chain import ActuatorChain
 from auv_ftc_ros.core.closed_loop import RunResult, simulate
 from auv_ftc_ros.core.controllers.base import Controller
-from auv_ftc_ros.core.trajectories import Trajectory
 from auv_ftc_ros.core.metrics import all_finite, compute_metrics
+from auv_ftc_ros.core.trajectories import Trajectory
 from auv_ftc_ros.scenario import (
     COMMON_KEYS,
     CONTROLLER_PRESETS,
@@ -81,6 +81,7 @@ def build_all(scenario: Scenario) -> Parts:
 
     Raises:
         ScenarioError: for a parameter that is unknown, mistyped or out of range.
+
     """
     pp, rp, ap, cp = (scenario.params(n) for n in NODES)
     plant = build_plant(pp)
@@ -99,7 +100,14 @@ def run_offline(scenario: Scenario, progress: Callable[[float], None] | None = N
     ts = scenario.control_period
     plant, t_fault = parts.plant, parts.fault_time
     result = simulate(
-        plant, parts.chain, parts.controller, parts.trajectory, scenario.duration, ts, parts.l, progress
+        plant,
+        parts.chain,
+        parts.controller,
+        parts.trajectory,
+        scenario.duration,
+        ts,
+        parts.l,
+        progress,
     )
     metrics = assemble_metrics(
         result.series,

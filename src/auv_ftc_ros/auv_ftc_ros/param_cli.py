@@ -72,7 +72,9 @@ class _Client:
     def call(self, srv_type: Any, service: str, request: Any) -> Any:
         cli = self.node.create_client(srv_type, f"{self.target}/{service}")
         if not cli.wait_for_service(timeout_sec=self.timeout):
-            raise SystemExit(f"Node not found: {self.target} (no {service} service within {self.timeout:g} s)")
+            raise SystemExit(
+                f"Node not found: {self.target} (no {service} service within {self.timeout:g} s)"
+            )
         fut = cli.call_async(request)
         self.executor.spin_until_future_complete(fut, timeout_sec=self.timeout)
         if not fut.done():
@@ -132,6 +134,8 @@ def add_parser(sub: Any) -> None:
     p.add_argument("node", help="node name, e.g. /actuator_channel")
     p.add_argument("name", nargs="?", help="parameter name")
     p.add_argument("value", nargs="?", help="new value (YAML)")
-    p.add_argument("--domain-id", type=int, help="ROS_DOMAIN_ID of the graph (default: environment)")
+    p.add_argument(
+        "--domain-id", type=int, help="ROS_DOMAIN_ID of the graph (default: environment)"
+    )
     p.add_argument("--timeout", type=float, default=5.0, help="service timeout (s)")
     p.set_defaults(func=run)

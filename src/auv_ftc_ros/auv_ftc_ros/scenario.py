@@ -366,7 +366,7 @@ def build_controller(p: Params, control_period: float, ref_speed: float = 0.0) -
     """
     kind = p.get("type", "fxtnn")
     ref_speed = p.get("ref_speed", 0.0) or ref_speed
-    if not ref_speed > 0.0:
+    if not ref_speed > 0.0 and kind != "open_loop":
         raise ScenarioError("controller: ref_speed (the reference's top speed, m/s) must be > 0")
     p.used.update(controller_keys())
     try:

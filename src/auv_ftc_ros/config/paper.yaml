@@ -50,6 +50,7 @@ controller:
   ros__parameters:
     type: fxtnn                          # fxtnn | baseline | open_loop
     variant: practical                   # paper (as printed) | practical (docs/controller.md)
+    ref_speed: 6.283185307179586         # m/s, top speed of the reference: normalises the NN input
     k11: [2.0, 2.0]
     k12: [0.3, 0.3]
     k21: [6.0, 2.0]

@@ -120,7 +120,14 @@ def unpack_wrench(data: bytes) -> tuple[int, tuple[float, float, float, float, f
 
         m = deserialize_message(data, WrenchStamped)
         f, t = m.wrench.force, m.wrench.torque
-        return m.header.stamp.sec * NS_PER_S + m.header.stamp.nanosec, (f.x, f.y, f.z, t.x, t.y, t.z)
+        return m.header.stamp.sec * NS_PER_S + m.header.stamp.nanosec, (
+            f.x,
+            f.y,
+            f.z,
+            t.x,
+            t.y,
+            t.z,
+        )
     r = _Reader(data)
     ns = r.header()
     return ns, r.doubles(_D6)  # type: ignore[return-value]
@@ -227,7 +234,8 @@ def unpack_clock(data: bytes) -> int:
 
 def pack_labelled(label: bytes, values: Any) -> bytes:
     """Labelled vector (see :func:`auv_msgs_py.convert.labelled_msg`); ``label`` is the
-    comma-joined field names."""
+    comma-joined field names.
+    """
     n = len(values)
     w = _Writer()
     w.buf += _U32.pack(1)  # layout.dim: one dimension

@@ -74,7 +74,8 @@ INTERNALS = Topic(
 )  # fmt: skip
 TAU = Topic(
     "/auv/actuator/tau", WrenchStamped, DATA_QOS, "actuator_channel", ("plant",),
-    "applied input after quantizer, dead zone, saturation and faults: force.x tau_u, torque.z tau_r",
+    "applied input after quantizer, dead zone, saturation and faults: force.x tau_u, "
+    "torque.z tau_r",
 )  # fmt: skip
 QUANTIZED = Topic(
     "/auv/actuator/quantized", WrenchStamped, DATA_QOS, "actuator_channel", (),

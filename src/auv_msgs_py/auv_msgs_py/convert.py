@@ -88,7 +88,7 @@ def triple_from_disturbance(msg: WrenchStamped) -> tuple[float, float, float]:
 def reference_msg(
     ns: int, pos: Sequence[float], vel: Sequence[float], acc: Sequence[float], frame: str
 ) -> MultiDOFJointTrajectory:
-    """One-point ``MultiDOFJointTrajectory`` (joint ``eta_d``) carrying ``eta_d`` and derivatives."""
+    """One-point ``MultiDOFJointTrajectory`` (joint ``eta_d``): ``eta_d`` and its derivatives."""
     msg = MultiDOFJointTrajectory()
     msg.header.stamp = stamp_from_ns(ns)
     msg.header.frame_id = frame
@@ -98,7 +98,9 @@ def reference_msg(
     tr.rotation.w = 1.0
     tw.linear.x, tw.linear.y = float(vel[0]), float(vel[1])
     ta.linear.x, ta.linear.y = float(acc[0]), float(acc[1])
-    msg.points = [MultiDOFJointTrajectoryPoint(transforms=[tr], velocities=[tw], accelerations=[ta])]
+    msg.points = [
+        MultiDOFJointTrajectoryPoint(transforms=[tr], velocities=[tw], accelerations=[ta])
+    ]
     return msg
 
 

@@ -1,5 +1,6 @@
 """What every auv-ftc node does the same way: declare and validate parameters, report on
-``/diagnostics``, and run with the Jazzy shutdown idiom."""
+``/diagnostics``, and run with the Jazzy shutdown idiom.
+"""
 
 from __future__ import annotations
 
@@ -43,10 +44,14 @@ class ParamSpec:
 
     def descriptor(self) -> ParameterDescriptor:
         """The ROS descriptor (ranges only for scalar numbers, as ROS 2 supports)."""
-        d = ParameterDescriptor(name=self.name, description=self.description, read_only=self.read_only)
+        d = ParameterDescriptor(
+            name=self.name, description=self.description, read_only=self.read_only
+        )
         if self.lo is not None and self.hi is not None and not isinstance(self.default, bool):
             if isinstance(self.default, int):
-                d.integer_range = [IntegerRange(from_value=int(self.lo), to_value=int(self.hi), step=0)]
+                d.integer_range = [
+                    IntegerRange(from_value=int(self.lo), to_value=int(self.hi), step=0)
+                ]
             elif isinstance(self.default, float):
                 d.floating_point_range = [
                     FloatingPointRange(from_value=float(self.lo), to_value=float(self.hi), step=0.0)
@@ -57,7 +62,9 @@ class ParamSpec:
 SCENARIO_SPECS = (
     ParamSpec("scenario.name", "unnamed", "scenario name (metadata)", read_only=True),
     ParamSpec("scenario.duration", 200.0, "simulated horizon (s)", read_only=True, lo=0.0, hi=1e6),
-    ParamSpec("scenario.control_period", 0.01, "Ts, control period (s)", read_only=True, lo=1e-4, hi=1.0),
+    ParamSpec(
+        "scenario.control_period", 0.01, "Ts, control period (s)", read_only=True, lo=1e-4, hi=1.0
+    ),
 )
 
 
@@ -65,7 +72,12 @@ def _coerce(value: Any, default: Any) -> Any:
     """An integer where the spec wants a double (``start: 40`` for ``40.0``) is accepted."""
     if isinstance(default, float) and isinstance(value, int) and not isinstance(value, bool):
         return float(value)
-    if isinstance(default, list) and default and isinstance(default[0], float) and isinstance(value, list):
+    if (
+        isinstance(default, list)
+        and default
+        and isinstance(default[0], float)
+        and isinstance(value, list)
+    ):
         return [float(v) if isinstance(v, int) and not isinstance(v, bool) else v for v in value]
     return value
 
@@ -80,7 +92,9 @@ def declare(node: Node, specs: Sequence[ParamSpec]) -> None:
         node.declare_parameter(spec.name, value, spec.descriptor(), ignore_override=True)
 
 
-def values(node: Node, specs: Sequence[ParamSpec], changes: Sequence[Parameter] = ()) -> dict[str, Any]:
+def values(
+    node: Node, specs: Sequence[ParamSpec], changes: Sequence[Parameter] = ()
+) -> dict[str, Any]:
     """Current parameter values, with ``changes`` applied on top (for validating a change)."""
     out = {s.name: _plain(node.get_parameter(s.name).value) for s in specs}
     for p in changes:
@@ -113,9 +127,12 @@ def validator(
             vals = p.value if isinstance(p.value, list | tuple) else [p.value]
             for v in vals:
                 if isinstance(v, float) and not math.isfinite(v):
-                    return SetParametersResult(successful=False, reason=f"{p.name}: non-finite value {v}")
+                    return SetParametersResult(
+                        successful=False, reason=f"{p.name}: non-finite value {v}"
+                    )
                 if isinstance(v, int | float) and not isinstance(v, bool):
-                    if spec.lo is not None and v < spec.lo or spec.hi is not None and v > spec.hi:
+                    low = spec.lo is not None and v < spec.lo
+                    if low or (spec.hi is not None and v > spec.hi):
                         return SetParametersResult(
                             successful=False,
                             reason=f"{p.name}: {v} outside [{spec.lo}, {spec.hi}]",
@@ -132,13 +149,16 @@ def validator(
 def diagnostic(
     node: Node, level: bytes, message: str, entries: dict[str, Any] | None = None, stamp_ns: int = 0
 ) -> DiagnosticArray:
-    """One ``DiagnosticArray`` with this node's status (level: ``DiagnosticStatus.OK/WARN/ERROR``)."""
+    """A ``DiagnosticArray`` with this node's status (level: OK, WARN or ERROR)."""
     arr = DiagnosticArray()
     sec, nsec = stamp_parts(stamp_ns)
     arr.header.stamp.sec, arr.header.stamp.nanosec = sec, nsec
     st = DiagnosticStatus(level=level, name=node.get_fully_qualified_name(), message=message)
     st.hardware_id = "auv-ftc"
-    st.values = [KeyValue(key=str(k), value=repr(v) if isinstance(v, float) else str(v)) for k, v in (entries or {}).items()]
+    st.values = [
+        KeyValue(key=str(k), value=repr(v) if isinstance(v, float) else str(v))
+        for k, v in (entries or {}).items()
+    ]
     arr.status = [st]
     return arr
 
@@ -148,7 +168,11 @@ def diagnostics_publisher(node: Node) -> Any:
     return node.create_publisher(DIAGNOSTICS.msg_type, DIAGNOSTICS.name, DIAGNOSTICS.qos)
 
 
-LEVEL_OK, LEVEL_WARN, LEVEL_ERROR = DiagnosticStatus.OK, DiagnosticStatus.WARN, DiagnosticStatus.ERROR
+LEVEL_OK, LEVEL_WARN, LEVEL_ERROR = (
+    DiagnosticStatus.OK,
+    DiagnosticStatus.WARN,
+    DiagnosticStatus.ERROR,
+)
 
 
 def run(factory: Callable[[], Node], args: Sequence[str] | None = None) -> int:

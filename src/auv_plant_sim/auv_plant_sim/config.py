@@ -21,6 +21,7 @@ def plant_from_params(get: Getter) -> PlantSimulator:
 
     Raises:
         ValueError: for a value the plant cannot use, naming it.
+
     """
     m = get("mass", [200.0, 250.0, 80.0])
     d = get("damping", [70.0, 100.0, 50.0])

@@ -50,7 +50,9 @@ def plant_specs() -> list[ParamSpec]:
     return [
         *SCENARIO_SPECS,
         ParamSpec("mode", "lockstep", "lockstep | realtime", **ro),
-        ParamSpec("autostart", False, "start without /plant/start once the graph is connected", **ro),
+        ParamSpec(
+            "autostart", False, "start without /plant/start once the graph is connected", **ro
+        ),
         ParamSpec("world_frame", c.DEFAULT_WORLD_FRAME, "ENU world frame id (REP-105)", **ro),
         ParamSpec("body_frame", c.DEFAULT_BODY_FRAME, "FLU body frame id (REP-103)", **ro),
         ParamSpec("dt", 0.001, "RK4 step (s)", lo=1e-6, hi=1.0, **ro),
@@ -62,7 +64,9 @@ def plant_specs() -> list[ParamSpec]:
         ParamSpec("disturbance.current.mean_speed", 0.5, "mean current speed (m/s)", **ro),
         ParamSpec("disturbance.current.direction", 0.0, "current direction (rad, ENU)", **ro),
         ParamSpec("disturbance.current.sigma", 0.1, "Gauss-Markov std (m/s)", **ro),
-        ParamSpec("disturbance.current.time_constant", 20.0, "Gauss-Markov time constant (s)", **ro),
+        ParamSpec(
+            "disturbance.current.time_constant", 20.0, "Gauss-Markov time constant (s)", **ro
+        ),
         ParamSpec("disturbance.current.update_period", 0.1, "Gauss-Markov grid (s)", **ro),
         ParamSpec("disturbance.current.seed", 0, "random seed", **ro),
         ParamSpec("divergence.max_speed", 100.0, "divergence bound on |u|, |v| (m/s)", **ro),
@@ -106,12 +110,27 @@ class PlantNode(Node):
         self._sent_at: dict[int, int] = {}  # realtime: stamp -> steady ns of its odometry
         self.latencies_ms: list[float] = []
         self.create_timer(1.0, self._report, clock=self._steady)
+        self._ready_since: int | None = None
         if vals["autostart"]:
             self._autostart = self.create_timer(0.1, self._try_autostart, clock=self._steady)
 
     # --- run control ------------------------------------------------------------------
     def _try_autostart(self) -> None:
-        if self.pub_odom.get_subscription_count() >= 1 and self.count_publishers(c.TAU.name) >= 1:
+        """Start once the controller, the reference and the channel are all connected (and
+        one more second for discovery to settle in the other direction).
+        """
+        ready = (
+            self.pub_odom.get_subscription_count() >= 1
+            and self.count_publishers(c.TAU.name) >= 1
+            and self.count_publishers(c.REFERENCE.name) >= 1
+            and self.count_publishers(c.MU.name) >= 1
+        )
+        now = self._steady.now().nanoseconds
+        if not ready:
+            self._ready_since = None
+        elif self._ready_since is None:
+            self._ready_since = now
+        elif now - self._ready_since > 1_000_000_000:
             self._autostart.cancel()
             self.start()
 
@@ -188,7 +207,9 @@ class PlantNode(Node):
             return
         if self._tau_for < self.plant.t_ns:
             self.stats["deadline_misses"] += 1
-        self._sent_at = {k: v for k, v in self._sent_at.items() if k >= self.plant.t_ns - 100 * self.ts_ns}
+        self._sent_at = {
+            k: v for k, v in self._sent_at.items() if k >= self.plant.t_ns - 100 * self.ts_ns
+        }
         self._advance(self._tau)
 
     def _summary(self) -> dict[str, Any]:
@@ -203,7 +224,9 @@ class PlantNode(Node):
     def _report(self) -> None:
         level = LEVEL_WARN if self.stats["unexpected_tau"] else LEVEL_OK
         if self.state == "running":
-            self.pub_diag.publish(diagnostic(self, level, "running", self._summary(), self.plant.t_ns))
+            self.pub_diag.publish(
+                diagnostic(self, level, "running", self._summary(), self.plant.t_ns)
+            )
 
 
 def main(args: list[str] | None = None) -> int:

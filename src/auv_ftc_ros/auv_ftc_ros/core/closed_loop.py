@@ -4,9 +4,10 @@ with RK4 at ``dt`` inside each period, the actuator chain applied once per sampl
 Per sample k (``t_k = k Ts`` on the plant's nanosecond grid): measure the state as odometry
 carries it (:func:`auv_plant_sim.model.measured_state`: heading wrapped through the quaternion),
 sample the reference, compute ``mu_k``, pass it through the actuator chain, hold the resulting
-``tau_k`` over ``[t_k, t_k+1)``. Every recorded signal is the value at ``t_k`` (``psi`` the measured,
-wrapped heading); ``tau`` is what the plant holds over the following period. The SIL node graph
-does exactly these operations in the same order, so its time series match these bit for bit.
+``tau_k`` over ``[t_k, t_k+1)``. Every recorded signal is the value at ``t_k`` (``psi`` the
+measured, wrapped heading); ``tau`` is what the plant holds over the following period. The SIL
+node graph does exactly these operations in the same order, so its time series match these bit
+for bit.
 """
 
 from __future__ import annotations

@@ -76,7 +76,9 @@ def channel_specs() -> list[ParamSpec]:
         ParamSpec("body_frame", c.DEFAULT_BODY_FRAME, "frame id of the wrenches", read_only=True),
     ]
     for ch in CHANNELS:
-        specs += specs_from_dataclass(FaultSpec(), f"fault.{ch}.", _FAULT_DESCRIPTIONS, _FAULT_RANGES)
+        specs += specs_from_dataclass(
+            FaultSpec(), f"fault.{ch}.", _FAULT_DESCRIPTIONS, _FAULT_RANGES
+        )
     return specs
 
 
@@ -171,14 +173,25 @@ class ActuatorChannelNode(Node):
         self.pub_tau.publish(pack_wrench(ns, out.tau, self.frame))  # the critical path first
         if self.failsafe:
             self.failsafe = False
-            self.pub_diag.publish(diagnostic(self, LEVEL_OK, "mu valid again, fail-safe ended", stamp_ns=ns))
+            self.pub_diag.publish(
+                diagnostic(self, LEVEL_OK, "mu valid again, fail-safe ended", stamp_ns=ns)
+            )
         self.pub_q.publish(pack_wrench(ns, out.q, self.frame))
         self.pub_dz.publish(pack_wrench(ns, out.dead_zone, self.frame))
         fu, fr = out.faults
         self.pub_fault.publish(
             pack_labelled(
                 _FAULT_LABEL,
-                (seconds(ns), fu.gamma, fr.gamma, fu.chi, fr.chi, float(fu.locked), float(fr.locked), 0.0),
+                (
+                    seconds(ns),
+                    fu.gamma,
+                    fr.gamma,
+                    fu.chi,
+                    fr.chi,
+                    float(fu.locked),
+                    float(fr.locked),
+                    0.0,
+                ),
             )
         )
 
@@ -193,7 +206,9 @@ class ActuatorChannelNode(Node):
         if not self.failsafe or level == LEVEL_ERROR:
             self.get_logger().warning(f"fail-safe at t={seconds(ns):.3f} s: {why}")
             self.pub_diag.publish(
-                diagnostic(self, level, f"fail-safe: {why}", {"t": seconds(ns), "tau": self.safe_tau}, ns)
+                diagnostic(
+                    self, level, f"fail-safe: {why}", {"t": seconds(ns), "tau": self.safe_tau}, ns
+                )
             )
         self.failsafe = True
 
@@ -207,7 +222,9 @@ class ActuatorChannelNode(Node):
     def _report(self) -> None:
         level = LEVEL_WARN if self.failsafe else LEVEL_OK
         msg = "fail-safe" if self.failsafe else "ok"
-        self.pub_diag.publish(diagnostic(self, level, msg, dict(self.stats), max(self._answered_ns, 0)))
+        self.pub_diag.publish(
+            diagnostic(self, level, msg, dict(self.stats), max(self._answered_ns, 0))
+        )
 
 
 _FAULT_LABEL = ",".join(c.FAULT_FIELDS).encode()

@@ -72,7 +72,9 @@ def controller_specs(variant: str) -> list[ParamSpec]:
     specs += [
         ParamSpec("type", "fxtnn", f"one of {', '.join(CONTROLLERS)}", read_only=True),
         ParamSpec("variant", "practical", "fxtnn variant: practical | paper", read_only=True),
-        ParamSpec("ref_speed", 0.0, "reference top speed V normalising the NN input (m/s)", read_only=True),
+        ParamSpec(
+            "ref_speed", 0.0, "reference top speed V normalising the NN input (m/s)", read_only=True
+        ),
         ParamSpec("body_frame", c.DEFAULT_BODY_FRAME, "frame id of mu", read_only=True),
         ParamSpec("open_loop.tau_u", 0.0, "open-loop surge force (N)"),
         ParamSpec("open_loop.tau_r", 0.0, "open-loop yaw moment (N m)"),
@@ -102,7 +104,9 @@ class ControllerNode(Node):
         self.add_on_set_parameters_callback(validator(self, self.specs, _build))
         self.add_post_set_parameters_callback(self._on_changed)
         self.pub_mu = self.create_publisher(c.MU.msg_type, c.MU.name, c.MU.qos)
-        self.pub_int = self.create_publisher(c.INTERNALS.msg_type, c.INTERNALS.name, c.INTERNALS.qos)
+        self.pub_int = self.create_publisher(
+            c.INTERNALS.msg_type, c.INTERNALS.name, c.INTERNALS.qos
+        )
         self.pub_diag = diagnostics_publisher(self)
         for topic, cb in ((c.ODOMETRY, self._on_odom), (c.REFERENCE, self._on_ref)):
             self.create_subscription(topic.msg_type, topic.name, cb, topic.qos, raw=True)
@@ -144,7 +148,9 @@ class ControllerNode(Node):
         except SimulationDiverged as exc:
             self.diverged = True
             self.get_logger().error(str(exc))
-            self.pub_diag.publish(diagnostic(self, LEVEL_ERROR, f"diverged: {exc.detail}", {"t": exc.t}, ns))
+            self.pub_diag.publish(
+                diagnostic(self, LEVEL_ERROR, f"diverged: {exc.detail}", {"t": exc.t}, ns)
+            )
             return
         self.pub_mu.publish(pack_wrench(ns, out.mu, self.frame))
         row = [seconds(ns)]

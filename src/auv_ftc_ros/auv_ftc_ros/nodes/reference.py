@@ -37,7 +37,9 @@ def reference_specs() -> list[ParamSpec]:
         ParamSpec("trajectory.lemniscate.b", 60.0, "y amplitude (m)", **ro),
         ParamSpec("trajectory.lemniscate.omega", 0.06283185307179587, "rate (rad/s)", **ro),
         ParamSpec("trajectory.lemniscate.center", [0.0, 0.0], "centre (m)", **ro),
-        ParamSpec("trajectory.waypoints.points", [0.0, 0.0, 50.0, 0.0], "x0, y0, x1, y1, ... (m)", **ro),
+        ParamSpec(
+            "trajectory.waypoints.points", [0.0, 0.0, 50.0, 0.0], "x0, y0, x1, y1, ... (m)", **ro
+        ),
         ParamSpec("trajectory.waypoints.speed", 2.0, "nominal speed (m/s)", **ro),
     ]
 

@@ -187,6 +187,7 @@ class FxtnnController:
 
         Raises:
             ValueError: if the number of nodes would change (the weights have that shape).
+
         """
         if gains.nodes != self.gains.nodes:
             raise ValueError("the number of RBF nodes cannot change during a run")

@@ -1,0 +1,101 @@
+"""The message contract: converters and the hand-written CDR agree with rclpy."""
+
+import math
+import random
+
+import pytest
+from geometry_msgs.msg import WrenchStamped
+from nav_msgs.msg import Odometry
+from rclpy.serialization import deserialize_message, serialize_message
+from rosgraph_msgs.msg import Clock
+from std_msgs.msg import Float64MultiArray
+from trajectory_msgs.msg import MultiDOFJointTrajectory
+
+from auv_msgs_py import cdr, contract
+from auv_msgs_py.convert import (
+    clock_msg,
+    labelled_msg,
+    labelled_values,
+    ns_from_stamp,
+    odometry_msg,
+    pair_from_wrench,
+    reference_from_msg,
+    reference_msg,
+    stamp_from_ns,
+    state_from_odometry,
+    wrench_msg,
+)
+from auv_plant_sim.model import measured_state
+
+FRAMES = ["", "a", "odom", "base_link", "a_longer_frame_name_17"]
+
+
+def _state(rng):
+    return [rng.uniform(-1e3, 1e3), rng.uniform(-1e3, 1e3), rng.uniform(-50, 50),
+            rng.uniform(-20, 20), rng.uniform(-5, 5), rng.uniform(-3, 3)]  # fmt: skip
+
+
+def test_stamps_carry_integer_nanoseconds_exactly():
+    for ns in (0, 1, 999_999_999, 1_000_000_000, 40_000_000_000, 123_456_789_012_345):
+        assert ns_from_stamp(stamp_from_ns(ns)) == ns
+
+
+@pytest.mark.parametrize("frame", FRAMES)
+def test_odometry_round_trip_and_cdr(frame):
+    rng = random.Random(len(frame))
+    for _ in range(20):
+        st = _state(rng)
+        ns = rng.randrange(0, 10**12)
+        msg = odometry_msg(ns, st, frame, "base_link")
+        assert state_from_odometry(msg) == measured_state(st)  # the same numbers offline sees
+        raw = cdr.pack_odometry(ns, st, frame.encode(), b"base_link")
+        assert len(raw) == len(serialize_message(msg))
+        back = deserialize_message(raw, Odometry)
+        assert back.header.frame_id == frame and back.child_frame_id == "base_link"
+        assert state_from_odometry(back) == state_from_odometry(msg)
+        assert cdr.unpack_odometry(serialize_message(msg)) == (ns, state_from_odometry(msg))
+
+
+@pytest.mark.parametrize("frame", FRAMES)
+def test_wrench_reference_clock_cdr(frame):
+    rng = random.Random(7)
+    ns = rng.randrange(0, 10**12)
+    pair = (rng.uniform(-1e4, 1e4), rng.uniform(-1e4, 1e4))
+    back = deserialize_message(cdr.pack_wrench(ns, pair, frame.encode(), 3.5), WrenchStamped)
+    assert pair_from_wrench(back) == pair and back.wrench.force.y == 3.5
+    assert ns_from_stamp(back.header.stamp) == ns and back.header.frame_id == frame
+    got_ns, w = cdr.unpack_wrench(serialize_message(wrench_msg(ns, pair, frame)))
+    assert got_ns == ns and (w[0], w[5]) == pair
+    pos, vel, acc = (1.25, -2.5), (3.0, 4.5), (-0.125, 9.0)
+    msg = reference_msg(ns, pos, vel, acc, frame)
+    assert reference_from_msg(msg) == (pos, vel, acc)
+    back = deserialize_message(
+        cdr.pack_reference(ns, pos, vel, acc, frame.encode()), MultiDOFJointTrajectory
+    )
+    assert reference_from_msg(back) == (pos, vel, acc) and back.joint_names == ["eta_d"]
+    assert cdr.unpack_reference(serialize_message(msg)) == (ns, pos, vel, acc)
+    assert cdr.pack_clock(ns) == serialize_message(clock_msg(ns))
+    assert cdr.unpack_clock(serialize_message(clock_msg(ns))) == ns
+    assert ns_from_stamp(deserialize_message(cdr.pack_clock(ns), Clock).clock) == ns
+
+
+def test_labelled_vectors():
+    fields = contract.INTERNALS_FIELDS
+    vals = [float(i) * 1.5 for i in range(len(fields))]
+    assert labelled_values(labelled_msg(fields, vals)) == dict(zip(fields, vals, strict=True))
+    raw = cdr.pack_labelled(",".join(fields).encode(), vals)
+    assert labelled_values(deserialize_message(raw, Float64MultiArray)) == dict(
+        zip(fields, vals, strict=True)
+    )
+    with pytest.raises(ValueError, match="labels"):
+        labelled_msg(["a"], [1.0, 2.0])
+
+
+def test_contract_is_complete():
+    names = [t.name for t in contract.TOPICS]
+    assert len(names) == len(set(names))
+    for t in contract.TOPICS:
+        assert t.publisher in (*contract.NODES, "all")
+        assert set(t.subscribers) <= set(contract.NODES)
+        assert t.name.startswith("/") and t.description
+    assert math.isclose(contract.DATA_QOS.depth, 1000)

@@ -1,0 +1,154 @@
+"""Nodes in-process (own rclpy Context): declared parameters, refused changes, live changes."""
+
+import math
+
+import pytest
+import rclpy
+from rclpy.parameter import Parameter
+
+from auv_ftc_ros.nodes.actuator_channel import ActuatorChannelNode
+from auv_ftc_ros.nodes.controller import ControllerNode
+from auv_ftc_ros.nodes.reference import ReferenceNode
+from auv_plant_sim.plant_node import PlantNode
+
+
+@pytest.fixture
+def context():
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx)
+    yield ctx
+    rclpy.try_shutdown(context=ctx)
+
+
+def _snapshot(node):
+    return {n: node.get_parameter(n).value for n in node._parameters}
+
+
+def _refused(node, name, value, match):
+    before = _snapshot(node)
+    [res] = node.set_parameters([Parameter(name, value=value)])
+    assert not res.successful, f"{name}={value!r} was accepted"
+    assert match.lower() in res.reason.lower(), res.reason
+    after = _snapshot(node)
+    assert {
+        k: list(v) if hasattr(v, "tolist") or isinstance(v, tuple) else v for k, v in after.items()
+    } == {
+        k: list(v) if hasattr(v, "tolist") or isinstance(v, tuple) else v for k, v in before.items()
+    }
+
+
+@pytest.fixture
+def channel(context):
+    node = ActuatorChannelNode(context=context)
+    yield node
+    node.destroy_node()
+
+
+@pytest.fixture
+def controller(context):
+    node = ControllerNode(context=context, parameter_overrides=[Parameter("ref_speed", value=6.28)])
+    yield node
+    node.destroy_node()
+
+
+@pytest.mark.parametrize(
+    ("name", "value", "match"),
+    [
+        ("quantizer.delta", [1.2, 0.2], "delta must lie in (0, 1)"),
+        ("quantizer.delta", [0.0, 0.2], "delta must lie in (0, 1)"),
+        ("quantizer.u_min", [math.nan, 5.0], "non-finite"),
+        ("quantizer.type", "fancy", "unknown quantizer type"),
+        ("dead_zone.b_left", [20.0, -5.0], "b_P <= b_A"),
+        ("dead_zone.a_right", [0.0, 1.2], "slopes must be > 0"),
+        ("fault.u.loe", 1.5, "out of range"),
+        ("fault.u.loe", 0.0, "loe"),
+        ("fault.r.bias", math.inf, "non-finite"),
+        ("fault.u.profile", "wobble", "profile"),
+        ("fault.u.loe", "half", "type"),
+        ("failsafe.timeout", 0.0, "out of range"),
+        ("scenario.control_period", 0.02, "read-only"),
+        ("body_frame", "x", "read-only"),
+    ],
+)
+def test_channel_refuses_with_a_reason_and_keeps_its_values(channel, name, value, match):
+    _refused(channel, name, value, match)
+
+
+@pytest.mark.parametrize(
+    ("name", "value", "match"),
+    [
+        ("k12", [0.25, 0.3], "condition (50)"),
+        ("k22", [0.6, 0.5], "condition (51)"),
+        ("iota", -1.0, "must be > 0"),
+        ("k11", [2.0, math.nan], "non-finite"),
+        ("options.integrator", "rk4", "integrator must be one of"),
+        ("options.mu_max", [-1.0, 10.0], "mu_max"),
+        ("nodes", 16, "read-only"),
+        ("variant", "paper", "read-only"),
+        ("type", "pid", "read-only"),
+    ],
+)
+def test_controller_refuses_with_a_reason_and_keeps_its_values(controller, name, value, match):
+    _refused(controller, name, value, match)
+
+
+def test_live_changes_take_effect(channel, controller):
+    res = channel.set_parameters_atomically(
+        [Parameter("fault.u.loe", value=0.5), Parameter("fault.u.enabled", value=True)]
+    )
+    assert res.successful
+    out = channel.chain.apply(0.0, (100.0, 0.0))
+    assert out.tau[0] == pytest.approx(0.5 * out.dead_zone[0])
+    assert channel.set_parameters([Parameter("quantizer.type", value="none")])[0].successful
+    assert channel.chain.apply(0.0, (100.0, 0.0)).q[0] == 100.0
+    w_before = controller.ctl.w.copy()
+    assert controller.set_parameters([Parameter("k21", value=[7.0, 2.5])])[0].successful
+    assert controller.ctl.gains.k21 == (7.0, 2.5)
+    assert (controller.ctl.w == w_before).all()  # estimates kept across a retune
+    # a parameter the node does not own passes through (conventions: accept use_sim_time)
+    assert controller.set_parameters([Parameter("use_sim_time", value=True)])[0].successful
+
+
+def test_every_parameter_is_described(context, channel, controller):
+    plant = PlantNode(context=context)
+    ref = ReferenceNode(context=context)
+    try:
+        for node in (plant, ref, channel, controller):
+            for spec in node.specs:
+                d = node.describe_parameter(spec.name)
+                assert d.description, f"{node.get_name()}.{spec.name} has no description"
+        assert plant.describe_parameter("mass").read_only
+        assert channel.describe_parameter("fault.u.loe").floating_point_range[0].to_value == 1.0
+    finally:
+        plant.destroy_node()
+        ref.destroy_node()
+
+
+def test_bad_params_file_value_stops_the_node_with_a_reason(context):
+    with pytest.raises(ValueError, match="b_P <= b_A"):
+        ActuatorChannelNode(
+            context=context, parameter_overrides=[Parameter("dead_zone.b_left", value=[30.0, 30.0])]
+        )
+    with pytest.raises(ValueError, match="ref_speed"):
+        ControllerNode(context=context)
+
+
+def test_nonfinite_or_stale_mu_never_reaches_the_plant(channel):
+    from auv_msgs_py.cdr import pack_clock, pack_wrench, unpack_wrench
+
+    sent = []
+    channel.pub_tau.publish = lambda data: sent.append(unpack_wrench(data))
+    channel._on_mu(pack_wrench(10_000_000, (math.nan, 5.0), b"base_link"))
+    assert sent == [(10_000_000, (0.0, 0.0, 0.0, 0.0, 0.0, 0.0))]
+    assert channel.failsafe and channel.stats["nonfinite_mu"] == 1
+    # a valid mu ends the fail-safe
+    channel._on_mu(pack_wrench(20_000_000, (100.0, 50.0), b"base_link"))
+    assert not channel.failsafe and math.isfinite(sent[-1][1][0]) and sent[-1][1][0] > 0.0
+    # stale: a sample announced on /clock with no mu for longer than the timeout
+    channel._on_clock(pack_clock(30_000_000))
+    channel._waiting_since -= int(2e9)
+    channel._watchdog()
+    assert sent[-1] == (30_000_000, (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)) and channel.failsafe
+    # while in fail-safe, each new sample is answered at once
+    channel._on_clock(pack_clock(40_000_000))
+    assert sent[-1][0] == 40_000_000

@@ -1,0 +1,131 @@
+"""The node graph across real OS processes and real DDS: equivalence, live faults, fail-safe."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from auv_ftc_ros.offline import configure, run_offline
+from conftest import fresh_domain
+
+
+def sil_cmd(out: Path, *args: str) -> list[str]:
+    return [sys.executable, "-m", "auv_ftc_ros.cli", "sil", "--out", str(out), *args]
+
+
+def env_for(domain: int) -> dict[str, str]:
+    return dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+
+
+def wait_running(out: Path, proc: subprocess.Popen, timeout: float = 60.0) -> None:
+    """Until the plant is advancing (the events log has the start and odometry flows)."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        assert proc.poll() is None, proc.communicate()
+        if _started(out):
+            return
+        time.sleep(0.2)
+    raise AssertionError("SIL run did not start")
+
+
+def _started(out: Path) -> bool:
+    log = out / "logs" / "plant.log"
+    return log.exists() and "start:" in log.read_text()
+
+
+def test_lockstep_reproduces_the_offline_time_series(tmp_path, paper):
+    """Bit for bit, every sample and every signal: nothing lost, duplicated or reordered."""
+    res = subprocess.run(
+        sil_cmd(tmp_path, "--duration", "3"), env=env_for(fresh_domain()),
+        capture_output=True, text=True, timeout=180,
+    )  # fmt: skip
+    assert res.returncode == 0, res.stderr
+    sil = np.load(tmp_path / "timeseries.npz")
+    off = run_offline(configure(paper, duration=3.0)).result.series
+    assert len(sil["t"]) == len(off["t"]) == 300
+    assert set(off) <= set(sil.files)
+    worst = {k: float(np.max(np.abs(sil[k] - off[k]))) for k in off}
+    assert max(worst.values()) <= 1e-9, worst
+    m = json.loads((tmp_path / "metrics.json").read_text())
+    assert (
+        m["quantizer_switches"]
+        == run_offline(configure(paper, duration=3.0)).metrics["quantizer_switches"]
+    )
+    assert m["node_exit_codes"] == {
+        "plant": 0,
+        "reference": 0,
+        "actuator_channel": 0,
+        "controller": 0,
+    }
+    for node in ("plant", "reference", "actuator_channel", "controller"):
+        assert (tmp_path / "logs" / f"{node}.log").exists()
+
+
+def test_fault_injected_live_with_param_set(tmp_path):
+    domain = fresh_domain()
+    env = env_for(domain)
+    healthy = (
+        "--set",
+        "actuator_channel.fault.u.enabled=false",
+        "--set",
+        "actuator_channel.fault.r.enabled=false",
+    )
+    proc = subprocess.Popen(sil_cmd(tmp_path, "--duration", "60", *healthy), env=env,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)  # fmt: skip
+    try:
+        wait_running(tmp_path, proc)
+        time.sleep(1.0)
+        for name, value in (
+            ("fault.u.loe", "0.5"),
+            ("fault.u.bias", "20.0"),
+            ("fault.u.enabled", "true"),
+        ):
+            r = subprocess.run(
+                [sys.executable, "-m", "auv_ftc_ros.cli", "param", "set", "/actuator_channel",
+                 name, value],
+                env=env, capture_output=True, text=True, timeout=60,
+            )  # fmt: skip
+            assert r.returncode == 0 and "Set parameter successful" in r.stdout, r.stderr
+        _, err = proc.communicate(timeout=180)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 0, err
+    s = np.load(tmp_path / "timeseries.npz")
+    g, chi, tau, tf = s["gamma_u"], s["chi_u"], s["tau_u"], s["tau_f_u"]
+    k = int(np.argmax(g < 1.0))
+    assert 0 < k < len(g) - 1, "the fault never took effect"
+    assert np.all(g[:k] == 1.0) and np.all(chi[:k] == 0.0) and np.all(tau[:k] == tf[:k])
+    assert np.all(g[k:] == 0.5) and np.all(chi[k:] == 20.0)
+    assert np.array_equal(tau, g * tf + chi)  # eq. (10), sample by sample, from the next step on
+    assert s["gamma_r"].min() == 1.0  # the other channel is untouched
+
+
+def test_killing_the_controller_fails_safe_and_names_it(tmp_path):
+    proc = subprocess.Popen(sil_cmd(tmp_path, "--duration", "600"), env=env_for(fresh_domain()),
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)  # fmt: skip
+    try:
+        wait_running(tmp_path, proc)
+        time.sleep(1.0)
+        pid = json.loads((tmp_path / "pids.json").read_text())["controller"]
+        killed_at = time.time()
+        os.kill(pid, signal.SIGKILL)
+        _, err = proc.communicate(timeout=120)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 3, err
+    assert "node 'controller' died" in err and "SIGKILL" in err
+    events = json.loads((tmp_path / "events.json").read_text())
+    failsafe = [e for e in events if e["kind"] == "failsafe"]
+    assert failsafe, events
+    timeout = 0.5  # failsafe.timeout default
+    assert failsafe[0]["wall_time"] - killed_at <= timeout + 0.5
+    assert "stale" in failsafe[0]["message"]
+    codes = next(e for e in events if e["kind"] == "stopped")["exit_codes"]
+    assert codes["controller"] == -signal.SIGKILL
