@@ -140,5 +140,6 @@ def measured_state(state: FloatArray | list[float]) -> list[float]:
     the round trip's last-bit rounding. The offline loop and the ROS nodes both measure through
     this function, so they feed the controller bit-identical numbers.
     """
-    x, y, psi, u, v, r = (float(s) for s in state)
-    return [x, y, yaw_from_quaternion(*quaternion_from_yaw(psi)), u, v, r]
+    x, y, psi, u, v, r = state
+    return [float(x), float(y), yaw_from_quaternion(*quaternion_from_yaw(float(psi))),
+            float(u), float(v), float(r)]  # fmt: skip

@@ -188,6 +188,10 @@ class PlantSimulator:
         """Current ``[x, y, psi, u, v, r]`` (a copy)."""
         return np.array(self._state)
 
+    def state_list(self) -> list[float]:
+        """Current state as a list of floats (a copy; cheaper than :attr:`state` per sample)."""
+        return list(self._state)
+
     def substeps(self, period: float) -> int:
         """Number of RK4 steps per control period; the period must be a multiple of ``dt``."""
         n = round(period / self.dt)

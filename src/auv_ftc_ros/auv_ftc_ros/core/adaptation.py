@@ -35,7 +35,12 @@ def solve_monotone_cubic(a: float, b: float, c: FloatArray) -> FloatArray:
     if a == 0.0:
         return np.asarray(c, dtype=float) / b
     k = math.sqrt(b / (3.0 * a))
-    return (2.0 * k) * np.sinh(np.arcsinh(c * (1.0 / (2.0 * a * k**3))) * (1.0 / 3.0))
+    x = np.multiply(c, 1.0 / (2.0 * a * k**3))
+    np.arcsinh(x, out=x)
+    x *= 1.0 / 3.0
+    np.sinh(x, out=x)
+    x *= 2.0 * k
+    return x
 
 
 def solve_monotone_cubic_scalar(a: float, b: float, c: float) -> float:

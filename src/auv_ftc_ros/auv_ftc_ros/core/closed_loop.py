@@ -94,7 +94,7 @@ def simulate(
     with np.errstate(over="ignore", invalid="ignore"):
         while k < n:
             t = plant.t
-            st = measured_state(plant.state)  # what odometry carries (wrapped yaw)
+            st = measured_state(plant.state_list())  # what odometry carries (wrapped yaw)
             ref = trajectory.sample(t)
             try:
                 out = controller.compute(t, st, ref)

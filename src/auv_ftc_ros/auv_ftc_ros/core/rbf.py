@@ -34,15 +34,17 @@ class RBFBasis:
             raise ValueError(f"RBF width must be > 0, got {width!r}")
         axis = np.linspace(-extent, extent, per_dim) if per_dim > 1 else np.zeros(1)
         self.centres = np.array(list(itertools.product(axis, repeat=dim)), dtype=float)
-        self._columns = [np.ascontiguousarray(self.centres[:, k]) for k in range(dim)]
         self.nodes, self.dim, self.width = nodes, dim, float(width)
-        self._neg_inv_b2 = -1.0 / (self.width * self.width)
+        self._k = -1.0 / (self.width * self.width)
+        # |z - c|^2 = |c|^2 - 2 c.z + |z|^2: one matrix-vector product per call
+        self._kc2 = self._k * np.einsum("ij,ij->i", self.centres, self.centres)
+        self._m2kc = (-2.0 * self._k) * self.centres
 
     def __call__(self, z: FloatArray | tuple[float, ...]) -> FloatArray:
         """``phi(z)``, eq. (7b); shape ``(nodes,)``, ordered like :attr:`centres`."""
-        d = self._columns[0] - float(z[0])
-        sq = d * d
-        for k in range(1, self.dim):
-            d = self._columns[k] - float(z[k])
-            sq += d * d
-        return np.exp(sq * self._neg_inv_b2)
+        zz = sum(float(v) * float(v) for v in z)
+        arg = self._m2kc @ np.asarray(z, dtype=float)
+        arg += self._kc2
+        arg += self._k * zz
+        np.minimum(arg, 0.0, out=arg)  # |z - c|^2 >= 0 (guards the rounding of the expansion)
+        return np.exp(arg, out=arg)

@@ -267,7 +267,7 @@ class FxtnnController:
             "beta": tuple(beta),
             "xi_hat": tuple(xi_hat),
             "h_hat": tuple(self.h),
-            "w_norm": tuple(np.sqrt(np.einsum("ij,ij->i", self.w, self.w)).tolist()),
+            "w_norm": tuple(math.sqrt(q) for q in np.einsum("ij,ij->i", self.w, self.w).tolist()),
         }
         if not (math.isfinite(mu[0]) and math.isfinite(mu[1])):
             self._raise_diverged(t, internals)
