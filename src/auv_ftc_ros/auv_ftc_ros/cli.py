@@ -189,6 +189,13 @@ def build_parser() -> argparse.ArgumentParser:
     sil.add_argument("--out", required=True, help="output directory")
     sil.add_argument("--mode", choices=("lockstep", "realtime"), default="lockstep")
     sil.add_argument("--compare", action="store_true", help="overlay the baseline (run offline)")
+    sil.add_argument(
+        "--exec",
+        action="append",
+        default=[],
+        metavar="NODE=COMMAND",
+        help="run NODE with your own executable (it gets the usual --ros-args); repeatable",
+    )
     sil.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     sil.set_defaults(func=_cmd_sil)
 

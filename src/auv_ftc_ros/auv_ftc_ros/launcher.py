@@ -22,6 +22,7 @@ import json
 import math
 import os
 import random
+import shlex
 import signal
 import subprocess
 import sys
@@ -109,11 +110,11 @@ class Recording:
 
 
 def _spawn(
-    name: str, params_file: Path, logs: Path, env: dict[str, str]
+    name: str, params: Path, logs: Path, env: dict[str, str], command: list[str] | None
 ) -> subprocess.Popen[bytes]:
     log = (logs / f"{name}.log").open("wb")
-    cmd = [sys.executable, "-m", NODE_MODULES[name], "--ros-args", "--params-file", params_file,
-           "-r", f"__node:={name}"]  # fmt: skip
+    exe = command or [sys.executable, "-m", NODE_MODULES[name]]
+    cmd = [*exe, "--ros-args", "--params-file", str(params), "-r", f"__node:={name}"]
     return subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, env=env)
 
 
@@ -283,8 +284,14 @@ def run_sil(
     mode: str = "lockstep",
     graph_timeout: float = 60.0,
     progress: Any = None,
+    commands: dict[str, list[str]] | None = None,
 ) -> SilResult:
-    """Run ``scenario`` over the node graph and write the run's files into ``out``."""
+    """Run ``scenario`` over the node graph and write the run's files into ``out``.
+
+    ``commands`` replaces a node's executable (``{"controller": ["/path/to/my_controller"]}``):
+    your own node, or an installed one, runs against the others. It gets the same
+    ``--ros-args --params-file ... -r __node:=NAME`` arguments and must keep the contract.
+    """
     out.mkdir(parents=True, exist_ok=True)
     logs = out / "logs"
     logs.mkdir(exist_ok=True)
@@ -295,7 +302,15 @@ def run_sil(
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
     os.environ.update(ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
     rec = Recording()
-    procs = {name: _spawn(name, params_file, logs, env) for name in NODE_MODULES}
+    unknown = set(commands or {}) - set(NODE_MODULES)
+    if unknown:
+        raise ScenarioError(
+            f"--exec: unknown node(s) {sorted(unknown)}; expected {list(NODE_MODULES)}"
+        )
+    procs = {
+        name: _spawn(name, params_file, logs, env, (commands or {}).get(name))
+        for name in NODE_MODULES
+    }
     (out / "pids.json").write_text(
         json.dumps({n: p.pid for n, p in procs.items()} | {"domain_id": domain})
     )
@@ -490,7 +505,18 @@ def main_sil(args: Any) -> int:
         file=sys.stderr,
     )
     progress = Progress(f"sil {args.mode}", scenario.duration)
-    res = run_sil(scenario, out, args.mode, progress=progress)
+    commands = {}
+    for item in args.exec:
+        name, sep, cmd = item.partition("=")
+        if not sep or not cmd.strip():
+            print(f"auv-ftc: error: --exec expects NODE=COMMAND, got {item!r}", file=sys.stderr)
+            return EXIT_CONFIG
+        commands[name] = shlex.split(cmd)
+    try:
+        res = run_sil(scenario, out, args.mode, progress=progress, commands=commands)
+    except ScenarioError as exc:
+        print(f"auv-ftc: error: {exc}", file=sys.stderr)
+        return EXIT_CONFIG
     progress.done()
     if res.metrics is not None:
         print(summary_line(res.metrics))

@@ -1,0 +1,25 @@
+# auv-ftc on the official ROS 2 Jazzy image: the three packages built with colcon.
+#   docker build -f docker/Dockerfile -t auv-ftc .        (from the repository root)
+FROM ros:jazzy-ros-base-noble
+
+SHELL ["/bin/bash", "-o", "pipefail", "-c"]
+
+# Python dependencies of the packages (package.xml exec_depend), from Ubuntu's archive
+RUN apt-get update \
+ && apt-get install -y --no-install-recommends \
+      python3-numpy \
+      python3-yaml \
+      python3-matplotlib \
+      ros-jazzy-rosbag2-storage-mcap \
+ && rm -rf /var/lib/apt/lists/*
+
+WORKDIR /ws
+COPY src /ws/src
+RUN source /opt/ros/jazzy/setup.bash \
+ && colcon build --base-paths src --event-handlers console_direct+
+
+COPY docker/entrypoint.sh /entrypoint.sh
+ENV ROS_DOMAIN_ID=42 \
+    FASTDDS_BUILTIN_TRANSPORTS=UDPv4
+ENTRYPOINT ["/entrypoint.sh"]
+CMD ["ros2", "launch", "auv_ftc_ros", "sil.launch.py"]

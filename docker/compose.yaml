@@ -1,0 +1,53 @@
+# One service per node, so the controller-to-actuator link crosses containers, plus a recorder.
+#   docker compose -f docker/compose.yaml up --build
+#   docker compose -f docker/compose.yaml exec actuator_channel ros2 param set /actuator_channel fault.u.loe 0.5
+#   docker compose -f docker/compose.yaml exec actuator_channel ros2 param set /actuator_channel fault.u.enabled true
+#   ros2 bag info docker/bags/run   (the recorder writes docker/bags/run on the host)
+x-node: &node
+  build:
+    context: ..
+    dockerfile: docker/Dockerfile
+  image: auv-ftc:latest
+  environment:
+    ROS_DOMAIN_ID: "42"
+    # shared memory does not cross containers; UDP does
+    FASTDDS_BUILTIN_TRANSPORTS: UDPv4
+  networks: [dds]
+
+services:
+  plant:
+    <<: *node
+    command: >-
+      ros2 run auv_plant_sim plant --ros-args
+      --params-file /ws/install/auv_ftc_ros/share/auv_ftc_ros/config/paper.yaml
+      -p use_sim_time:=true -p autostart:=true -p mode:=realtime
+
+  reference:
+    <<: *node
+    command: >-
+      ros2 run auv_ftc_ros reference --ros-args
+      --params-file /ws/install/auv_ftc_ros/share/auv_ftc_ros/config/paper.yaml
+      -p use_sim_time:=true
+
+  actuator_channel:
+    <<: *node
+    command: >-
+      ros2 run auv_ftc_ros actuator_channel --ros-args
+      --params-file /ws/install/auv_ftc_ros/share/auv_ftc_ros/config/paper.yaml
+      -p use_sim_time:=true
+
+  controller:
+    <<: *node
+    command: >-
+      ros2 run auv_ftc_ros controller --ros-args
+      --params-file /ws/install/auv_ftc_ros/share/auv_ftc_ros/config/paper.yaml
+      -p use_sim_time:=true
+
+  recorder:
+    <<: *node
+    command: ros2 bag record --all --storage mcap --output /bags/run
+    volumes:
+      - ./bags:/bags
+
+networks:
+  dds: {}

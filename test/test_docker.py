@@ -1,0 +1,125 @@
+"""Lint of docker/Dockerfile and docker/compose.yaml (no Docker engine on these machines)."""
+
+import ast
+import os
+import re
+import shlex
+import subprocess
+import xml.etree.ElementTree as ET
+from pathlib import Path
+
+import pytest
+import yaml
+
+ROOT = Path(__file__).resolve().parents[1]
+DOCKERFILE = ROOT / "docker" / "Dockerfile"
+COMPOSE = ROOT / "docker" / "compose.yaml"
+NODE_SERVICES = {"plant", "reference", "actuator_channel", "controller"}
+
+
+def instructions() -> list[tuple[str, str]]:
+    text = re.sub(r"\\\n", " ", DOCKERFILE.read_text())
+    out = []
+    for line in text.splitlines():
+        line = line.strip()
+        if line and not line.startswith("#"):
+            op, _, rest = line.partition(" ")
+            out.append((op.upper(), rest.strip()))
+    return out
+
+
+def console_scripts(pkg: str) -> set[str]:
+    tree = ast.parse((ROOT / "src" / pkg / "setup.py").read_text())
+    for node in ast.walk(tree):
+        if isinstance(node, ast.keyword) and node.arg == "entry_points":
+            scripts = ast.literal_eval(node.value)["console_scripts"]
+            return {s.split("=")[0].strip() for s in scripts}
+    return set()
+
+
+def test_base_image_is_the_pinned_official_jazzy_image():
+    froms = [arg for op, arg in instructions() if op == "FROM"]
+    assert len(froms) == 1
+    image = froms[0]
+    assert re.fullmatch(r"ros:jazzy-ros-base-noble(@sha256:[0-9a-f]{64})?", image), image
+
+
+def test_copy_sources_exist_and_entrypoint_is_executable():
+    copies = [arg.split() for op, arg in instructions() if op == "COPY"]
+    assert copies
+    for *sources, _dest in copies:
+        for src in sources:
+            assert (ROOT / src).exists(), f"COPY source {src} does not exist"
+    entry = [arg for op, arg in instructions() if op == "ENTRYPOINT"]
+    assert len(entry) == 1
+    target = yaml.safe_load(entry[0])[0]
+    copied = {dest: srcs for *srcs, dest in copies}
+    assert target in copied, "the entrypoint must be COPY'd into the image"
+    script = ROOT / copied[target][0]
+    assert os.access(script, os.X_OK), f"{script} is not executable"
+    mode = subprocess.run(
+        ["git", "ls-files", "-s", str(script)], cwd=ROOT, capture_output=True, text=True
+    )
+    if mode.stdout:  # committed: the executable bit must be in git too
+        assert mode.stdout.startswith("100755"), mode.stdout
+    body = script.read_text()
+    assert body.startswith("#!/bin/bash") and "/opt/ros/jazzy/setup.bash" in body
+    assert "/ws/install/setup.bash" in body and 'exec "$@"' in body
+
+
+def test_only_named_packages_are_installed():
+    runs = [arg for op, arg in instructions() if op == "RUN"]
+    assert any("colcon build" in r for r in runs)
+    apt: set[str] = set()
+    for run in runs:
+        assert not re.search(r"\b(curl|wget)\b|\| *(ba)?sh\b", run), run
+        for part in re.split(r"&&|;", run):
+            words = shlex.split(part)
+            if words[:2] == ["apt-get", "install"]:
+                pkgs = [w for w in words[2:] if not w.startswith("-")]
+                assert pkgs
+                for p in pkgs:
+                    assert re.fullmatch(r"[a-z0-9][a-z0-9+.-]+", p), (
+                        f"not a plain package name: {p}"
+                    )
+                apt.update(pkgs)
+            if words[:2] in (["pip", "install"], ["pip3", "install"]):
+                for p in words[2:]:
+                    assert p.startswith("-") or re.fullmatch(
+                        r"[A-Za-z0-9_.-]+==[0-9][A-Za-z0-9.]*", p
+                    ), p
+    assert not any(op == "ADD" for op, _ in instructions()), "use COPY, not ADD"
+    # every non-ROS exec_depend of the packages is installed from the archive
+    for pkg in ("auv_msgs_py", "auv_plant_sim", "auv_ftc_ros"):
+        for dep in ET.parse(ROOT / "src" / pkg / "package.xml").getroot().iter("exec_depend"):
+            if dep.text.startswith("python3-"):
+                assert dep.text in apt, f"{pkg} needs {dep.text}"
+
+
+@pytest.fixture(scope="module")
+def compose():
+    return yaml.safe_load(COMPOSE.read_text())
+
+
+def test_compose_runs_one_installed_executable_per_service(compose):
+    services = compose["services"]
+    assert NODE_SERVICES | {"recorder"} <= set(services)
+    for name in NODE_SERVICES:
+        words = shlex.split(services[name]["command"])
+        assert words[:2] == ["ros2", "run"], words
+        pkg, exe = words[2], words[3]
+        assert exe in console_scripts(pkg), f"{pkg} installs no executable {exe}"
+        assert exe == name
+        params = words[words.index("--params-file") + 1]
+        m = re.fullmatch(r"/ws/install/(\w+)/share/\1/config/(\w+\.yaml)", params)
+        assert m and (ROOT / "src" / m.group(1) / "config" / m.group(2)).is_file(), params
+    rec = shlex.split(services["recorder"]["command"])
+    assert rec[:3] == ["ros2", "bag", "record"]
+
+
+def test_compose_shares_one_domain_and_builds_the_dockerfile(compose):
+    domains = {str(s["environment"]["ROS_DOMAIN_ID"]) for s in compose["services"].values()}
+    assert len(domains) == 1 and domains != {"0"}
+    for s in compose["services"].values():
+        build = s["build"]
+        assert (COMPOSE.parent / build["context"] / build["dockerfile"]).resolve() == DOCKERFILE
