@@ -36,3 +36,19 @@ def paper() -> Scenario:
 def run_scenario(scenario: Scenario, *sets: str, **kw: object) -> OfflineRun:
     """Run ``scenario`` offline with CLI-style choices."""
     return run_offline(configure(scenario, overrides=sets, **kw))  # type: ignore[arg-type]
+
+
+@pytest.fixture(scope="session")
+def sil_run(tmp_path_factory):
+    """One short lock-step SIL run of the paper scenario (3 s), shared by the tests that read it."""
+    import subprocess
+    import sys
+
+    out = tmp_path_factory.mktemp("sil_run")
+    env = dict(os.environ, ROS_DOMAIN_ID=str(fresh_domain()))
+    res = subprocess.run(
+        [sys.executable, "-m", "auv_ftc_ros.cli", "sil", "--duration", "3", "--out", str(out)],
+        env=env, capture_output=True, text=True, timeout=180,
+    )  # fmt: skip
+    assert res.returncode == 0, res.stderr
+    return out

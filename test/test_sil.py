@@ -38,13 +38,9 @@ def _started(out: Path) -> bool:
     return log.exists() and "start:" in log.read_text()
 
 
-def test_lockstep_reproduces_the_offline_time_series(tmp_path, paper):
+def test_lockstep_reproduces_the_offline_time_series(sil_run, paper):
     """Bit for bit, every sample and every signal: nothing lost, duplicated or reordered."""
-    res = subprocess.run(
-        sil_cmd(tmp_path, "--duration", "3"), env=env_for(fresh_domain()),
-        capture_output=True, text=True, timeout=180,
-    )  # fmt: skip
-    assert res.returncode == 0, res.stderr
+    tmp_path = sil_run
     sil = np.load(tmp_path / "timeseries.npz")
     off = run_offline(configure(paper, duration=3.0)).result.series
     assert len(sil["t"]) == len(off["t"]) == 300

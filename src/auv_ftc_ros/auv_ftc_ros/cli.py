@@ -73,6 +73,12 @@ def _cmd_sim(args: argparse.Namespace) -> int:
     run = run_offline(scenario, progress)
     progress.done()
     write_run(run, out)
+    if args.bag:
+        from auv_ftc_ros.recording.offline_bag import write_offline_bag
+
+        if (out / "bag").exists():
+            raise ScenarioError(f"{out / 'bag'} exists already; choose a new --out")
+        write_offline_bag(run, out / "bag")
     runs = [run]
     if args.compare:
         cmp_scn = configure(base, "baseline", None, args.duration, args.overrides)
@@ -90,6 +96,50 @@ def _cmd_sim(args: argparse.Namespace) -> int:
         )
     for r in runs:
         print(summary_line(r.metrics))
+    return 0
+
+
+def _cmd_analyze(args: argparse.Namespace) -> int:
+    from auv_ftc_ros.analysis.bag_run import analyze_bag, link_traffic
+    from auv_ftc_ros.analysis.figures import write_figures, write_link_traffic
+    from auv_ftc_ros.offline import summary_line, write_json
+
+    out = Path(args.out)
+    runs = []
+    for path in [args.bag, *args.compare]:
+        try:
+            run = analyze_bag(path)
+        except (FileNotFoundError, ValueError) as exc:
+            print(f"auv-ftc: error: {exc}", file=sys.stderr)
+            return 2
+        if run.metrics is None or run.series is None:
+            print(f"auv-ftc: error: {path}: no complete control sample in the bag", file=sys.stderr)
+            return 2
+        runs.append(run)
+    main = runs[0]
+    out.mkdir(parents=True, exist_ok=True)
+    import numpy as np
+
+    write_json(out / "metrics.json", main.metrics)
+    np.savez_compressed(out / "timeseries.npz", **main.series)  # type: ignore[arg-type]
+    write_json(out / "fault_timeline.json", main.timeline)
+    fault = main.metrics.get("fault_time_s")  # type: ignore[union-attr]
+    write_figures(
+        [(f"{r.label} ({Path(r.path).name})", r.series) for r in runs],  # type: ignore[misc]
+        out / "figures",
+        fault if isinstance(fault, float) else None,
+        main.timeline,
+    )
+    traffic = link_traffic(main.contents, main.series)  # type: ignore[arg-type]
+    if traffic:
+        write_link_traffic(traffic, out / "figures" / "fig8_link_traffic.png", main.timeline)
+    for r in runs:
+        print(f"{r.path}: {summary_line(r.metrics)}")  # type: ignore[arg-type]
+        if r.truncated:
+            n = len(r.series["t"])  # type: ignore[index]
+            print(f"  bag truncated ({r.note}); analysed {n} complete samples", file=sys.stderr)
+    for ev in main.timeline:
+        print(f"  t={ev['t']:9.3f} s  {ev['source']}: {ev['what']}")
     return 0
 
 
@@ -147,6 +197,51 @@ def _cmd_bench_sil(args: argparse.Namespace) -> int:
     return 0 if res.code == 0 else res.code
 
 
+def _cmd_bench_recorder(args: argparse.Namespace) -> int:
+    """A publisher process at ``rate`` x ``topics`` messages/s against the recorder node."""
+    import os
+    import signal
+    import subprocess
+    import tempfile
+
+    import yaml
+
+    from auv_ftc_ros.launcher import pick_domain_id
+
+    env = dict(os.environ, ROS_DOMAIN_ID=str(pick_domain_id()))
+    with tempfile.TemporaryDirectory(prefix="auv-ftc-bench-rec-") as tmp:
+        bag = Path(tmp) / "bag"
+        rec = subprocess.Popen(
+            [sys.executable, "-m", "auv_ftc_ros.nodes.recorder", "--ros-args", "-p",
+             f"output:={bag}"],
+            env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+        )  # fmt: skip
+        pub = subprocess.run(
+            [sys.executable, "-m", "auv_ftc_ros.recording.load_publisher", str(args.rate),
+             str(args.seconds), str(args.topics)],
+            env=env, capture_output=True, text=True, timeout=300,
+        )  # fmt: skip
+        rec.send_signal(signal.SIGINT)
+        rec.wait(timeout=60)
+        if pub.returncode != 0 or "PUBLISHED" not in pub.stdout:
+            print(f"bench recorder: publisher failed: {pub.stderr[-500:]}", file=sys.stderr)
+            return 1
+        published, elapsed = pub.stdout.split("PUBLISHED")[1].split()[:2]
+        meta = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+        counts = {
+            t["topic_metadata"]["name"]: t["message_count"]
+            for t in meta["topics_with_message_count"]
+        }
+    n, secs = int(published), float(elapsed)
+    recorded = sum(v for k, v in counts.items() if k.startswith("/auv/"))
+    print(
+        f"bench recorder: {args.topics} topics x {n} samples in {secs:.2f} s "
+        f"({args.topics * n / secs:.0f} msgs/s offered): recorded {recorded} of "
+        f"{args.topics * n} ({'lossless' if recorded == args.topics * n else 'LOST MESSAGES'})"
+    )
+    return 0
+
+
 def _cmd_bench_sim(args: argparse.Namespace) -> int:
     from auv_ftc_ros.offline import configure, run_offline
 
@@ -182,7 +277,14 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument("--out", required=True, help="output directory")
     sim.add_argument("--compare", action="store_true", help="also run the baseline and overlay it")
     sim.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    sim.add_argument("--bag", action="store_true", help="also write DIR/bag (rosbag2, MCAP)")
     sim.set_defaults(func=_cmd_sim)
+
+    ana = sub.add_parser("analyze", help="metrics and Figures 1-7 (+ link traffic) from bags")
+    ana.add_argument("bag", help="rosbag2 directory (from auv-ftc sil, sim --bag or ros2 bag)")
+    ana.add_argument("--out", required=True, help="output directory")
+    ana.add_argument("--compare", nargs="+", default=[], metavar="BAG", help="overlay these runs")
+    ana.set_defaults(func=_cmd_analyze)
 
     sil = sub.add_parser("sil", help="run a scenario over the ROS 2 node graph (four processes)")
     _add_run_options(sil)
@@ -215,6 +317,13 @@ def build_parser() -> argparse.ArgumentParser:
     _add_run_options(bsil)
     bsil.add_argument("--mode", choices=("lockstep", "realtime"), default="lockstep")
     bsil.set_defaults(func=_cmd_bench_sil)
+    brec = bench_sub.add_parser("recorder", help="recorder throughput: messages/s without loss")
+    brec.add_argument(
+        "--rate", type=float, default=2000.0, help="samples per second (default 2000)"
+    )
+    brec.add_argument("--topics", type=int, default=5, help="topics per sample, 1..5 (default 5)")
+    brec.add_argument("--seconds", type=float, default=5.0, help="duration (default 5 s)")
+    brec.set_defaults(func=_cmd_bench_recorder)
     return parser
 
 

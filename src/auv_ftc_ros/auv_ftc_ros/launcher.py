@@ -7,8 +7,9 @@ Bring-up: write ``DIR/params.yaml`` (the scenario with the run's choices), pick 
 ``actuator_channel`` and ``controller`` (logs in ``DIR/logs/``), wait until every topic of the
 contract has its publisher and subscribers, inject the scenario's faults through the actuator
 channel's ``fault.*`` parameters (so they appear on ``/parameter_events``), then call
-``/plant/start``. A supervisor node records every data topic raw (CDR bytes; decoding waits until
-the run is over, to stay off the critical path).
+``/plant/start``. A fifth process, the ``recorder`` node, writes every topic into ``DIR/bag``
+(rosbag2, MCAP); when the run is over the launcher reads that bag through the same code as
+``auv-ftc analyze``, so the live ``metrics.json`` and the bag's agree by construction.
 
 It ends when the plant reports ``finished`` or ``diverged`` (exit 0), on Ctrl-C (130), or when a
 node dies (3, naming it; the run goes on for the actuator channel's fail-safe timeout first, so
@@ -19,7 +20,6 @@ only; no control code reads them.
 from __future__ import annotations
 
 import json
-import math
 import os
 import random
 import shlex
@@ -33,7 +33,8 @@ from typing import Any
 
 import numpy as np
 
-from auv_ftc_ros.offline import assemble_metrics, build_all, write_json
+from auv_ftc_ros.analysis.bag_run import RUN_END, RUN_INFO, analyze_bag, run_diagnostic
+from auv_ftc_ros.offline import build_all, write_json
 from auv_ftc_ros.scenario import (
     Scenario,
     ScenarioError,
@@ -42,6 +43,7 @@ from auv_ftc_ros.scenario import (
     hand_offset,
 )
 from auv_msgs_py import contract as c
+from auv_msgs_py.cdr import unpack_clock
 
 NODE_MODULES = {
     "plant": "auv_plant_sim.plant_node",
@@ -49,8 +51,7 @@ NODE_MODULES = {
     "actuator_channel": "auv_ftc_ros.nodes.actuator_channel",
     "controller": "auv_ftc_ros.nodes.controller",
 }
-RECORDED = (c.ODOMETRY, c.DISTURBANCE, c.REFERENCE, c.MU, c.INTERNALS, c.TAU, c.QUANTIZED,
-            c.DEAD_ZONE, c.FAULT_TRUTH)  # fmt: skip
+RECORDER_MODULE = "auv_ftc_ros.nodes.recorder"
 EXIT_OK, EXIT_CONFIG, EXIT_NODE_DIED, EXIT_NO_GRAPH, EXIT_INTERRUPTED = 0, 2, 3, 4, 130
 
 
@@ -96,13 +97,12 @@ def prepare(scenario: Scenario, mode: str) -> tuple[Scenario, dict[str, Any]]:
 
 @dataclass
 class Recording:
-    """Raw messages by topic, and the launcher's event log."""
+    """The launcher's view of the run: plant state, samples seen, event log."""
 
-    raw: dict[str, list[bytes]] = field(default_factory=lambda: {t.name: [] for t in RECORDED})
     events: list[dict[str, Any]] = field(default_factory=list)
     plant_status: str = "waiting"
     plant_summary: dict[str, str] = field(default_factory=dict)
-    samples: int = 0
+    sim_time: float = 0.0
 
     def event(self, kind: str, **info: Any) -> None:
         """Log an event with the wall-clock time of its receipt (launcher only)."""
@@ -135,24 +135,23 @@ class Supervisor:
         self.executor = EventsExecutor(context=self.context)
         self.executor.add_node(self.node)
         self.rec = rec
-        for topic in RECORDED:
-            self.node.create_subscription(
-                topic.msg_type, topic.name, self._raw_cb(topic.name), topic.qos, raw=True
-            )
+        self.node.create_subscription(
+            c.CLOCK.msg_type, c.CLOCK.name, self._on_clock, c.CLOCK.qos, raw=True
+        )
         self.node.create_subscription(
             c.DIAGNOSTICS.msg_type, c.DIAGNOSTICS.name, self._on_diag, c.DIAGNOSTICS.qos
         )
+        self.pub_diag = self.node.create_publisher(
+            c.DIAGNOSTICS.msg_type, c.DIAGNOSTICS.name, c.DIAGNOSTICS.qos
+        )
 
-    def _raw_cb(self, name: str) -> Any:
-        store = self.rec.raw[name]
-        if name == c.ODOMETRY.name:
+    def _on_clock(self, data: bytes) -> None:
+        self.rec.sim_time = max(self.rec.sim_time, unpack_clock(data) / 1e9)
 
-            def cb(data: bytes) -> None:
-                store.append(data)
-                self.rec.samples += 1
-
-            return cb
-        return store.append
+    def publish_run(self, message: str, values: dict[str, Any]) -> None:
+        """Run facts on ``/diagnostics``, for the bag (``run_info`` / ``run_end``)."""
+        self.pub_diag.publish(run_diagnostic(message, values))
+        self.spin(0.3)  # let the recorder have it
 
     def _on_diag(self, msg: Any) -> None:
         for st in msg.status:
@@ -189,14 +188,16 @@ class Supervisor:
             for t in c.TOPICS:
                 if t.publisher in c.NODES and self.node.count_publishers(t.name) < 1:
                     missing.append(f"{t.name} has no publisher ({t.publisher})")
-                mine = 1 if t in RECORDED else 0
-                if (
-                    self.node.count_subscribers(t.name) < len(t.subscribers) + mine
-                    and t.name != c.CLOCK.name
-                ):
-                    missing.append(f"{t.name} lacks subscribers ({', '.join(t.subscribers)})")
+                wanted = len(t.subscribers) + 1  # + the recorder
+                if t is c.DIAGNOSTICS:
+                    wanted = 2  # the recorder and this supervisor
+                if t is not c.CLOCK and self.node.count_subscribers(t.name) < wanted:
+                    who = ", ".join((*t.subscribers, "recorder"))
+                    missing.append(f"{t.name} lacks subscribers ({who})")
             names = set(self.node.get_node_names())
-            missing += [f"node /{n} not discovered" for n in c.NODES if n not in names]
+            missing += [
+                f"node /{n} not discovered" for n in (*c.NODES, "recorder") if n not in names
+            ]
             if not missing:
                 return
             self.spin(0.1)
@@ -292,9 +293,17 @@ def run_sil(
     your own node, or an installed one, runs against the others. It gets the same
     ``--ros-args --params-file ... -r __node:=NAME`` arguments and must keep the contract.
     """
+    unknown = set(commands or {}) - set(NODE_MODULES)
+    if unknown:
+        raise ScenarioError(
+            f"--exec: unknown node(s) {sorted(unknown)}; expected {list(NODE_MODULES)}"
+        )
     out.mkdir(parents=True, exist_ok=True)
     logs = out / "logs"
     logs.mkdir(exist_ok=True)
+    bag = out / "bag"
+    if bag.exists():
+        raise ScenarioError(f"{bag} exists already; choose a new --out")
     node_scn, inject = prepare(scenario, mode)
     params_file = out / "params.yaml"
     params_file.write_text(node_scn.to_yaml())
@@ -302,47 +311,58 @@ def run_sil(
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
     os.environ.update(ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
     rec = Recording()
-    unknown = set(commands or {}) - set(NODE_MODULES)
-    if unknown:
-        raise ScenarioError(
-            f"--exec: unknown node(s) {sorted(unknown)}; expected {list(NODE_MODULES)}"
-        )
+    recorder = subprocess.Popen(
+        [sys.executable, "-m", RECORDER_MODULE, "--ros-args", "-p", f"output:={bag}"],
+        stdout=(logs / "recorder.log").open("wb"), stderr=subprocess.STDOUT, env=env,
+    )  # fmt: skip
     procs = {
         name: _spawn(name, params_file, logs, env, (commands or {}).get(name))
         for name in NODE_MODULES
     }
-    (out / "pids.json").write_text(
-        json.dumps({n: p.pid for n, p in procs.items()} | {"domain_id": domain})
-    )
+    pids = {n: p.pid for n, p in procs.items()} | {"recorder": recorder.pid, "domain_id": domain}
+    (out / "pids.json").write_text(json.dumps(pids))
+    watched = {**procs, "recorder": recorder}
     sup = None
     code, message = EXIT_OK, ""
     wall0 = time.monotonic()
-    stop = {"signal": None}
+    stop: dict[str, Any] = {"signal": None}
 
     def on_signal(signum: int, frame: Any) -> None:
         stop["signal"] = signum
 
     previous = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
+    cp = scenario.params("controller")
+    info = {
+        "scenario": scenario.name,
+        "controller": str(cp.values.get("type", "fxtnn")),
+        "variant": str(cp.values.get("variant", "practical")),
+        "duration_s": scenario.duration,
+        "control_period_s": scenario.control_period,
+        "fault_time_s": fault_time(scenario.params("actuator_channel")),
+        "l": hand_offset(cp),
+        "plant_dt_s": float(scenario.params("plant").values.get("dt", 0.001)),
+        "mode": mode,
+        "source": "auv-ftc sil",
+    }
     try:
         sup = Supervisor(rec)
-        sup.wait_for_graph(graph_timeout, procs, stop)
+        sup.wait_for_graph(graph_timeout, watched, stop)
+        sup.publish_run(RUN_INFO, info)
         if inject:
             sup.set_parameters("actuator_channel", inject)
         rec.event("start", domain_id=domain)
         wall0 = time.monotonic()
         sup.start_plant()
         dead: str | None = None
-        grace_end = None
-        while rec.plant_status == "waiting" or rec.plant_status == "running":
+        grace_end = 0.0
+        while rec.plant_status in ("waiting", "running"):
             sup.spin(0.1)
             if stop["signal"] is not None:
                 raise KeyboardInterrupt
-            if rec.plant_status in ("finished", "diverged"):
-                break
             if progress is not None:
-                progress(rec.samples * scenario.control_period)
+                progress(rec.sim_time)
             if dead is None:
-                for name, p in procs.items():
+                for name, p in watched.items():
                     if p.poll() is not None:
                         dead = name
                         rec.event("node_died", node=name, exit_code=p.returncode)
@@ -351,132 +371,45 @@ def run_sil(
                         )
                         grace_end = time.monotonic() + timeout + 1.0
                         break
-            elif grace_end is not None and time.monotonic() > grace_end:
-                rc = procs[dead].returncode
+            elif time.monotonic() > grace_end:
+                rc = watched[dead].returncode
                 how = (
                     f"signal {signal.Signals(-rc).name}"
                     if rc is not None and rc < 0
                     else f"exit code {rc}"
                 )
                 raise LaunchError(
-                    f"node '{dead}' died ({how}) "
-                    f"at t={rec.samples * scenario.control_period:.2f} s",
-                    EXIT_NODE_DIED,
+                    f"node '{dead}' died ({how}) at t={rec.sim_time:.2f} s", EXIT_NODE_DIED
                 )
     except KeyboardInterrupt:
         code, message = EXIT_INTERRUPTED, "interrupted"
     except LaunchError as exc:
         code, message = exc.code, str(exc)
     wall = time.monotonic() - wall0
-    if sup is not None:
-        sup.close()
     exits = _stop(procs)
+    if sup is not None:
+        sup.publish_run(RUN_END, {"wall_time_s": wall, "exit_code": code, "node_exit_codes": exits,
+                                  "ros_domain_id": domain})  # fmt: skip
+        sup.close()
+    rec_exit = _stop({"recorder": recorder}, timeout=20.0)["recorder"]
     for s, handler in previous.items():
         signal.signal(s, handler)
-    rec.event("stopped", exit_codes=exits)
+    rec.event("stopped", exit_codes={**exits, "recorder": rec_exit})
     write_json(out / "events.json", rec.events)
-    series = collect_series(rec, hand_offset(scenario.params("controller")))
-    metrics = None
-    if series is not None:
-        cp = scenario.params("controller")
-        diverged = rec.plant_status == "diverged"
-        metrics = assemble_metrics(
-            series,
-            scenario=scenario.name,
-            controller=str(cp.values.get("type", "fxtnn")),
-            variant=str(cp.values.get("variant", "practical")),
-            duration_s=scenario.duration,
-            control_period_s=scenario.control_period,
-            fault_time=fault_time(scenario.params("actuator_channel")),
-            switches=switches_from_series(series),
-            diverged_at_s=float(rec.plant_summary.get("t", "nan")) if diverged else None,
-            divergence_reason=rec.plant_summary.get("message") if diverged else None,
-            wall_time_s=wall,
-        )
-        metrics.update(mode=mode, ros_domain_id=domain, exit_code=code, node_exit_codes=exits)
-        for key in ("latency_median_ms", "latency_p99_ms", "latency_max_ms", "deadline_misses"):
-            if key in rec.plant_summary:
-                metrics[key] = float(rec.plant_summary[key])
+    (out / "scenario.yaml").write_text(scenario.to_yaml())
+    metrics, series = None, None
+    try:
+        run = analyze_bag(bag)
+        metrics, series = run.metrics, run.series
+        if run.truncated:
+            message = (message + "; " if message else "") + f"bag truncated: {run.note}"
+    except (FileNotFoundError, ValueError) as exc:
+        message = (message + "; " if message else "") + f"no usable bag: {exc}"
+        code = code or EXIT_NODE_DIED
+    if metrics is not None and series is not None:
         write_json(out / "metrics.json", metrics)
         np.savez_compressed(out / "timeseries.npz", **series)
-    (out / "scenario.yaml").write_text(scenario.to_yaml())
     return SilResult(code, message, metrics, series)
-
-
-def switches_from_series(series: dict[str, np.ndarray]) -> dict[str, int]:
-    """Quantizer output changes per channel (the first sample counts when it is not 0)."""
-    out = {}
-    for ch in ("u", "r"):
-        q = series[f"q_{ch}"]
-        out[ch] = int(np.count_nonzero(np.diff(np.concatenate([[0.0], q]))))
-    return out
-
-
-def collect_series(rec: Recording, l: float) -> dict[str, np.ndarray] | None:
-    """Decode the recording and align it by stamp into the offline time-series layout.
-
-    A sample is kept when every per-sample topic has a message with its stamp (the last
-    samples of an interrupted run may be incomplete).
-    """
-    from rclpy.serialization import deserialize_message
-
-    from auv_msgs_py.cdr import unpack_odometry, unpack_reference, unpack_wrench
-    from auv_msgs_py.convert import labelled_values
-
-    def decode(topic: c.Topic, data: bytes) -> tuple[int, Any]:
-        if topic in (c.FAULT_TRUTH, c.INTERNALS):  # labelled vectors carry their stamp
-            vals = labelled_values(deserialize_message(data, topic.msg_type))
-            return round(vals["stamp_s"] * 1e9), vals
-        if topic is c.ODOMETRY:
-            return unpack_odometry(data)
-        if topic is c.REFERENCE:
-            ns, pos, _, _ = unpack_reference(data)
-            return ns, pos
-        return unpack_wrench(data)
-
-    by: dict[str, dict[int, Any]] = {}
-    for topic in RECORDED:
-        by[topic.name] = dict(decode(topic, data) for data in rec.raw[topic.name])
-    needed = (c.ODOMETRY, c.REFERENCE, c.MU, c.TAU, c.QUANTIZED, c.DEAD_ZONE, c.FAULT_TRUTH,
-              c.DISTURBANCE)  # fmt: skip
-    stamps = sorted(set.intersection(*(set(by[t.name]) for t in needed)))
-    if not stamps:
-        return None
-    cols: dict[str, list[float]] = {}
-
-    def put(name: str, v: float) -> None:
-        cols.setdefault(name, []).append(v)
-
-    for ns in stamps:
-        x, y, psi, u, v, r = by[c.ODOMETRY.name][ns]
-        pos = by[c.REFERENCE.name][ns]
-        for name, val in (("t", ns / 1e9), ("x", x), ("y", y), ("psi", psi), ("u", u), ("v", v),
-                          ("r", r),
-                          ("x1", x + l * math.cos(psi)), ("y1", y + l * math.sin(psi)),
-                          ("x_d", pos[0]), ("y_d", pos[1])):  # fmt: skip
-            put(name, val)
-        for topic, prefix in (
-            (c.MU, "mu"),
-            (c.QUANTIZED, "q"),
-            (c.DEAD_ZONE, "tau_f"),
-            (c.TAU, "tau"),
-        ):
-            w = by[topic.name][ns]
-            put(f"{prefix}_u", w[0])
-            put(f"{prefix}_r", w[5])
-        d = by[c.DISTURBANCE.name][ns]
-        put("d_u", d[0])
-        put("d_v", d[1])
-        put("d_r", d[5])
-        f = by[c.FAULT_TRUTH.name][ns]
-        for k in ("gamma_u", "gamma_r", "chi_u", "chi_r"):
-            put(k, f[k])
-        internals = by[c.INTERNALS.name].get(ns)
-        if internals is not None:
-            for k in c.INTERNALS_FIELDS[1:]:
-                put(k, internals[k])
-    series = {k: np.asarray(v, dtype=float) for k, v in cols.items() if len(v) == len(stamps)}
-    return series
 
 
 def main_sil(args: Any) -> int:

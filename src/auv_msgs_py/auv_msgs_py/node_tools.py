@@ -7,6 +7,7 @@ from __future__ import annotations
 import array
 import math
 import os
+import signal
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -201,6 +202,9 @@ def run(factory: Callable[[], Node], args: Sequence[str] | None = None) -> int:
         print(f"[FATAL] {exc}", flush=True)
         code = 1
     finally:
+        # a second Ctrl-C (or a launcher forwarding the first) must not cut the cleanup short
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+        signal.signal(signal.SIGTERM, signal.SIG_IGN)
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()

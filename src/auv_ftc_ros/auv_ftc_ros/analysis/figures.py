@@ -31,9 +31,15 @@ FIGURES = (
 _STYLES = ("-", "--", "-.", ":")
 
 
-def _mark(ax: plt.Axes, fault_time: float | None) -> None:
+Timeline = Sequence[dict[str, object]]
+
+
+def _mark(ax: plt.Axes, fault_time: float | None, timeline: Timeline = ()) -> None:
     if fault_time is not None:
         ax.axvline(fault_time, color="0.4", lw=0.8, ls=":", label="fault")
+    for i, ev in enumerate(timeline):
+        ax.axvline(float(ev["t"]), color="tab:red", lw=0.6, ls="--", alpha=0.6,  # type: ignore[arg-type]
+                   label="fault timeline" if i == 0 else None)  # fmt: skip
 
 
 def _time_panels(
@@ -43,6 +49,7 @@ def _time_panels(
     fault_time: float | None,
     path: Path,
     transform: dict[str, object] | None = None,
+    timeline: Timeline = (),
 ) -> None:
     fig, axes = plt.subplots(len(panels), 1, figsize=(8, 2.2 * len(panels) + 0.6), sharex=True)
     axes = np.atleast_1d(axes)
@@ -50,7 +57,7 @@ def _time_panels(
         for i, (label, s) in enumerate(runs):
             y = transform[key](s) if transform and key in transform else s[key]  # type: ignore[operator]
             ax.plot(s["t"], y, _STYLES[i % 4], lw=0.9, label=label)
-        _mark(ax, fault_time)
+        _mark(ax, fault_time, timeline)
         ax.set_ylabel(ylabel)
         ax.grid(True, lw=0.3)
     axes[0].legend(loc="best", fontsize=8)
@@ -62,9 +69,15 @@ def _time_panels(
 
 
 def write_figures(
-    runs: Sequence[Run], out_dir: Path, fault_time: float | None = None
+    runs: Sequence[Run],
+    out_dir: Path,
+    fault_time: float | None = None,
+    timeline: Timeline = (),
 ) -> list[Path]:
-    """Write Figures 1-7 of the paper into ``out_dir``; returns the paths."""
+    """Write Figures 1-7 of the paper into ``out_dir``; returns the paths.
+
+    ``timeline`` (``{"t", "source", "what"}`` events, from a bag) is marked on every time plot.
+    """
     out_dir.mkdir(parents=True, exist_ok=True)
     paths = [out_dir / name for name in FIGURES]
     ref = runs[0][1]
@@ -91,6 +104,7 @@ def write_figures(
         "Fig. 2: reference and actual positions",
         fault_time,
         paths[1],
+        timeline=timeline,
     )
     _time_panels(
         runs,
@@ -99,6 +113,7 @@ def write_figures(
         fault_time,
         paths[2],
         {"ex": lambda s: s["x1"] - s["x_d"], "ey": lambda s: s["y1"] - s["y_d"]},
+        timeline,
     )
     _time_panels(
         runs,
@@ -106,6 +121,7 @@ def write_figures(
         "Fig. 4: velocities",
         fault_time,
         paths[3],
+        timeline=timeline,
     )
     _time_panels(
         runs,
@@ -113,6 +129,7 @@ def write_figures(
         "Fig. 5: control inputs applied to the plant",
         fault_time,
         paths[4],
+        timeline=timeline,
     )
     _time_panels(
         runs,
@@ -120,6 +137,7 @@ def write_figures(
         "Fig. 6: signals to be quantized",
         fault_time,
         paths[5],
+        timeline=timeline,
     )
     _time_panels(
         runs,
@@ -127,5 +145,32 @@ def write_figures(
         "Fig. 7: quantized signals",
         fault_time,
         paths[6],
+        timeline=timeline,
     )
     return paths
+
+
+def write_link_traffic(
+    traffic: Mapping[str, NDArray[np.float64]], path: Path, timeline: Timeline = ()
+) -> Path:
+    """Messages and bytes per simulated second on the quantized link, and quantizer switches."""
+    fig, axes = plt.subplots(3, 1, figsize=(8, 7), sharex=True)
+    t = traffic["t"]
+    axes[0].step(t, traffic["messages"], where="post")
+    axes[0].set_ylabel("mu messages / s")
+    axes[1].step(t, traffic["bytes"] / 1000.0, where="post")
+    axes[1].set_ylabel("kB / s")
+    for ch in ("u", "r"):
+        if f"switches_{ch}" in traffic:
+            axes[2].step(t, traffic[f"switches_{ch}"], where="post", label=f"Q(mu_{ch})")
+    axes[2].set_ylabel("switches / s")
+    axes[2].legend(fontsize=8)
+    axes[2].set_xlabel("t (s, simulated)")
+    for ax in axes:
+        _mark(ax, None, timeline)
+        ax.grid(True, lw=0.3)
+    fig.suptitle("Link traffic on /auv/control/mu (controller -> actuator channel)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path

@@ -1,0 +1,181 @@
+"""A run from its bag alone: time series, ``metrics.json``, fault timeline and link traffic.
+
+The launcher (``auv-ftc sil``) and the offline simulator (``auv-ftc sim --bag``) both put two
+``/diagnostics`` messages from ``/sil_supervisor`` into the bag: ``run_info`` (scenario,
+controller, variant, Ts, duration, fault time, ``l``) at the start and ``run_end`` (wall time,
+exit codes) at the end. Everything else comes from the recorded topics, so ``auv-ftc analyze``
+recomputes exactly the live run's metrics.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rcl_interfaces.msg import ParameterEvent
+from rclpy.serialization import deserialize_message, serialize_message
+
+from auv_ftc_ros.analysis.series import series_from_raw, switches_from_series
+from auv_ftc_ros.offline import assemble_metrics
+from auv_ftc_ros.recording.bag import BagContents, read_bag
+from auv_msgs_py import contract as c
+from auv_msgs_py.cdr import unpack_wrench
+from auv_msgs_py.timebase import stamp_parts
+
+SUPERVISOR = "/sil_supervisor"
+RUN_INFO, RUN_END = "run_info", "run_end"
+
+
+def run_diagnostic(message: str, values: dict[str, Any], stamp_ns: int = 0) -> bytes:
+    """Serialized ``/diagnostics`` message carrying run facts (JSON-encoded values)."""
+    arr = DiagnosticArray()
+    arr.header.stamp.sec, arr.header.stamp.nanosec = stamp_parts(stamp_ns)
+    st = DiagnosticStatus(level=DiagnosticStatus.OK, name=SUPERVISOR, message=message)
+    st.values = [KeyValue(key=k, value=json.dumps(v)) for k, v in values.items()]
+    arr.status = [st]
+    return bytes(serialize_message(arr))
+
+
+@dataclass
+class BagRun:
+    """What a bag says about its run."""
+
+    path: Path
+    info: dict[str, Any]
+    end: dict[str, Any]
+    series: dict[str, np.ndarray] | None
+    metrics: dict[str, Any] | None
+    timeline: list[dict[str, Any]] = field(default_factory=list)
+    truncated: bool = False
+    note: str = ""
+    contents: BagContents | None = None
+
+    @property
+    def label(self) -> str:
+        """``controller/variant`` for legends."""
+        ctl = self.info.get("controller", "?")
+        return ctl + (f"/{self.info.get('variant')}" if ctl == "fxtnn" else "")
+
+
+def _statuses(contents: BagContents) -> list[tuple[int, Any]]:
+    out = []
+    for data in contents.messages(c.DIAGNOSTICS.name):
+        arr = deserialize_message(data, DiagnosticArray)
+        ns = arr.header.stamp.sec * 1_000_000_000 + arr.header.stamp.nanosec
+        out.extend((ns, st) for st in arr.status)
+    return out
+
+
+def fault_timeline(
+    contents: BagContents, series: dict[str, np.ndarray] | None
+) -> list[dict[str, Any]]:
+    """What was injected when: ``fault.*`` parameter changes from ``/parameter_events`` (node
+    clock = simulated time) and the ground-truth transitions of ``/auv/fault_truth``.
+    """
+    events: list[dict[str, Any]] = []
+    for data in contents.messages("/parameter_events"):
+        ev = deserialize_message(data, ParameterEvent)
+        changed = [
+            p for p in (*ev.new_parameters, *ev.changed_parameters) if p.name.startswith("fault.")
+        ]
+        if not changed:
+            continue
+        from rclpy.parameter import parameter_value_to_python
+
+        t = ev.stamp.sec + ev.stamp.nanosec * 1e-9
+        events.append(
+            {"t": t, "source": f"{ev.node} parameters",
+             "what": ", ".join(f"{p.name}={parameter_value_to_python(p.value)}" for p in changed)}
+        )  # fmt: skip
+    if series is not None and len(series["t"]):
+        for ch in ("u", "r"):
+            g, x = series[f"gamma_{ch}"], series[f"chi_{ch}"]
+            idx = np.nonzero((np.diff(g) != 0) | (np.diff(x) != 0))[0] + 1
+            for i in idx:
+                events.append(
+                    {"t": float(series["t"][i]), "source": "fault truth",
+                     "what": f"{ch}: gamma={g[i]:g}, chi={x[i]:g}"}
+                )  # fmt: skip
+    return sorted(events, key=lambda e: e["t"])
+
+
+def link_traffic(
+    contents: BagContents, series: dict[str, np.ndarray] | None
+) -> dict[str, np.ndarray]:
+    """Per simulated second: messages and bytes on ``/auv/control/mu``, quantizer switches."""
+    stamps, sizes = [], []
+    for data in contents.messages(c.MU.name):
+        ns, _ = unpack_wrench(data)
+        stamps.append(ns / 1e9)
+        sizes.append(len(data))
+    if not stamps:
+        return {}
+    t = np.asarray(stamps)
+    edges = np.arange(0.0, float(np.floor(t.max())) + 2.0)
+    msgs, _ = np.histogram(t, edges)
+    byts, _ = np.histogram(t, edges, weights=np.asarray(sizes, dtype=float))
+    out = {"t": edges[:-1], "messages": msgs.astype(float), "bytes": byts}
+    if series is not None:
+        for ch in ("u", "r"):
+            q = series[f"q_{ch}"]
+            sw = series["t"][1:][np.diff(q) != 0]
+            out[f"switches_{ch}"] = np.histogram(sw, edges)[0].astype(float)
+    return out
+
+
+def analyze_bag(path: Path | str) -> BagRun:
+    """Recompute the run's series and metrics from its bag."""
+    contents = read_bag(path)
+    info: dict[str, Any] = {}
+    end: dict[str, Any] = {}
+    diverged: tuple[float, str] | None = None
+    for ns, st in _statuses(contents):
+        vals = {kv.key: kv.value for kv in st.values}
+        if st.name == SUPERVISOR and st.message in (RUN_INFO, RUN_END):
+            (info if st.message == RUN_INFO else end).update(
+                {k: json.loads(v) for k, v in vals.items()}
+            )
+        elif st.message.startswith("diverged") and diverged is None:
+            t = float(vals.get("t", ns / 1e9))
+            diverged = (t, f"{st.name}: {st.message}")
+        elif st.name == "/plant" and st.message == "finished":
+            end.setdefault("plant", vals)
+    if not info:
+        raise ValueError(
+            f"{path}: no run_info on /diagnostics: not a bag of auv-ftc sil or sim --bag"
+        )
+    series = series_from_raw(contents.raw, float(info["l"]))
+    metrics = None
+    if series is not None:
+        metrics = assemble_metrics(
+            series,
+            scenario=info["scenario"],
+            controller=info["controller"],
+            variant=info["variant"],
+            duration_s=float(info["duration_s"]),
+            control_period_s=float(info["control_period_s"]),
+            fault_time=info["fault_time_s"],
+            switches=switches_from_series(series),
+            diverged_at_s=diverged[0] if diverged else None,
+            divergence_reason=diverged[1] if diverged else None,
+            wall_time_s=float(end.get("wall_time_s", 0.0)),
+        )
+        metrics["mode"] = info.get("mode")
+        if "plant_dt_s" in info:
+            metrics["plant_dt_s"] = info["plant_dt_s"]
+        for key in ("exit_code", "node_exit_codes", "ros_domain_id"):
+            if key in end:
+                metrics[key] = end[key]
+        plant = end.get("plant", {})
+        for key in ("latency_median_ms", "latency_p99_ms", "latency_max_ms", "deadline_misses"):
+            if key in plant:
+                metrics[key] = float(plant[key])
+        metrics["bag_truncated"] = contents.truncated
+    return BagRun(
+        Path(path), info, end, series, metrics, fault_timeline(contents, series),
+        contents.truncated, contents.note, contents,
+    )  # fmt: skip

@@ -1,0 +1,1 @@
+"""Recording runs to rosbag2 (MCAP) and reading them back."""

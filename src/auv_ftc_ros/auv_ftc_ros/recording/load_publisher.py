@@ -1,0 +1,51 @@
+"""Load generator for the recorder benchmark and tests: per-sample topics at a fixed rate.
+
+``python -m auv_ftc_ros.recording.load_publisher RATE SECONDS [TOPICS]`` waits until every
+topic is matched, publishes, and prints ``PUBLISHED <samples> <seconds>`` (and ``HASH <type
+hash of /auv/control/mu>``).
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+
+import rclpy
+
+from auv_msgs_py import contract as c
+from auv_msgs_py.cdr import pack_wrench
+
+TOPICS = (c.MU, c.TAU, c.QUANTIZED, c.DEAD_ZONE, c.DISTURBANCE)
+
+
+def main(argv: list[str]) -> int:
+    """Publish ``rate`` samples/s for ``seconds`` on the first ``topics`` wrench topics."""
+    rate, seconds = float(argv[0]), float(argv[1])
+    n_topics = int(argv[2]) if len(argv) > 2 else len(TOPICS)
+    rclpy.init()
+    node = rclpy.create_node("load_publisher")
+    pubs = [node.create_publisher(t.msg_type, t.name, t.qos) for t in TOPICS[:n_topics]]
+    deadline = time.monotonic() + 30.0
+    while min(p.get_subscription_count() for p in pubs) < 1 and time.monotonic() < deadline:
+        time.sleep(0.05)
+    time.sleep(0.5)  # matching in the other direction
+    info = node.get_publishers_info_by_topic(c.MU.name)
+    print("HASH", str(info[0].topic_type_hash), flush=True)
+    t0 = time.monotonic()
+    k = 0
+    while k < rate * seconds:
+        data = pack_wrench(k * 1_000_000, (float(k), 1.0), b"base_link")
+        for p in pubs:
+            p.publish(data)
+        k += 1
+        while time.monotonic() - t0 < k / rate:
+            pass
+    print("PUBLISHED", k, round(time.monotonic() - t0, 3), flush=True)
+    time.sleep(1.0)
+    node.destroy_node()
+    rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main(sys.argv[1:]))

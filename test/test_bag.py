@@ -1,0 +1,221 @@
+"""Recording to rosbag2 (MCAP) and analysing from the bag alone."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from auv_ftc_ros.recording.bag import CONTRACT_TYPES
+from conftest import fresh_domain
+
+ROS2_BAG_INFO_FIELDS = {
+    "version",
+    "storage_identifier",
+    "duration",
+    "starting_time",
+    "message_count",
+    "topics_with_message_count",
+    "compression_format",
+    "compression_mode",
+    "relative_file_paths",
+    "files",
+    "custom_data",
+    "ros_distro",
+}
+TOPIC_FIELDS = {
+    "name",
+    "type",
+    "serialization_format",
+    "offered_qos_profiles",
+    "type_description_hash",
+}
+
+
+def cli(*args, env=None, timeout=180):
+    return subprocess.run(
+        [sys.executable, "-m", "auv_ftc_ros.cli", *args],
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+    )
+
+
+def test_sil_bag_has_what_ros2_bag_info_reads(sil_run):
+    meta = yaml.safe_load((sil_run / "bag" / "metadata.yaml").read_text())[
+        "rosbag2_bagfile_information"
+    ]
+    assert ROS2_BAG_INFO_FIELDS <= set(meta)
+    assert meta["version"] == 9 and meta["storage_identifier"] == "mcap"
+    topics = {t["topic_metadata"]["name"]: t for t in meta["topics_with_message_count"]}
+    for name in (
+        "/auv/odometry",
+        "/auv/control/mu",
+        "/auv/actuator/tau",
+        "/parameter_events",
+        "/rosout",
+    ):
+        assert name in topics, name
+        md = topics[name]["topic_metadata"]
+        assert TOPIC_FIELDS <= set(md) and md["type"] == CONTRACT_TYPES[name]
+        assert md["type_description_hash"].startswith("RIHS01_")
+        assert md["offered_qos_profiles"], name
+    assert topics["/auv/control/mu"]["message_count"] == 300
+    assert (
+        topics["/auv/control/mu"]["topic_metadata"]["offered_qos_profiles"][0]["reliability"]
+        == "reliable"
+    )
+    assert sum(t["message_count"] for t in topics.values()) == meta["message_count"]
+
+
+def test_bag_reads_with_rosbags_anyreader_and_mcap_ros2(sil_run):
+    from rosbags.highlevel import AnyReader
+    from rosbags.typesys import Stores, get_typestore
+
+    series = np.load(sil_run / "timeseries.npz")
+    with AnyReader([sil_run / "bag"], default_typestore=get_typestore(Stores.ROS2_JAZZY)) as reader:
+        conns = [c for c in reader.connections if c.topic == "/auv/odometry"]
+        xs = [
+            reader.deserialize(raw, conn.msgtype).pose.pose.position.x
+            for conn, _, raw in reader.messages(connections=conns)
+        ]
+    assert np.array_equal(np.array(xs), series["x"])
+    from mcap.reader import make_reader
+    from mcap_ros2.decoder import DecoderFactory
+
+    mcap_file = next((sil_run / "bag").glob("*.mcap"))
+    with mcap_file.open("rb") as fh:
+        reader = make_reader(fh, decoder_factories=[DecoderFactory()])
+        mus = [
+            m.wrench.force.x for *_, m in reader.iter_decoded_messages(topics=["/auv/control/mu"])
+        ]
+    assert np.array_equal(np.array(mus), series["mu_u"])
+
+
+def test_analyze_gives_the_live_metrics(sil_run, tmp_path):
+    res = cli("analyze", str(sil_run / "bag"), "--out", str(tmp_path))
+    assert res.returncode == 0, res.stderr
+    live = json.loads((sil_run / "metrics.json").read_text())
+    again = json.loads((tmp_path / "metrics.json").read_text())
+    assert again == live
+    assert len(list((tmp_path / "figures").glob("fig*.png"))) == 8  # Figures 1-7 + link traffic
+    timeline = json.loads((tmp_path / "fault_timeline.json").read_text())
+    assert any("fault.u.loe=0.7" in e["what"] for e in timeline)  # injected via /parameter_events
+
+
+def test_sim_bag_shares_the_analysis_path(tmp_path):
+    res = cli("sim", "--duration", "45", "--bag", "--no-figures", "--out", str(tmp_path / "run"))
+    assert res.returncode == 0, res.stderr
+    res = cli("analyze", str(tmp_path / "run" / "bag"), "--out", str(tmp_path / "ana"))
+    assert res.returncode == 0, res.stderr
+    sim = json.loads((tmp_path / "run" / "metrics.json").read_text())
+    ana = json.loads((tmp_path / "ana" / "metrics.json").read_text())
+    for key in (
+        "rms_error_m",
+        "settle_time_s",
+        "max_error_post_fault_m",
+        "quantizer_switches",
+        "tau_u_range",
+        "peak_surge_speed_m_s",
+        "peak_yaw_rate_rad_s",
+        "all_finite",
+    ):
+        assert ana[key] == pytest.approx(sim[key], rel=1e-12), key
+    assert "t=   40.000 s  fault truth: u: gamma=0.7, chi=30" in res.stdout
+
+
+def _recorder(out: Path, env):
+    return subprocess.Popen(
+        [sys.executable, "-m", "auv_ftc_ros.nodes.recorder", "--ros-args", "-p", f"output:={out}"],
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+    )
+
+
+def test_recorder_keeps_up_with_a_1khz_loop_and_closes_on_sigint(tmp_path):
+    env = dict(os.environ, ROS_DOMAIN_ID=str(fresh_domain()))
+    rec = _recorder(tmp_path / "bag", env)
+    pub = subprocess.run(
+        [sys.executable, "-m", "auv_ftc_ros.recording.load_publisher", "1000", "3"],
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert pub.returncode == 0, pub.stderr
+    published = int(pub.stdout.split("PUBLISHED")[1].split()[0])
+    type_hash = pub.stdout.split("HASH")[1].split()[0]
+    rec.send_signal(signal.SIGINT)
+    rec.wait(timeout=30)
+    meta = yaml.safe_load((tmp_path / "bag" / "metadata.yaml").read_text())[
+        "rosbag2_bagfile_information"
+    ]
+    counts = {
+        t["topic_metadata"]["name"]: t["message_count"] for t in meta["topics_with_message_count"]
+    }
+    for topic in (
+        "/auv/control/mu",
+        "/auv/actuator/tau",
+        "/auv/actuator/quantized",
+        "/auv/actuator/dead_zone",
+        "/auv/disturbance",
+    ):
+        assert counts[topic] == published == 3000, (topic, counts)
+    hashes = {
+        t["topic_metadata"]["name"]: t["topic_metadata"]["type_description_hash"]
+        for t in meta["topics_with_message_count"]
+    }
+    assert hashes["/auv/control/mu"] == type_hash  # Jazzy type hash, as rclpy announces it
+
+
+def test_sigkill_leaves_a_readable_truncated_bag(tmp_path):
+    env = dict(os.environ, ROS_DOMAIN_ID=str(fresh_domain()))
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "auv_ftc_ros.cli",
+            "sil",
+            "--duration",
+            "600",
+            "--no-figures",
+            "--out",
+            str(tmp_path / "run"),
+        ],
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        deadline = time.monotonic() + 60
+        while time.monotonic() < deadline:
+            log = tmp_path / "run" / "logs" / "plant.log"
+            if log.exists() and "start:" in log.read_text():
+                break
+            time.sleep(0.2)
+        time.sleep(4.0)  # a few 1 MiB chunks
+        pid = json.loads((tmp_path / "run" / "pids.json").read_text())["recorder"]
+        os.kill(pid, signal.SIGKILL)
+        _, err = proc.communicate(timeout=120)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 3 and "node 'recorder' died" in err, err
+    assert not (tmp_path / "run" / "bag" / "metadata.yaml").exists()
+    res = cli("analyze", str(tmp_path / "run" / "bag"), "--out", str(tmp_path / "ana"))
+    assert res.returncode == 0, res.stderr
+    assert "bag truncated" in res.stderr and "last complete chunk" in res.stderr
+    m = json.loads((tmp_path / "ana" / "metrics.json").read_text())
+    assert m["bag_truncated"] is True and m["simulated_s"] > 1.0
+    series = np.load(tmp_path / "ana" / "timeseries.npz")
+    assert np.all(np.diff(series["t"]) > 0) and np.all(np.isfinite(series["x"]))
