@@ -23,6 +23,7 @@ $(STAMP): requirements.txt constraints.txt $(foreach p,$(PKGS),$(p)/setup.py)
 	touch $@
 
 run: setup
+	rm -rf $(OUT)
 	$(VENV)/bin/auv-ftc sil --scenario paper --out $(OUT) --compare
 
 test: setup

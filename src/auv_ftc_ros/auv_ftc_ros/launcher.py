@@ -76,7 +76,7 @@ def prepare(scenario: Scenario, mode: str) -> tuple[Scenario, dict[str, Any]]:
     (with their start times, so they act at exactly the scheduled sample). The controller's
     ``ref_speed`` is filled from the reference when the file does not give it.
     """
-    sets = [f"plant.mode={mode}", "scenario.use_sim_time=true"]
+    sets = [f"plant.mode={mode}"]
     cp = scenario.params("controller")
     if not cp.values.get("ref_speed"):
         traj = build_trajectory(scenario.params("reference"))
@@ -87,9 +87,7 @@ def prepare(scenario: Scenario, mode: str) -> tuple[Scenario, dict[str, Any]]:
         if ap.values.get(f"fault.{ch}.enabled"):
             sets.append(f"actuator_channel.fault.{ch}.enabled=false")
     node_scn = scenario.with_overrides(sets)
-    # use_sim_time is a plain parameter name, not scenario.*: move it
-    shared = node_scn.sections.setdefault("/**", {})
-    shared["use_sim_time"] = shared.pop("scenario.use_sim_time")
+    node_scn.sections.setdefault("/**", {})["use_sim_time"] = True  # every node on /clock
     return node_scn, {
         k: v for k, v in inject.items() if ap.values.get(f"fault.{k.split('.')[1]}.enabled")
     }

@@ -83,14 +83,17 @@ def _coerce(value: Any, default: Any) -> Any:
     return value
 
 
-def declare(node: Node, specs: Sequence[ParamSpec]) -> None:
-    """Declare every spec; a params-file value of a compatible numeric type is coerced."""
+def declare(node: Node, specs: Sequence[ParamSpec]) -> dict[str, Any]:
+    """Declare every spec and return the declared values (:func:`values`); a params-file value
+    of a compatible numeric type is coerced (an integer for a double).
+    """
     overrides: dict[str, Parameter] = getattr(node, "_parameter_overrides", {})
     for spec in specs:
         value = spec.default
         if spec.name in overrides:
             value = _coerce(overrides[spec.name].value, spec.default)
         node.declare_parameter(spec.name, value, spec.descriptor(), ignore_override=True)
+    return values(node, specs)
 
 
 def values(

@@ -35,7 +35,6 @@ from auv_msgs_py.node_tools import (
     diagnostic,
     diagnostics_publisher,
     run,
-    values,
 )
 from auv_msgs_py.timebase import period_ns
 from auv_plant_sim.config import plant_from_params
@@ -81,8 +80,7 @@ class PlantNode(Node):
     def __init__(self, **kwargs: Any) -> None:
         super().__init__("plant", **kwargs)
         self.specs = plant_specs()
-        declare(self, self.specs)
-        vals = values(self, self.specs)
+        vals = declare(self, self.specs)
         if vals["mode"] not in MODES:
             raise ValueError(f"plant mode must be one of {MODES}, got {vals['mode']!r}")
         self.plant = plant_from_params(lambda k, d: vals.get(k, d))

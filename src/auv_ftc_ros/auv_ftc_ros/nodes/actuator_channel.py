@@ -97,8 +97,7 @@ class ActuatorChannelNode(Node):
     def __init__(self, **kwargs: Any) -> None:
         super().__init__("actuator_channel", **kwargs)
         self.specs = channel_specs()
-        declare(self, self.specs)
-        vals = values(self, self.specs)
+        vals = declare(self, self.specs)
         _check(vals)
         self.chain: ActuatorChain = build_chain(Params("actuator_channel", vals))
         self._apply_node_params(vals)

@@ -97,8 +97,7 @@ class ControllerNode(Node):
         overrides = getattr(self, "_parameter_overrides", {})
         variant = overrides["variant"].value if "variant" in overrides else "practical"
         self.specs = controller_specs(str(variant))
-        declare(self, self.specs)
-        vals = values(self, self.specs)
+        vals = declare(self, self.specs)
         self.ctl = _build(vals)  # raises with the reason on a bad parameter
         self.frame = vals["body_frame"].encode()
         self.add_on_set_parameters_callback(validator(self, self.specs, _build))

@@ -24,7 +24,6 @@ from auv_msgs_py.node_tools import (
     diagnostic,
     diagnostics_publisher,
     run,
-    values,
 )
 
 EXTRA_QOS = QoSProfile(
@@ -49,8 +48,7 @@ class RecorderNode(Node):
     def __init__(self, **kwargs: Any) -> None:
         super().__init__("recorder", **kwargs)
         self.specs = recorder_specs()
-        declare(self, self.specs)
-        vals = values(self, self.specs)
+        vals = declare(self, self.specs)
         unknown = set(vals["topics"]) - set(CONTRACT_TYPES)
         if unknown:
             raise ValueError(f"recorder: unknown topics {sorted(unknown)}")

@@ -15,7 +15,7 @@ from auv_ftc_ros.core.trajectories import TRAJECTORY_TYPES
 from auv_ftc_ros.scenario import Params, build_trajectory
 from auv_msgs_py import contract as c
 from auv_msgs_py.cdr import pack_reference, unpack_clock
-from auv_msgs_py.node_tools import SCENARIO_SPECS, ParamSpec, declare, run, values
+from auv_msgs_py.node_tools import SCENARIO_SPECS, ParamSpec, declare, run
 from auv_msgs_py.timebase import period_ns, seconds
 
 
@@ -50,8 +50,7 @@ class ReferenceNode(Node):
     def __init__(self, **kwargs: Any) -> None:
         super().__init__("reference", **kwargs)
         self.specs = reference_specs()
-        declare(self, self.specs)
-        vals = values(self, self.specs)
+        vals = declare(self, self.specs)
         self.traj = build_trajectory(Params("reference", vals))
         self.ts_ns = period_ns(vals["scenario.control_period"], "scenario.control_period")
         self.frame = vals["world_frame"].encode()
