@@ -43,7 +43,6 @@ from auv_ftc_ros.scenario import (
     hand_offset,
 )
 from auv_msgs_py import contract as c
-from auv_msgs_py.cdr import unpack_clock
 
 NODE_MODULES = {
     "plant": "auv_plant_sim.plant_node",
@@ -121,7 +120,7 @@ class Supervisor:
 
     def __init__(self, rec: Recording) -> None:
         import rclpy
-        from rclpy.experimental import EventsExecutor
+        from rclpy.executors import SingleThreadedExecutor
 
         self.rclpy = rclpy
         from rclpy.signals import SignalHandlerOptions
@@ -130,21 +129,15 @@ class Supervisor:
         # the launcher handles SIGINT itself (a flag), so cleanup is never cut short
         rclpy.init(context=self.context, signal_handler_options=SignalHandlerOptions.NO)
         self.node = rclpy.create_node("sil_supervisor", context=self.context)
-        self.executor = EventsExecutor(context=self.context)
+        self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
         self.rec = rec
-        self.node.create_subscription(
-            c.CLOCK.msg_type, c.CLOCK.name, self._on_clock, c.CLOCK.qos, raw=True
-        )
         self.node.create_subscription(
             c.DIAGNOSTICS.msg_type, c.DIAGNOSTICS.name, self._on_diag, c.DIAGNOSTICS.qos
         )
         self.pub_diag = self.node.create_publisher(
             c.DIAGNOSTICS.msg_type, c.DIAGNOSTICS.name, c.DIAGNOSTICS.qos
         )
-
-    def _on_clock(self, data: bytes) -> None:
-        self.rec.sim_time = max(self.rec.sim_time, unpack_clock(data) / 1e9)
 
     def publish_run(self, message: str, values: dict[str, Any]) -> None:
         """Run facts on ``/diagnostics``, for the bag (``run_info`` / ``run_end``)."""
@@ -154,6 +147,8 @@ class Supervisor:
     def _on_diag(self, msg: Any) -> None:
         for st in msg.status:
             values = {kv.key: kv.value for kv in st.values}
+            if st.name == "/plant" and "t" in values:
+                self.rec.sim_time = float(values["t"])  # progress, from the plant's 1 Hz report
             if st.name == "/plant" and st.message == "finished":
                 self.rec.plant_status = "finished"
                 self.rec.plant_summary = {"message": st.message, **values}
