@@ -167,6 +167,7 @@ class PlantSimulator:
         self.limits = limits or DivergenceLimits()
         self.disturbance: Disturbance = disturbance or NoDisturbance()
         self._x0 = x0.copy()
+        self._last_period, self._last_n = -1.0, 0
         self._t0_ns = to_ns(t0)
         self.reset()
 
@@ -194,15 +195,18 @@ class PlantSimulator:
 
     def substeps(self, period: float) -> int:
         """Number of RK4 steps per control period; the period must be a multiple of ``dt``."""
+        if period == self._last_period:
+            return self._last_n
         n = round(period / self.dt)
         if n < 1 or to_ns(period) != n * self.dt_ns:
             raise ValueError(
                 f"control period {period} s must be a positive integer multiple of dt {self.dt} s"
             )
+        self._last_period, self._last_n = period, n
         return n
 
-    def step(self, tau: FloatArray | tuple[float, float], period: float) -> FloatArray:
-        """Hold ``tau`` for ``period`` seconds and integrate; returns the new state.
+    def step(self, tau: FloatArray | tuple[float, float], period: float) -> None:
+        """Hold ``tau`` for ``period`` seconds and integrate (read the result from :attr:`state`).
 
         Raises:
             ValueError: if ``tau`` is not finite (nothing non-finite reaches the plant).
@@ -239,9 +243,19 @@ class PlantSimulator:
         self._steps += n
         self.t_ns = self._t0_ns + self._steps * self.dt_ns
         self.t = seconds(self.t_ns)
-        self._check(new, t0, tau_u, tau_r)
+        lim = self.limits
+        x, y, _, u, v, r = new
+        # one comparison chain for the common case; NaN fails every comparison
+        if not (
+            abs(u) <= lim.max_speed
+            and abs(v) <= lim.max_speed
+            and abs(r) <= lim.max_yaw_rate
+            and abs(x) <= lim.max_position
+            and abs(y) <= lim.max_position
+            and abs(new[2]) < math.inf
+        ):
+            self._check(new, t0, tau_u, tau_r)
         self._state = new
-        return np.array(new)
 
     CHUNK_PERIODS = 200
 

@@ -77,6 +77,9 @@ class FaultState(NamedTuple):
     activation: float
 
 
+_HEALTHY = FaultState(gamma=1.0, chi=0.0, locked=False, activation=0.0)
+
+
 @dataclass
 class ChannelFault:
     """Applies eq. (10) and lock-in-place to one channel; holds the lock's captured value."""
@@ -106,6 +109,9 @@ class ChannelFault:
 
     def apply(self, t: float, tau_f: float) -> tuple[float, FaultState]:
         """``tau = gamma (locked or live tau_f) + chi``, eq. (10); returns ``(tau, truth)``."""
+        if not self.spec.enabled or t < self.spec.start:
+            self._held = None
+            return tau_f, _HEALTHY
         st = self.state(t)
         if st.locked:
             if self._held is None:

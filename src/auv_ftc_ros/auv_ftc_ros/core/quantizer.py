@@ -64,6 +64,11 @@ class HysteresisQuantizer:
         _check_log_params(self.u_min, self.delta, self.levels)
         self.rho = (1.0 - self.delta) / (1.0 + self.delta)
         self._u = [self.u_min * self.rho ** (1 - i) for i in range(1, self.levels + 1)]
+        # per state k: output, |mu| above which it moves up, |mu| at or below which it moves down
+        top = 2 * self.levels
+        self._out = [self._output(k) for k in range(top + 1)]
+        self._up = [self._up_threshold(k) for k in range(top)] + [math.inf]
+        self._down = [-math.inf] + [self._down_threshold(k) for k in range(1, top + 1)]
 
     def reset(self) -> None:
         """Output 0, no switches counted."""
@@ -106,14 +111,14 @@ class HysteresisQuantizer:
         k = self._k
         if sign != self._sign and k != 0:
             k = 0  # the output must follow the sign: restart from 0 on the other side
-        top = 2 * self.levels
-        while k < top and a > self._up_threshold(k):
+        up, down = self._up, self._down
+        while a > up[k]:  # up[top] is inf
             k += 1
-        while k > 0 and a <= self._down_threshold(k):
+        while a <= down[k]:  # down[0] is -inf
             k -= 1
-        out_old = self._output(self._k) * self._sign
+        out_old = self._out[self._k] * self._sign
         self._k, self._sign = k, sign
-        out = self._output(k) * sign
+        out = self._out[k] * sign
         if out != out_old:
             self.switches += 1
         return out
