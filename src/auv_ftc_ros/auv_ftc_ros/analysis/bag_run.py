@@ -175,6 +175,12 @@ def analyze_bag(path: Path | str) -> BagRun:
             if key in plant:
                 metrics[key] = float(plant[key])
         metrics["bag_truncated"] = contents.truncated
+        # nothing lost: every sample the plant published has all its messages in the bag
+        metrics["recorded_messages"] = {t: len(v) for t, v in contents.raw.items() if v}
+        published = plant.get("samples")
+        if published is not None:
+            metrics["samples_published"] = int(published)
+            metrics["samples_recorded_complete"] = len(series["t"])
     return BagRun(
         Path(path), info, end, series, metrics, fault_timeline(contents, series),
         contents.truncated, contents.note, contents,
