@@ -125,3 +125,27 @@ def test_killing_the_controller_fails_safe_and_names_it(tmp_path):
     assert "stale" in failsafe[0]["message"]
     codes = next(e for e in events if e["kind"] == "stopped")["exit_codes"]
     assert codes["controller"] == -signal.SIGKILL
+
+
+def test_ctrl_c_shuts_the_graph_down_cleanly(tmp_path):
+    proc = subprocess.Popen(sil_cmd(tmp_path, "--duration", "600", "--no-figures"),
+                            env=env_for(fresh_domain()), stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)  # fmt: skip
+    try:
+        wait_running(tmp_path, proc)
+        time.sleep(2.0)
+        proc.send_signal(signal.SIGINT)
+        _, err = proc.communicate(timeout=120)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 130, err
+    pids = json.loads((tmp_path / "pids.json").read_text())
+    for name in ("plant", "reference", "actuator_channel", "controller", "recorder"):
+        assert (
+            not Path(f"/proc/{pids[name]}").exists()
+            or "zombie" in Path(f"/proc/{pids[name]}/status").read_text().lower()
+        ), f"{name} still running"
+    m = json.loads((tmp_path / "metrics.json").read_text())
+    assert m["exit_code"] == 130 and m["simulated_s"] > 1.0 and m["bag_truncated"] is False
+    assert (tmp_path / "bag" / "metadata.yaml").is_file()  # the recorder closed the bag
