@@ -36,9 +36,11 @@ import numpy as np
 from auv_ftc_ros.analysis.bag_run import RUN_END, RUN_INFO, analyze_bag, run_diagnostic
 from auv_ftc_ros.offline import build_all, write_json
 from auv_ftc_ros.scenario import (
+    FAULT_FIELDS,
     Scenario,
     ScenarioError,
     build_trajectory,
+    fault_spec,
     fault_time,
     hand_offset,
 )
@@ -81,20 +83,20 @@ def prepare(scenario: Scenario, mode: str) -> tuple[Scenario, dict[str, Any]]:
         traj = build_trajectory(scenario.params("reference"))
         sets.append(f"controller.ref_speed={max(traj.max_speed, 1e-6)!r}")
     ap = scenario.params("actuator_channel")
-    inject = {k: v for k, v in ap.values.items() if k.startswith("fault.")}
-    for ch in ("u", "r"):
-        if ap.values.get(f"fault.{ch}.enabled"):
-            sets.append(f"actuator_channel.fault.{ch}.enabled=false")
+    enabled = [ch for ch in ("u", "r") if ap.values.get(f"fault.{ch}.enabled")]
+    sets += [f"actuator_channel.fault.{ch}.enabled=false" for ch in enabled]
+    inject = {}
+    for ch in enabled:  # the full spec (defaults filled, ROS types: 40 -> 40.0)
+        spec = fault_spec(ap, ch)
+        inject.update({f"fault.{ch}.{name}": getattr(spec, name) for name in FAULT_FIELDS})
     node_scn = scenario.with_overrides(sets)
     node_scn.sections.setdefault("/**", {})["use_sim_time"] = True  # every node on /clock
-    return node_scn, {
-        k: v for k, v in inject.items() if ap.values.get(f"fault.{k.split('.')[1]}.enabled")
-    }
+    return node_scn, inject
 
 
 @dataclass
 class Recording:
-    """The launcher's view of the run: plant state, samples seen, event log."""
+    """The launcher's view of the run: plant state, simulated time reached, event log."""
 
     events: list[dict[str, Any]] = field(default_factory=list)
     plant_status: str = "waiting"
@@ -116,7 +118,9 @@ def _spawn(
 
 
 class Supervisor:
-    """The launcher's own rclpy node: waits for the graph, injects, starts, records."""
+    """The launcher's own rclpy node: waits for the graph, injects faults, starts the plant,
+    watches ``/diagnostics`` and puts the run facts on it for the recorder.
+    """
 
     def __init__(self, rec: Recording) -> None:
         import rclpy
