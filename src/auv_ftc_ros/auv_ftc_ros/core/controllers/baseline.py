@@ -41,7 +41,7 @@ class BaselineGains:
     m11_nominal: float = 200.0
     m33_nominal: float = 80.0
     mu_max: tuple[float, float] = (2000.0, 1500.0)
-    alpha_bound: float = 4.0  # m/s, same smooth bound on the feedback velocity as fxtnn/practical
+    alpha_bound: float = 3.9  # m/s, same smooth bound on the feedback velocity as fxtnn/practical
 
     def __post_init__(self) -> None:
         for name in ("k1", "k2", "mu_max"):

@@ -138,7 +138,7 @@ PRESETS: dict[str, FxtnnOptions] = {
         integrator="implicit",
         nn_input="ref_velocity",
         nn_width=0.7,
-        alpha_bound=4.0,
+        alpha_bound=3.9,
     ),
 }
 
