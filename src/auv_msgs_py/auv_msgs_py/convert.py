@@ -1,5 +1,8 @@
 """Converters between the contract's messages and plain numbers (the core's arguments).
 
+These build and read rclpy message objects: the readable reference, used by tests and tools.
+The nodes' per-sample fast path is :mod:`auv_msgs_py.cdr`, tested against these.
+
 Float64 fields carry values exactly, and stamps carry integer nanoseconds exactly, so a value
 that crosses the graph arrives bit-identical (the heading goes through its quaternion, as
 :func:`auv_plant_sim.model.measured_state` does offline).
@@ -70,19 +73,6 @@ def wrench_msg(ns: int, pair: Sequence[float], frame: str) -> WrenchStamped:
 def pair_from_wrench(msg: WrenchStamped) -> tuple[float, float]:
     """``(force.x, torque.z)``."""
     return msg.wrench.force.x, msg.wrench.torque.z
-
-
-def disturbance_msg(ns: int, d: Sequence[float], frame: str) -> WrenchStamped:
-    """Body disturbance ``[d_eu, d_ev, d_er]`` as force.x, force.y, torque.z."""
-    msg = wrench_msg(ns, (d[0], d[2]), frame)
-    msg.wrench.force.y = float(d[1])
-    return msg
-
-
-def triple_from_disturbance(msg: WrenchStamped) -> tuple[float, float, float]:
-    """``(d_eu, d_ev, d_er)``."""
-    w = msg.wrench
-    return w.force.x, w.force.y, w.torque.z
 
 
 def reference_msg(
