@@ -53,7 +53,8 @@ NODE_MODULES = {
     "controller": "auv_ftc_ros.nodes.controller",
 }
 RECORDER_MODULE = "auv_ftc_ros.nodes.recorder"
-EXIT_OK, EXIT_CONFIG, EXIT_NODE_DIED, EXIT_NO_GRAPH, EXIT_INTERRUPTED = 0, 2, 3, 4, 130
+EXIT_OK, EXIT_CONFIG, EXIT_NODE_DIED, EXIT_NO_GRAPH, EXIT_INTERNAL = 0, 2, 3, 4, 5
+EXIT_INTERRUPTED = 130
 
 
 class LaunchError(RuntimeError):
@@ -312,10 +313,13 @@ def run_sil(
         [sys.executable, "-m", RECORDER_MODULE, "--ros-args", "-p", f"output:={bag}"],
         stdout=(logs / "recorder.log").open("wb"), stderr=subprocess.STDOUT, env=env,
     )  # fmt: skip
-    procs = {
-        name: _spawn(name, params_file, logs, env, (commands or {}).get(name))
-        for name in NODE_MODULES
-    }
+    procs: dict[str, subprocess.Popen[bytes]] = {}
+    for name in NODE_MODULES:
+        try:
+            procs[name] = _spawn(name, params_file, logs, env, (commands or {}).get(name))
+        except OSError as exc:  # e.g. an --exec command that does not exist
+            _stop({**procs, "recorder": recorder})
+            raise ScenarioError(f"cannot start node '{name}': {exc}") from None
     pids = {n: p.pid for n, p in procs.items()} | {"recorder": recorder.pid, "domain_id": domain}
     (out / "pids.json").write_text(json.dumps(pids))
     watched = {**procs, "recorder": recorder}
@@ -382,6 +386,14 @@ def run_sil(
         code, message = EXIT_INTERRUPTED, "interrupted"
     except LaunchError as exc:
         code, message = exc.code, str(exc)
+    except Exception as exc:  # never leave the node processes behind
+        import traceback
+
+        (logs / "launcher.log").write_text(traceback.format_exc())
+        code, message = (
+            EXIT_INTERNAL,
+            f"internal error {exc!r} (traceback in {logs / 'launcher.log'})",
+        )
     wall = time.monotonic() - wall0
     exits = _stop(procs)
     if sup is not None:
