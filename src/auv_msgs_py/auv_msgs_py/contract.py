@@ -98,11 +98,11 @@ TOPICS = (CLOCK, ODOMETRY, DISTURBANCE, REFERENCE, MU, INTERNALS, TAU, QUANTIZED
           FAULT_TRUTH, DIAGNOSTICS)  # fmt: skip
 
 # labelled-vector layouts (Float64MultiArray, dim[0].label = comma-separated names)
-INTERNALS_FIELDS = (
-    "stamp_s", "s1_1", "s1_2", "s2_1", "s2_2", "alpha_1", "alpha_2", "beta_1", "beta_2",
-    "xi_hat_1", "xi_hat_2", "h_hat_1", "h_hat_2", "w_norm_1", "w_norm_2",
-)  # fmt: skip
+INTERNALS_PAIRS = ("s1", "s2", "alpha", "beta", "xi_hat", "h_hat", "w_norm")  # per channel _1, _2
+INTERNALS_FIELDS = ("stamp_s", *(f"{n}_{i}" for n in INTERNALS_PAIRS for i in (1, 2)))
 FAULT_FIELDS = ("stamp_s", "gamma_u", "gamma_r", "chi_u", "chi_r", "locked_u", "locked_r", "safe")
+INTERNALS_LABEL = ",".join(INTERNALS_FIELDS).encode()  # dim[0].label, as the CDR fast path packs it
+FAULT_LABEL = ",".join(FAULT_FIELDS).encode()
 
 DEFAULT_WORLD_FRAME = "odom"
 DEFAULT_BODY_FRAME = "base_link"

@@ -128,11 +128,6 @@ def hand_acceleration(
     return rotation(state[2]) @ (f + g @ tau + dmap @ disturbance)
 
 
-def wrap_angle(angle: float) -> float:
-    """Smallest signed angle, in [-pi, pi) (Fossen's ``ssa``)."""
-    return (angle + math.pi) % (2.0 * math.pi) - math.pi
-
-
 def measured_state(state: FloatArray | list[float]) -> list[float]:
     """The state as a controller sees it through ``nav_msgs/Odometry``.
 

@@ -15,7 +15,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -47,7 +47,6 @@ class RunResult:
     wall_time_s: float
     simulated_s: float
     control_period_s: float
-    meta: dict[str, object] = field(default_factory=dict)
 
 
 def simulate(

@@ -12,7 +12,7 @@ while ``a(t) = 1``; loss of effectiveness and bias still act on the locked value
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from typing import NamedTuple
 
 FAULT_PROFILES = ("step", "ramp", "intermittent")
@@ -62,10 +62,6 @@ class FaultSpec:
         if self.profile == "intermittent":
             return 1.0 if (since % self.period) < self.duty * self.period else 0.0
         return 1.0
-
-    def with_changes(self, **changes: object) -> FaultSpec:
-        """A validated copy with some fields changed."""
-        return replace(self, **changes)  # type: ignore[arg-type]
 
 
 class FaultState(NamedTuple):

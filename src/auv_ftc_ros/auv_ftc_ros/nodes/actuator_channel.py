@@ -180,7 +180,7 @@ class ActuatorChannelNode(Node):
         fu, fr = out.faults
         self.pub_fault.publish(
             pack_labelled(
-                _FAULT_LABEL,
+                c.FAULT_LABEL,
                 (
                     seconds(ns),
                     fu.gamma,
@@ -200,7 +200,7 @@ class ActuatorChannelNode(Node):
         self.stats["failsafe_samples"] += 1
         self.pub_tau.publish(pack_wrench(ns, self.safe_tau, self.frame))
         self.pub_fault.publish(
-            pack_labelled(_FAULT_LABEL, (seconds(ns), 1.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0))
+            pack_labelled(c.FAULT_LABEL, (seconds(ns), 1.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0))
         )
         if not self.failsafe or level == LEVEL_ERROR:
             self.get_logger().warning(f"fail-safe at t={seconds(ns):.3f} s: {why}")
@@ -224,9 +224,6 @@ class ActuatorChannelNode(Node):
         self.pub_diag.publish(
             diagnostic(self, level, msg, dict(self.stats), max(self._answered_ns, 0))
         )
-
-
-_FAULT_LABEL = ",".join(c.FAULT_FIELDS).encode()
 
 
 def main(args: list[str] | None = None) -> int:

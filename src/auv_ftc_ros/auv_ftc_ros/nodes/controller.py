@@ -153,12 +153,9 @@ class ControllerNode(Node):
             return
         self.pub_mu.publish(pack_wrench(ns, out.mu, self.frame))
         row = [seconds(ns)]
-        for name in ("s1", "s2", "alpha", "beta", "xi_hat", "h_hat", "w_norm"):
+        for name in c.INTERNALS_PAIRS:
             row.extend(out.internals.get(name, (float("nan"), float("nan"))))
-        self.pub_int.publish(pack_labelled(_INTERNALS_LABEL, row))
-
-
-_INTERNALS_LABEL = ",".join(c.INTERNALS_FIELDS).encode()
+        self.pub_int.publish(pack_labelled(c.INTERNALS_LABEL, row))
 
 
 def main(args: list[str] | None = None) -> int:

@@ -14,9 +14,6 @@ from auv_ftc_ros.scenario import build_trajectory, hand_offset
 from auv_msgs_py import cdr
 from auv_msgs_py import contract as c
 
-_INTERNALS = ",".join(c.INTERNALS_FIELDS).encode()
-_FAULT = ",".join(c.FAULT_FIELDS).encode()
-
 
 def write_offline_bag(run: OfflineRun, path: Path) -> None:
     """Write ``run`` into a new rosbag2 directory ``path``."""
@@ -72,11 +69,11 @@ def write_offline_bag(run: OfflineRun, path: Path) -> None:
             0.0,
             0.0,
         ]
-        bag.write("/auv/fault_truth", ns, cdr.pack_labelled(_FAULT, fault))
+        bag.write("/auv/fault_truth", ns, cdr.pack_labelled(c.FAULT_LABEL, fault))
         row = [ns / 1e9]
         for f in c.INTERNALS_FIELDS[1:]:
             row.append(float(s[f][k]) if f in s else nan)
-        bag.write("/auv/controller/internals", ns, cdr.pack_labelled(_INTERNALS, row))
+        bag.write("/auv/controller/internals", ns, cdr.pack_labelled(c.INTERNALS_LABEL, row))
     end_ns = round(run.result.simulated_s * 1e9)
     bag.write(
         "/diagnostics",
