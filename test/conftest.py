@@ -23,6 +23,20 @@ _SESSION_DOMAIN = int(os.environ["ROS_DOMAIN_ID"])
 _next = itertools.count(1)
 
 
+def wait_running(out, proc, timeout: float = 60.0) -> None:
+    """Until the plant of an ``auv-ftc sil`` run writing into ``out`` has started the run."""
+    import time
+
+    deadline = time.monotonic() + timeout
+    log = out / "logs" / "plant.log"
+    while time.monotonic() < deadline:
+        assert proc.poll() is None, proc.communicate()
+        if log.exists() and "start:" in log.read_text():
+            return
+        time.sleep(0.2)
+    raise AssertionError("SIL run did not start")
+
+
 def fresh_domain() -> int:
     """A domain id for one multi-process test, distinct from the session's and each other's."""
     return 100 + (_SESSION_DOMAIN - 100 + next(_next)) % 130

@@ -13,7 +13,7 @@ import pytest
 import yaml
 
 from auv_ftc_ros.recording.bag import CONTRACT_TYPES
-from conftest import fresh_domain
+from conftest import fresh_domain, wait_running
 
 ROS2_BAG_INFO_FIELDS = {
     "version",
@@ -197,12 +197,7 @@ def test_sigkill_leaves_a_readable_truncated_bag(tmp_path):
         text=True,
     )
     try:
-        deadline = time.monotonic() + 60
-        while time.monotonic() < deadline:
-            log = tmp_path / "run" / "logs" / "plant.log"
-            if log.exists() and "start:" in log.read_text():
-                break
-            time.sleep(0.2)
+        wait_running(tmp_path / "run", proc)
         time.sleep(4.0)  # a few 1 MiB chunks
         pid = json.loads((tmp_path / "run" / "pids.json").read_text())["recorder"]
         os.kill(pid, signal.SIGKILL)

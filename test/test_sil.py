@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 
 from auv_ftc_ros.offline import configure, run_offline
-from conftest import fresh_domain
+from conftest import fresh_domain, wait_running
 
 
 def sil_cmd(out: Path, *args: str) -> list[str]:
@@ -20,22 +20,6 @@ def sil_cmd(out: Path, *args: str) -> list[str]:
 
 def env_for(domain: int) -> dict[str, str]:
     return dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
-
-
-def wait_running(out: Path, proc: subprocess.Popen, timeout: float = 60.0) -> None:
-    """Until the plant is advancing (the events log has the start and odometry flows)."""
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        assert proc.poll() is None, proc.communicate()
-        if _started(out):
-            return
-        time.sleep(0.2)
-    raise AssertionError("SIL run did not start")
-
-
-def _started(out: Path) -> bool:
-    log = out / "logs" / "plant.log"
-    return log.exists() and "start:" in log.read_text()
 
 
 def test_lockstep_reproduces_the_offline_time_series(sil_run, paper):
