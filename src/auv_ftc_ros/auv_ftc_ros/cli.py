@@ -64,10 +64,11 @@ def _add_run_options(p: argparse.ArgumentParser) -> None:
 
 def _cmd_sim(args: argparse.Namespace) -> int:
     from auv_ftc_ros.analysis.figures import write_figures
-    from auv_ftc_ros.offline import configure, run_offline, summary_line, write_run
+    from auv_ftc_ros.offline import configure, run_baseline, run_offline, summary_line, write_run
 
-    base = Scenario.load(args.scenario)
-    scenario = configure(base, args.controller, args.variant, args.duration, args.overrides)
+    scenario = configure(
+        Scenario.load(args.scenario), args.controller, args.variant, args.duration, args.overrides
+    )
     out = Path(args.out)
     progress = Progress("sim", scenario.duration)
     run = run_offline(scenario, progress)
@@ -81,12 +82,9 @@ def _cmd_sim(args: argparse.Namespace) -> int:
         write_offline_bag(run, out / "bag")
     runs = [run]
     if args.compare:
-        cmp_scn = configure(base, "baseline", None, args.duration, args.overrides)
-        progress = Progress("sim baseline", cmp_scn.duration)
-        cmp_run = run_offline(cmp_scn, progress)
+        progress = Progress("sim baseline", scenario.duration)
+        runs.append(run_baseline(args.scenario, args.duration, args.overrides, out, progress))
         progress.done()
-        write_run(cmp_run, out / "baseline")
-        runs.append(cmp_run)
     if not args.no_figures:
         fault = run.metrics["fault_time_s"]
         write_figures(

@@ -425,7 +425,7 @@ def main_sil(args: Any) -> int:
     """The ``auv-ftc sil`` command (argparse namespace from the CLI)."""
     from auv_ftc_ros.analysis.figures import write_figures
     from auv_ftc_ros.cli import Progress
-    from auv_ftc_ros.offline import configure, run_offline, summary_line, write_run
+    from auv_ftc_ros.offline import configure, run_baseline, summary_line
 
     try:
         scenario = configure(
@@ -466,11 +466,7 @@ def main_sil(args: Any) -> int:
     if res.series is not None:
         runs.append((f"{res.metrics['controller']}/{res.metrics['variant']} (SIL)", res.series))  # type: ignore[index]
     if args.compare and res.code == EXIT_OK:
-        base = configure(
-            Scenario.load(args.scenario), "baseline", None, args.duration, args.overrides
-        )
-        cmp_run = run_offline(base)
-        write_run(cmp_run, out / "baseline")
+        cmp_run = run_baseline(args.scenario, args.duration, args.overrides, out)
         runs.append((cmp_run.label + " (offline)", cmp_run.result.series))
         print(summary_line(cmp_run.metrics))
     if runs and not args.no_figures:

@@ -93,6 +93,22 @@ def build_all(scenario: Scenario) -> Parts:
     return Parts(plant, trajectory, chain, controller, fault_time(ap), hand_offset(cp))
 
 
+def run_baseline(
+    scenario_name: str,
+    duration: float | None,
+    overrides: Sequence[str],
+    out: Path,
+    progress: Callable[[float], None] | None = None,
+) -> OfflineRun:
+    """The comparison run of ``--compare``: the baseline offline on the same scenario and
+    overrides, written into ``out/baseline``.
+    """
+    scenario = configure(Scenario.load(scenario_name), "baseline", None, duration, overrides)
+    run = run_offline(scenario, progress)
+    write_run(run, out / "baseline")
+    return run
+
+
 def run_offline(scenario: Scenario, progress: Callable[[float], None] | None = None) -> OfflineRun:
     """Build every part from the scenario and run the closed loop (see :func:`build_all`)."""
     parts = build_all(scenario)

@@ -327,7 +327,8 @@ def build_chain(p: Params) -> ActuatorChain:
 
 def fault_time(p: Params) -> float | None:
     """Earliest start of an enabled fault (the metrics' fault time), ``None`` if healthy."""
-    starts = [fault_spec(p, ch).start for ch in ("u", "r") if fault_spec(p, ch).enabled]
+    specs = [fault_spec(p, ch) for ch in ("u", "r")]
+    starts = [spec.start for spec in specs if spec.enabled]
     return min(starts) if starts else None
 
 
