@@ -152,3 +152,57 @@ def test_nonfinite_or_stale_mu_never_reaches_the_plant(channel):
     # while in fail-safe, each new sample is answered at once
     channel._on_clock(pack_clock(40_000_000))
     assert sent[-1][0] == 40_000_000
+
+
+def test_a_resent_sample_changes_nothing(context, channel, controller):
+    """Lost first messages are recovered by resending the sample; every node computes a stamp
+    once and answers a repeat with what it already sent (no double adaptive-law step)."""
+    from auv_msgs_py.cdr import (
+        pack_clock,
+        pack_odometry,
+        pack_reference,
+        pack_wrench,
+        unpack_odometry,
+        unpack_reference,
+        unpack_wrench,
+    )
+
+    # plant: resends the current sample when its tau does not come
+    plant = PlantNode(
+        context=context,
+        parameter_overrides=[Parameter("initial_state", value=[1.0, 2.0, 0.3, 0.5, 0.0, 0.0])],
+    )
+    ref = ReferenceNode(context=context)
+    try:
+        sent = []
+        plant.pub_odom.publish = lambda data: sent.append(unpack_odometry(data))
+        plant.start()
+        plant._sample_sent_at -= 2 * plant.RESEND_AFTER_NS
+        plant._resend_if_stalled()
+        assert len(sent) == 2 and sent[0] == sent[1] and plant.stats["resent"] == 1
+        # reference: a repeated clock resends both references
+        refs = []
+        ref.pub.publish = lambda data: refs.append(unpack_reference(data)[0])
+        ref._on_clock(pack_clock(0))
+        ref._on_clock(pack_clock(0))
+        assert refs == [0, 10_000_000, 0, 10_000_000]
+    finally:
+        plant.destroy_node()
+        ref.destroy_node()
+    # controller: the second odometry of a stamp computes nothing
+    mus = []
+    controller.pub_mu.publish = lambda data: mus.append(unpack_wrench(data))
+    odom = pack_odometry(0, [-20.0, 90.0, 0.0, 0.0, 0.0, 0.0], b"odom", b"base_link")
+    controller._on_ref(pack_reference(0, (0.0, 100.0), (6.28, 0.0), (0.0, -0.39), b"odom"))
+    controller._on_odom(odom)
+    w = controller.ctl.w.copy()
+    controller._on_ref(pack_reference(0, (0.0, 100.0), (6.28, 0.0), (0.0, -0.39), b"odom"))
+    controller._on_odom(odom)
+    assert len(mus) == 1 and (controller.ctl.w == w).all()
+    # channel: a repeated clock for an answered sample repeats the same tau
+    taus = []
+    channel.pub_tau.publish = lambda data: taus.append(data)
+    channel._on_clock(pack_clock(0))
+    channel._on_mu(pack_wrench(0, (mus[0][1][0], mus[0][1][5]), b"base_link"))
+    channel._on_clock(pack_clock(0))
+    assert len(taus) == 2 and taus[0] == taus[1]

@@ -53,6 +53,7 @@ NODE_MODULES = {
     "controller": "auv_ftc_ros.nodes.controller",
 }
 RECORDER_MODULE = "auv_ftc_ros.nodes.recorder"
+STALL_S = 30.0  # wall seconds without simulated progress before the run is declared stalled
 EXIT_OK, EXIT_CONFIG, EXIT_NODE_DIED, EXIT_NO_GRAPH, EXIT_INTERNAL = 0, 2, 3, 4, 5
 EXIT_INTERRUPTED = 130
 
@@ -115,7 +116,21 @@ def _spawn(
     log = (logs / f"{name}.log").open("wb")
     exe = command or [sys.executable, "-m", NODE_MODULES[name]]
     cmd = [*exe, "--ros-args", "--params-file", str(params), "-r", f"__node:={name}"]
-    return subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, env=env)
+    return subprocess.Popen(
+        cmd, stdout=log, stderr=subprocess.STDOUT, env=env, preexec_fn=_die_with_parent
+    )
+
+
+def _die_with_parent() -> None:
+    """In the child: get SIGTERM when the launcher dies, even by SIGKILL (Linux), so no node
+    outlives it.
+    """
+    try:
+        import ctypes
+
+        ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
+    except (OSError, AttributeError):
+        pass
 
 
 class Supervisor:
@@ -312,6 +327,7 @@ def run_sil(
     recorder = subprocess.Popen(
         [sys.executable, "-m", RECORDER_MODULE, "--ros-args", "-p", f"output:={bag}"],
         stdout=(logs / "recorder.log").open("wb"), stderr=subprocess.STDOUT, env=env,
+        preexec_fn=_die_with_parent,
     )  # fmt: skip
     procs: dict[str, subprocess.Popen[bytes]] = {}
     for name in NODE_MODULES:
@@ -356,12 +372,21 @@ def run_sil(
         sup.start_plant()
         dead: str | None = None
         grace_end = 0.0
+        progress_at, last_t = time.monotonic(), -1.0
         while rec.plant_status in ("waiting", "running"):
             sup.spin(0.1)
             if stop["signal"] is not None:
                 raise KeyboardInterrupt
             if progress is not None:
                 progress(rec.sim_time)
+            if rec.sim_time > last_t:
+                progress_at, last_t = time.monotonic(), rec.sim_time
+            elif time.monotonic() - progress_at > STALL_S:
+                raise LaunchError(
+                    f"no progress for {STALL_S:.0f} s at t={rec.sim_time:.2f} s "
+                    "(see the nodes' logs)",
+                    EXIT_NO_GRAPH,
+                )
             if dead is None:
                 for name, p in watched.items():
                     if p.poll() is not None:

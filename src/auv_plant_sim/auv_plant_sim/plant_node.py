@@ -102,12 +102,17 @@ class PlantNode(Node):
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.state = "waiting"  # waiting | running | finished | diverged
         self.k = 0
-        self.stats: dict[str, Any] = {"duplicate_tau": 0, "unexpected_tau": 0, "deadline_misses": 0}
+        self.stats: dict[str, Any] = {
+            "duplicate_tau": 0, "unexpected_tau": 0, "deadline_misses": 0, "resent": 0
+        }  # fmt: skip
         self._tau = (0.0, 0.0)  # realtime: held input
         self._tau_for = -1  # realtime: stamp of the held tau
         self._sent_at: dict[int, int] = {}  # realtime: stamp -> steady ns of its odometry
         self.latencies_ms: list[float] = []
         self.create_timer(1.0, self._report, clock=self._steady)
+        self._sample_sent_at = 0  # steady ns of the last (re)publication of the current sample
+        if self.mode == "lockstep":
+            self.create_timer(0.2, self._resend_if_stalled, clock=self._steady)
         self._ready_since: int | None = None
         if vals["autostart"]:
             self._autostart = self.create_timer(0.1, self._try_autostart, clock=self._steady)
@@ -151,6 +156,7 @@ class PlantNode(Node):
         ns = self.plant.t_ns
         self.pub_odom.publish(pack_odometry(ns, self.plant.state, self.world, self.body))
         self.pub_clock.publish(pack_clock(ns))
+        self._sample_sent_at = self._steady.now().nanoseconds
         if self.mode == "realtime":
             self._sent_at[ns] = self._steady.now().nanoseconds
 
@@ -179,6 +185,21 @@ class PlantNode(Node):
             )
 
     # --- lock-step --------------------------------------------------------------------
+    RESEND_AFTER_NS = 1_000_000_000
+
+    def _resend_if_stalled(self) -> None:
+        """A volatile sample published before a reader had matched is lost for that reader:
+        after a second without the sample's tau, publish the same sample again. Every node
+        computes a stamp once and answers a repeat with what it already sent, so a resend never
+        changes the run (docs/interfaces.md).
+        """
+        if self.state != "running":
+            return
+        if self._steady.now().nanoseconds - self._sample_sent_at > self.RESEND_AFTER_NS:
+            self.stats["resent"] += 1
+            self.get_logger().warning(f"no tau for t={self.plant.t:.3f} s after 1 s: resending")
+            self._publish_sample()
+
     def _on_tau(self, data: bytes) -> None:
         ns, w = unpack_wrench(data)
         tau = (w[0], w[5])

@@ -121,6 +121,7 @@ class ActuatorChannelNode(Node):
         self._waiting_ns = -1  # newest sample announced on /clock
         self._waiting_since = 0  # steady ns when it was announced
         self.failsafe = False
+        self._last_tau: bytes | None = None
         self.stats = {"mu_received": 0, "failsafe_samples": 0, "nonfinite_mu": 0, "late_mu": 0}
         self.create_timer(0.02, self._watchdog, clock=self._steady)
         self.create_timer(1.0, self._report, clock=self._steady)
@@ -149,6 +150,9 @@ class ActuatorChannelNode(Node):
     # --- the link ---------------------------------------------------------------------
     def _on_clock(self, data: bytes) -> None:
         ns = unpack_clock(data)
+        if ns == self._answered_ns and self._last_tau is not None:
+            self.pub_tau.publish(self._last_tau)  # the plant resent the sample: tau may be lost
+            return
         if ns > self._waiting_ns:
             self._waiting_ns = ns
             self._waiting_since = self._steady.now().nanoseconds
@@ -169,7 +173,8 @@ class ActuatorChannelNode(Node):
             self._publish_safe(ns, f"refused: {exc}", level=LEVEL_ERROR)
             return
         self._answered_ns = ns
-        self.pub_tau.publish(pack_wrench(ns, out.tau, self.frame))  # the critical path first
+        self._last_tau = pack_wrench(ns, out.tau, self.frame)
+        self.pub_tau.publish(self._last_tau)  # the critical path first
         if self.failsafe:
             self.failsafe = False
             self.pub_diag.publish(
@@ -198,7 +203,8 @@ class ActuatorChannelNode(Node):
         """Fail safe for sample ``ns``: publish ``failsafe.tau`` and say why."""
         self._answered_ns = max(self._answered_ns, ns)
         self.stats["failsafe_samples"] += 1
-        self.pub_tau.publish(pack_wrench(ns, self.safe_tau, self.frame))
+        self._last_tau = pack_wrench(ns, self.safe_tau, self.frame)
+        self.pub_tau.publish(self._last_tau)
         self.pub_fault.publish(
             pack_labelled(c.FAULT_LABEL, (seconds(ns), 1.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0))
         )

@@ -112,6 +112,7 @@ class ControllerNode(Node):
         self._refs: dict[int, RefSample] = {}
         self._odom: dict[int, list[float]] = {}
         self.diverged = False
+        self._done_ns = -1
 
     def _on_changed(self, params: list[Any]) -> None:
         new = _build(values(self, self.specs))
@@ -142,6 +143,9 @@ class ControllerNode(Node):
             del self._refs[old]
         if self.diverged:
             return
+        if ns <= self._done_ns:  # a resent sample: mu went out already (the channel repeats tau)
+            return
+        self._done_ns = ns
         try:
             out = self.ctl.compute(seconds(ns), state, ref)
         except SimulationDiverged as exc:

@@ -59,6 +59,7 @@ class ReferenceNode(Node):
             c.CLOCK.msg_type, c.CLOCK.name, self._on_clock, c.CLOCK.qos, raw=True
         )
         self._sent = -1
+        self._last_clock = -1
 
     def _publish(self, ns: int) -> None:
         s = self.traj.sample(seconds(ns))
@@ -67,9 +68,11 @@ class ReferenceNode(Node):
 
     def _on_clock(self, data: bytes) -> None:
         ns = unpack_clock(data)
-        if ns > self._sent:
+        repeat = ns == self._last_clock  # the plant resent a sample: resend its references
+        self._last_clock = ns
+        if ns > self._sent or repeat:
             self._publish(ns)
-        if ns + self.ts_ns > self._sent:
+        if ns + self.ts_ns > self._sent or repeat:
             self._publish(ns + self.ts_ns)
 
 
