@@ -104,6 +104,7 @@ class Recording:
     plant_status: str = "waiting"
     plant_summary: dict[str, str] = field(default_factory=dict)
     sim_time: float = 0.0
+    recorder_ready: bool = False
 
     def event(self, kind: str, **info: Any) -> None:
         """Log an event with the wall-clock time of its receipt (launcher only)."""
@@ -175,6 +176,8 @@ class Supervisor:
             elif st.message.startswith("diverged"):  # the plant's or the controller's
                 self.rec.plant_status = "diverged"
                 self.rec.plant_summary = {"message": f"{st.name}: {st.message}", **values}
+            if st.name == "/recorder" and st.message == "ready":
+                self.rec.recorder_ready = True
             if st.name == "/actuator_channel" and st.message.startswith("fail-safe"):
                 self.rec.event("failsafe", node=st.name, message=st.message, **values)
 
@@ -218,6 +221,19 @@ class Supervisor:
             "graph not connected after {:.0f} s: {}".format(timeout, "; ".join(missing)),
             EXIT_NO_GRAPH,
         )
+
+    def wait_for_recorder(self, timeout: float, stop: dict[str, Any]) -> None:
+        """Until the recorder has matched a publisher on every per-sample topic, then half a
+        second for the writers' side of the matching.
+        """
+        deadline = time.monotonic() + timeout
+        while not self.rec.recorder_ready:
+            if stop["signal"] is not None:
+                raise KeyboardInterrupt
+            if time.monotonic() > deadline:
+                raise LaunchError("the recorder did not match every topic in time", EXIT_NO_GRAPH)
+            self.spin(0.1)
+        self.spin(0.5)
 
     def set_parameters(self, node: str, params: dict[str, Any], timeout: float = 10.0) -> None:
         """Set parameters on ``node`` atomically through its standard service."""
@@ -364,6 +380,7 @@ def run_sil(
     try:
         sup = Supervisor(rec)
         sup.wait_for_graph(graph_timeout, watched, stop)
+        sup.wait_for_recorder(graph_timeout, stop)
         sup.publish_run(RUN_INFO, info)
         if inject:
             sup.set_parameters("actuator_channel", inject)
@@ -435,6 +452,11 @@ def run_sil(
     try:
         run = analyze_bag(bag)
         metrics, series = run.metrics, run.series
+        if metrics and metrics.get("samples_recorded_complete", 0) < metrics.get(
+            "samples_published", 0
+        ):
+            lost = metrics["samples_published"] - metrics["samples_recorded_complete"]
+            message = (message + "; " if message else "") + f"the bag misses {lost} samples"
         if run.truncated:
             message = (message + "; " if message else "") + f"bag truncated: {run.note}"
     except (FileNotFoundError, ValueError) as exc:

@@ -2,9 +2,10 @@
 into a rosbag2 directory (``metadata.yaml`` + MCAP, Jazzy type hashes, offered QoS recorded).
 
 Messages are written as the CDR bytes DDS delivered (``raw=True``: no decoding), stamped with the
-system-clock receive time like ``ros2 bag record``. The per-topic counts are on ``/diagnostics``
-every second and in the bag's ``custom_data`` when it is closed (SIGINT/SIGTERM close it cleanly;
-after a SIGKILL, ``auv-ftc analyze`` still reads every complete chunk).
+system-clock receive time like ``ros2 bag record``. The per-topic counts (and ``ready`` once every
+per-sample topic has a matched publisher) are on ``/diagnostics`` every second, and in the bag's
+``custom_data`` when it is closed (SIGINT/SIGTERM close it cleanly; after a SIGKILL,
+``auv-ftc analyze`` still reads every complete chunk).
 """
 
 from __future__ import annotations
@@ -60,7 +61,16 @@ class RecorderNode(Node):
             msg_cls = _message_class(CONTRACT_TYPES[topic])
             qos = qos_by_topic.get(topic, EXTRA_QOS)
             self.create_subscription(msg_cls, topic, self._callback(topic), qos, raw=True)
-        self.create_timer(1.0, self._report, clock=Clock(clock_type=ClockType.STEADY_TIME))
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self.create_timer(1.0, self._report, clock=steady)
+        # "ready" once every per-sample topic of the graph has a matched publisher, so a run
+        # started after it loses nothing to late matching
+        self._per_sample = {t.name for t in c.TOPICS if t.publisher in c.NODES} & set(
+            vals["topics"]
+        )
+        self._subs = {s.topic_name: s for s in self.subscriptions}
+        self.ready = False
+        self._ready_timer = self.create_timer(0.1, self._check_ready, clock=steady)
         self.get_logger().info(f"recording {len(vals['topics'])} topics into {vals['output']}")
 
     def _offered_qos(self, topic: str) -> list[QosSpec]:
@@ -87,8 +97,16 @@ class RecorderNode(Node):
 
         return cb
 
+    def _check_ready(self) -> None:
+        if all(self._subs[t].get_publisher_count() >= 1 for t in self._per_sample):
+            self.ready = True
+            self._ready_timer.cancel()
+            self.pub_diag.publish(diagnostic(self, LEVEL_OK, "ready", dict(self.bag.counts)))
+
     def _report(self) -> None:
-        self.pub_diag.publish(diagnostic(self, LEVEL_OK, "recording", dict(self.bag.counts)))
+        # repeated every second: a reader that joins late (the launcher) still learns "ready"
+        state = "ready" if self.ready else "matching publishers"
+        self.pub_diag.publish(diagnostic(self, LEVEL_OK, state, dict(self.bag.counts)))
 
     def destroy_node(self) -> None:
         """Close the bag (metadata.yaml, summary) before the node goes."""
