@@ -186,7 +186,7 @@ def test_sigkill_leaves_a_readable_truncated_bag(tmp_path):
             "auv_ftc_ros.cli",
             "sil",
             "--duration",
-            "600",
+            "3000",
             "--no-figures",
             "--out",
             str(tmp_path / "run"),

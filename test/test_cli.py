@@ -1,11 +1,15 @@
 """The ``auv-ftc`` command as a user runs it: a separate process, files on disk."""
 
 import json
+import re
 import subprocess
 import sys
 
 import numpy as np
 import pytest
+
+from auv_ftc_ros.benchmarks import breakdown
+from conftest import run_scenario
 
 REQUIRED_METRICS = {
     "scenario", "controller", "variant", "diverged", "diverged_at_s", "duration_s",
@@ -70,6 +74,23 @@ def test_bad_input_is_a_clear_error(tmp_path):
 
 
 def test_bench_prints_numbers():
-    res = cli("bench", "sim", "--duration", "2", "--repeat", "2")
+    res = cli("bench", "sim", "--duration", "2", "--repeat", "2", "--breakdown")
     assert res.returncode == 0, res.stderr
     assert "real-time factor median" in res.stdout and "control steps/s" in res.stdout
+    line = res.stdout.strip().splitlines()[-1]
+    assert line.startswith("per control period:") and "plant (10 RK4 steps)" in line
+    times = [float(w) for w in re.findall(r"([0-9.]+) us", line)]
+    assert len(times) == 7 and all(t >= 0.0 for t in times)
+    assert times[-1] == pytest.approx(sum(times[:-1]), abs=0.35)  # parts (rounded) add up
+    assert cli("bench", "sim", "--repeat", "0").returncode == 2
+
+
+def test_breakdown_replays_the_run_exactly(paper):
+    """The component replay repeats the run's arithmetic (it refuses to time anything else)."""
+    run = run_scenario(paper, duration=3.0)
+    b = breakdown(run)
+    assert b.steps == 300 and b.substeps == 10
+    assert min(b.plant_us, b.controller_us, b.chain_us, b.reference_us) > 0.0
+    run.result.series["mu_u"][150] += 1e-9  # a run the replay cannot reproduce
+    with pytest.raises(RuntimeError, match="did not reproduce"):
+        breakdown(run)

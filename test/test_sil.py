@@ -47,6 +47,9 @@ def test_lockstep_reproduces_the_offline_time_series(sil_run, paper):
 
 
 def test_fault_injected_live_with_param_set(tmp_path):
+    """Set a fault on the running graph; the run is long enough for any machine speed, and is
+    stopped with Ctrl-C once the sets are done (the time series come from the bag either way).
+    """
     domain = fresh_domain()
     env = env_for(domain)
     healthy = (
@@ -55,8 +58,8 @@ def test_fault_injected_live_with_param_set(tmp_path):
         "--set",
         "actuator_channel.fault.r.enabled=false",
     )
-    proc = subprocess.Popen(sil_cmd(tmp_path, "--duration", "60", *healthy), env=env,
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)  # fmt: skip
+    cmd = sil_cmd(tmp_path, "--duration", "3000", "--no-figures", *healthy)
+    proc = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         wait_running(tmp_path, proc)
         time.sleep(1.0)
@@ -67,15 +70,18 @@ def test_fault_injected_live_with_param_set(tmp_path):
         ):
             r = subprocess.run(
                 [sys.executable, "-m", "auv_ftc_ros.cli", "param", "set", "/actuator_channel",
-                 name, value],
+                 name, value, "--timeout", "30"],
                 env=env, capture_output=True, text=True, timeout=60,
             )  # fmt: skip
             assert r.returncode == 0 and "Set parameter successful" in r.stdout, r.stderr
+        time.sleep(1.5)  # samples with the fault
+        assert proc.poll() is None, "the run ended before the fault was set"
+        proc.send_signal(signal.SIGINT)
         _, err = proc.communicate(timeout=180)
     finally:
         if proc.poll() is None:
             proc.kill()
-    assert proc.returncode == 0, err
+    assert proc.returncode == 130, err
     s = np.load(tmp_path / "timeseries.npz")
     g, chi, tau, tf = s["gamma_u"], s["chi_u"], s["tau_u"], s["tau_f_u"]
     k = int(np.argmax(g < 1.0))
@@ -87,7 +93,7 @@ def test_fault_injected_live_with_param_set(tmp_path):
 
 
 def test_killing_the_controller_fails_safe_and_names_it(tmp_path):
-    proc = subprocess.Popen(sil_cmd(tmp_path, "--duration", "600"), env=env_for(fresh_domain()),
+    proc = subprocess.Popen(sil_cmd(tmp_path, "--duration", "3000"), env=env_for(fresh_domain()),
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)  # fmt: skip
     try:
         wait_running(tmp_path, proc)
@@ -112,7 +118,7 @@ def test_killing_the_controller_fails_safe_and_names_it(tmp_path):
 
 
 def test_ctrl_c_shuts_the_graph_down_cleanly(tmp_path):
-    proc = subprocess.Popen(sil_cmd(tmp_path, "--duration", "600", "--no-figures"),
+    proc = subprocess.Popen(sil_cmd(tmp_path, "--duration", "3000", "--no-figures"),
                             env=env_for(fresh_domain()), stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True)  # fmt: skip
     try:

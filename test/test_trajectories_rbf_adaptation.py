@@ -3,11 +3,7 @@ import math
 import numpy as np
 import pytest
 
-from auv_ftc_ros.core.adaptation import (
-    solve_monotone_cubic,
-    solve_monotone_cubic_scalar,
-    step_cubic_leak,
-)
+from auv_ftc_ros.core.adaptation import CubicLeakLaw
 from auv_ftc_ros.core.rbf import RBFBasis
 from auv_ftc_ros.core.trajectories import Circle, Lemniscate, StraightLine, WaypointPath
 
@@ -25,8 +21,8 @@ def test_analytic_derivatives_match_finite_differences(traj):
     for t in np.linspace(0.5, 60.0, 37):
         p, m = traj.sample(t + h), traj.sample(t - h)
         s = traj.sample(t)
-        assert (p.pos - m.pos) / (2 * h) == pytest.approx(s.vel, abs=1e-5)
-        assert (p.vel - m.vel) / (2 * h) == pytest.approx(s.acc, abs=1e-4)
+        assert np.subtract(p.pos, m.pos) / (2 * h) == pytest.approx(s.vel, abs=1e-5)
+        assert np.subtract(p.vel, m.vel) / (2 * h) == pytest.approx(s.acc, abs=1e-4)
         assert np.linalg.norm(s.vel) <= traj.max_speed + 1e-9
 
 
@@ -62,28 +58,37 @@ def test_rbf_matches_eq7b():
         RBFBasis(60, 2)
 
 
-def test_cubic_solver_residual_over_many_decades():
+def test_implicit_step_solves_backward_euler_over_many_decades():
+    """theta+ = theta + Ts g (p - k1 theta+ - k3 theta+^3): the residual of the closed form."""
     rng = np.random.default_rng(0)
-    for a in (1e-8, 1e-3, 1.0, 1e3):
-        b = 1.0 + rng.uniform(0, 2)
-        c = np.concatenate([rng.normal(size=50) * 10.0 ** rng.integers(-8, 8, size=50), [0.0]])
-        x = solve_monotone_cubic(a, b, c)
-        assert np.all(np.abs(a * x**3 + b * x - c) <= 1e-10 * np.maximum(1.0, np.abs(c)))
-        for ci, xi in zip(c[:5], x[:5], strict=True):
-            assert solve_monotone_cubic_scalar(a, b, float(ci)) == pytest.approx(
-                xi, rel=1e-12, abs=1e-300
-            )
+    ts = 0.01
+    laws = [(120.0, 0.005, 1e-8), (120.0, 0.005, 0.005), (18.0, 0.02, 0.1), (1e3, 1.0, 1e3)]
+    for gain, k1, k3 in [*laws, (20.0, 0.05, 0.0)]:
+        law = CubicLeakLaw(gain, k1, k3, ts, "implicit")
+        a, b = gain * ts * k3, 1.0 + gain * ts * k1
+        theta0 = rng.normal(size=(2, 25)) * 10.0 ** rng.integers(-8, 8, size=(2, 25))
+        left, right = (0.7, -1.3), rng.normal(size=25) * 10.0 ** rng.integers(-8, 8, size=25)
+        theta = theta0.copy()
+        law.step_outer(theta, left, right, np.empty((2, 25)))
+        c = theta0 + gain * ts * np.multiply.outer(left, right)
+        assert np.all(np.abs(a * theta**3 + b * theta - c) <= 1e-10 * np.maximum(1.0, np.abs(c)))
+        # the matrix law is the scalar law element by element
+        for i in range(2):
+            for j in range(25):
+                x = law.step(float(theta0[i, j]), left[i] * float(right[j]))
+                assert x == pytest.approx(theta[i, j], rel=1e-12, abs=1e-300)
 
 
 def test_implicit_law_is_stable_where_euler_explodes():
     """theta' = g (p - k1 theta - k3 theta^3) with a stiff cubic leak and a large drive."""
     g, k1, k3, ts = 120.0, 0.005, 0.005, 0.01
-    p = np.array([3000.0])
-    th_e = th_i = np.zeros(1)
-    with np.errstate(over="ignore", invalid="ignore"):
-        for _ in range(20):
-            th_e = step_cubic_leak(th_e, p, g, k1, k3, ts, "euler")
-            th_i = step_cubic_leak(th_i, p, g, k1, k3, ts, "implicit")
-    assert not np.isfinite(th_e).all() or abs(th_e[0]) > 1e10
+    euler, implicit = CubicLeakLaw(g, k1, k3, ts, "euler"), CubicLeakLaw(g, k1, k3, ts, "implicit")
+    th_e = th_i = 0.0
+    for _ in range(20):
+        th_e = euler.step(th_e, 3000.0)
+        th_i = implicit.step(th_i, 3000.0)
+    assert not math.isfinite(th_e) or abs(th_e) > 1e10
     # the implicit step converges to the fixed point p = k1 theta + k3 theta^3
-    assert k1 * th_i[0] + k3 * th_i[0] ** 3 == pytest.approx(3000.0, rel=1e-6)
+    assert k1 * th_i + k3 * th_i**3 == pytest.approx(3000.0, rel=1e-6)
+    with pytest.raises(ValueError, match="integrator"):
+        CubicLeakLaw(g, k1, k3, ts, "rk4")

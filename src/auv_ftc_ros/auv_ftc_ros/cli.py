@@ -1,7 +1,8 @@
 """``auv-ftc``: command-line entry point.
 
 - ``auv-ftc sim``: offline closed loop of a scenario, writing metrics, time series and figures.
-- ``auv-ftc bench sim``: real-time factor and control steps per second of the offline loop.
+- ``auv-ftc bench sim``: real-time factor and control steps per second of the offline loop
+  (``--breakdown``: the time per control period of each component).
 """
 
 from __future__ import annotations
@@ -246,6 +247,9 @@ def _cmd_bench_sim(args: argparse.Namespace) -> int:
     scenario = configure(
         Scenario.load(args.scenario), args.controller, args.variant, args.duration, args.overrides
     )
+    if args.repeat < 1:
+        print("auv-ftc bench sim: --repeat must be >= 1", file=sys.stderr)
+        return 2
     rtfs, rates = [], []
     for i in range(args.repeat):
         run = run_offline(scenario)
@@ -262,6 +266,14 @@ def _cmd_bench_sim(args: argparse.Namespace) -> int:
         f"dt {run.metrics['plant_dt_s']} s): real-time factor median {statistics.median(rtfs):.1f} "
         f"best {max(rtfs):.1f}; control steps/s median {statistics.median(rates):.0f}"
     )
+    if args.breakdown:
+        from auv_ftc_ros.benchmarks import breakdown
+
+        try:
+            print(breakdown(run).line())
+        except RuntimeError as exc:
+            print(f"bench sim: no breakdown: {exc}", file=sys.stderr)
+            return 1
     return 0
 
 
@@ -308,6 +320,11 @@ def build_parser() -> argparse.ArgumentParser:
     bsim = bench_sub.add_parser("sim", help="real-time factor of the offline loop")
     _add_run_options(bsim)
     bsim.add_argument("--repeat", type=int, default=3, help="number of runs (default 3)")
+    bsim.add_argument(
+        "--breakdown",
+        action="store_true",
+        help="also time each component alone (plant, controller, chain, ...) per control period",
+    )
     bsim.set_defaults(func=_cmd_bench_sim)
     bsil = bench_sub.add_parser(
         "sil", help="lock-step real-time factor (and equivalence) or real-time loop latency"

@@ -137,5 +137,10 @@ def add_parser(sub: Any) -> None:
     p.add_argument(
         "--domain-id", type=int, help="ROS_DOMAIN_ID of the graph (default: environment)"
     )
-    p.add_argument("--timeout", type=float, default=5.0, help="service timeout (s)")
+    p.add_argument(
+        "--timeout",
+        type=float,
+        default=10.0,
+        help="time to discover the node's service, and for it to answer (s, default 10)",
+    )
     p.set_defaults(func=run)

@@ -49,88 +49,95 @@ def _rk4_period(
     state: list[float],
     tau_u: float,
     tau_r: float,
-    forces: list[list[float]],
-    current: list[list[float]] | None,
+    forcing: list[float],
+    current: list[float] | None,
     dt: float,
-    n_sub: int,
     p: PlantParams,
 ) -> list[float]:
-    """Integrate ``n_sub`` RK4 steps of eqs. (1)-(3) with ``tau`` held (zero-order hold).
+    """Integrate RK4 steps of eqs. (1)-(3) with ``tau`` held (zero-order hold) over one period.
 
-    ``forces[j]`` (and ``current[j]``, ``None`` for still water) are sampled at
-    ``t0 + j dt / 2``, j = 0..2 n_sub (the stage times). The four stages are written out
-    by hand: a helper call per stage costs more than the arithmetic.
+    ``forcing`` holds the disturbance forces divided by the inertia and multiplied by ``dt/2``
+    at the half steps ``t0 + j dt/2``, j = 0..2n, flat (``[fu, fv, fr]`` per half step); ``current``
+    the current ``[c_x, c_y]`` at the same times, flat, or ``None`` in still water. The velocity
+    stages are kept pre-multiplied by ``dt/2``, which saves the products of the stage updates;
+    the four stages are written out by hand because a helper call per stage costs more than its
+    arithmetic.
     """
     x, y, psi, u, v, r = state
-    im11, im22, im33 = 1.0 / p.m11, 1.0 / p.m22, 1.0 / p.m33
-    # eqs. (2)-(3) divided through by the inertia: u' = A_uvr v r - A_uu u + (tau_u + d_eu)/m11 ...
+    h = 0.5 * dt
+    im11, im22, im33 = h / p.m11, h / p.m22, h / p.m33
+    # eqs. (2)-(3) divided through by the inertia, times dt/2: u' dt/2 = a_uvr v r - a_uu u + ...
     a_uvr, a_uu = p.m22 * im11, p.d11 * im11
     a_vur, a_vv = -p.m11 * im22, p.d22 * im22
     a_ruv, a_rr = (p.m11 - p.m22) * im33, p.d33 * im33
-    # forcing per stage, tau included (tau is held over the period)
-    fu = [(tau_u + f[0]) * im11 for f in forces]
-    fv = [f[1] * im22 for f in forces]
-    fr = [(tau_r + f[2]) * im33 for f in forces]
-    if current is not None:  # still water skips the current's damping force entirely
-        d11, d22 = p.d11 * im11, p.d22 * im22
+    tu, tr = tau_u * im11, tau_r * im33  # tau is held over the period
+    d11, d22 = p.d11 * im11, p.d22 * im22  # damping of the current (relative velocity)
     cos, sin = math.cos, math.sin
-    h2 = 0.5 * dt
-    h6 = dt / 6.0
-    for k in range(n_sub):
-        j = 2 * k
-        # stage 1
+    h6, third = dt / 6.0, 1.0 / 3.0
+    # walk the half steps; a step's last stage time is the next step's first
+    fit = iter(forcing)
+    fu0, fv0, fr0 = next(fit), next(fit), next(fit)
+    cur = current is not None
+    if cur:
+        cit = iter(current)  # type: ignore[arg-type]
+        cx0, cy0 = next(cit), next(cit)
+        cpairs = zip(cit, cit, cit, cit, strict=True)
+    for fum, fvm, frm, fu1, fv1, fr1 in zip(fit, fit, fit, fit, fit, fit, strict=True):
+        if cur:
+            cxm, cym, cx1, cy1 = next(cpairs)
+        # du, dv, dr: the stage derivatives of u, v, r times dt/2
+        # stage 1, at t
         c, s = cos(psi), sin(psi)
-        f1, f2, f3 = fu[j], fv[j], fr[j]
-        if current is not None:
-            cx, cy = current[j]
-            f1 += d11 * (c * cx + s * cy)
-            f2 += d22 * (c * cy - s * cx)
-        a1, a2, a3 = u * c - v * s, u * s + v * c, r  # (1a)-(1c)
-        a4 = a_uvr * v * r - a_uu * u + f1  # (2a), (3a)
-        a5 = a_vur * u * r - a_vv * v + f2  # (2b), (3b)
-        a6 = a_ruv * u * v - a_rr * r + f3  # (2c), (3c)
-        # stage 2
-        ps, us, vs, rs = psi + h2 * a3, u + h2 * a4, v + h2 * a5, r + h2 * a6
+        g1, g2, g3 = fu0 + tu, fv0, fr0 + tr
+        if cur:
+            g1 += d11 * (c * cx0 + s * cy0)
+            g2 += d22 * (c * cy0 - s * cx0)
+        dx1, dy1 = u * c - v * s, u * s + v * c  # (1a), (1b)
+        du1 = a_uvr * v * r - a_uu * u + g1  # (2a), (3a)
+        dv1 = a_vur * u * r - a_vv * v + g2  # (2b), (3b)
+        dr1 = a_ruv * u * v - a_rr * r + g3  # (2c), (3c)
+        # stage 2, at t + dt/2
+        ps, us, vs, rs2 = psi + h * r, u + du1, v + dv1, r + dr1
         c, s = cos(ps), sin(ps)
-        f1, f2, f3 = fu[j + 1], fv[j + 1], fr[j + 1]
-        if current is not None:
-            cx, cy = current[j + 1]
-            g1, g2 = d11 * (c * cx + s * cy), d22 * (c * cy - s * cx)
-            f1m, f2m = f1, f2  # stage 3 shares the stage time, not the heading
-            f1 += g1
-            f2 += g2
-        b1, b2, b3 = us * c - vs * s, us * s + vs * c, rs
-        b4 = a_uvr * vs * rs - a_uu * us + f1
-        b5 = a_vur * us * rs - a_vv * vs + f2
-        b6 = a_ruv * us * vs - a_rr * rs + f3
-        # stage 3 (same stage time as stage 2)
-        ps, us, vs, rs = psi + h2 * b3, u + h2 * b4, v + h2 * b5, r + h2 * b6
+        g1, g2, g3 = fum + tu, fvm, frm + tr
+        if cur:
+            g1m, g2m = g1, g2  # stage 3 shares the stage time, not the heading
+            g1 += d11 * (c * cxm + s * cym)
+            g2 += d22 * (c * cym - s * cxm)
+        dx2, dy2 = us * c - vs * s, us * s + vs * c
+        du2 = a_uvr * vs * rs2 - a_uu * us + g1
+        dv2 = a_vur * us * rs2 - a_vv * vs + g2
+        dr2 = a_ruv * us * vs - a_rr * rs2 + g3
+        # stage 3, at t + dt/2
+        ps, us, vs, rs3 = psi + h * rs2, u + du2, v + dv2, r + dr2
         c, s = cos(ps), sin(ps)
-        if current is not None:
-            f1 = f1m + d11 * (c * cx + s * cy)
-            f2 = f2m + d22 * (c * cy - s * cx)
-        e1, e2, e3 = us * c - vs * s, us * s + vs * c, rs
-        e4 = a_uvr * vs * rs - a_uu * us + f1
-        e5 = a_vur * us * rs - a_vv * vs + f2
-        e6 = a_ruv * us * vs - a_rr * rs + f3
-        # stage 4
-        ps, us, vs, rs = psi + dt * e3, u + dt * e4, v + dt * e5, r + dt * e6
+        if cur:
+            g1 = g1m + d11 * (c * cxm + s * cym)
+            g2 = g2m + d22 * (c * cym - s * cxm)
+        dx3, dy3 = us * c - vs * s, us * s + vs * c
+        du3 = a_uvr * vs * rs3 - a_uu * us + g1
+        dv3 = a_vur * us * rs3 - a_vv * vs + g2
+        dr3 = a_ruv * us * vs - a_rr * rs3 + g3
+        # stage 4, at t + dt
+        ps, us, vs, rs4 = psi + dt * rs3, u + 2.0 * du3, v + 2.0 * dv3, r + 2.0 * dr3
         c, s = cos(ps), sin(ps)
-        f1, f2, f3 = fu[j + 2], fv[j + 2], fr[j + 2]
-        if current is not None:
-            cx, cy = current[j + 2]
-            f1 += d11 * (c * cx + s * cy)
-            f2 += d22 * (c * cy - s * cx)
-        g1, g2, g3 = us * c - vs * s, us * s + vs * c, rs
-        g4 = a_uvr * vs * rs - a_uu * us + f1
-        g5 = a_vur * us * rs - a_vv * vs + f2
-        g6 = a_ruv * us * vs - a_rr * rs + f3
-        x += h6 * (a1 + 2.0 * (b1 + e1) + g1)
-        y += h6 * (a2 + 2.0 * (b2 + e2) + g2)
-        psi += h6 * (a3 + 2.0 * (b3 + e3) + g3)
-        u += h6 * (a4 + 2.0 * (b4 + e4) + g4)
-        v += h6 * (a5 + 2.0 * (b5 + e5) + g5)
-        r += h6 * (a6 + 2.0 * (b6 + e6) + g6)
+        g1, g2, g3 = fu1 + tu, fv1, fr1 + tr
+        if cur:
+            g1 += d11 * (c * cx1 + s * cy1)
+            g2 += d22 * (c * cy1 - s * cx1)
+        dx4, dy4 = us * c - vs * s, us * s + vs * c
+        du4 = a_uvr * vs * rs4 - a_uu * us + g1
+        dv4 = a_vur * us * rs4 - a_vv * vs + g2
+        dr4 = a_ruv * us * vs - a_rr * rs4 + g3
+        x += h6 * (dx1 + 2.0 * (dx2 + dx3) + dx4)
+        y += h6 * (dy1 + 2.0 * (dy2 + dy3) + dy4)
+        psi += h6 * (r + 2.0 * (rs2 + rs3) + rs4)
+        u += third * (du1 + 2.0 * (du2 + du3) + du4)
+        v += third * (dv1 + 2.0 * (dv2 + dv3) + dv4)
+        r += third * (dr1 + 2.0 * (dr2 + dr3) + dr4)
+        fu0, fv0, fr0 = fu1, fv1, fr1
+        if cur:
+            cx0, cy0 = cx1, cy1
     return [x, y, psi, u, v, r]
 
 
@@ -178,11 +185,12 @@ class PlantSimulator:
         self.t = seconds(self.t_ns)
         self._steps = 0
         self.disturbance.reset()
-        self.last_disturbance = np.zeros(3)
-        # disturbance samples at half steps [chunk_start, chunk_start + len), see _disturbance
-        self._chunk_start = 0
-        self._chunk_forces: list[list[float]] = []
-        self._chunk_current: list[list[float]] | None = None
+        self.last_disturbance = (0.0, 0.0, 0.0)
+        # disturbance of the RK4 steps [chunk_start, chunk_start + chunk_steps), see _forcing
+        self._chunk_start, self._chunk_steps = 0, 0
+        self._chunk_forcing: list[float] = []
+        self._chunk_current: list[float] | None = None
+        self._chunk_body: tuple[FloatArray, FloatArray | None] = (np.zeros((0, 3)), None)
 
     @property
     def state(self) -> FloatArray:
@@ -218,21 +226,10 @@ class PlantSimulator:
             raise ValueError(f"non-finite tau refused by the plant: {tau_u!r}, {tau_r!r}")
         n = self.substeps(period)
         t0 = self.t
-        forces, current = self._disturbance(2 * self._steps, 2 * n + 1)
-        self.last_disturbance = self._body_disturbance(
-            forces[0], None if current is None else current[0], self._state[2]
-        )
+        forcing, current = self._forcing(self._steps, n)
+        self.last_disturbance = self._body_disturbance(self._steps, self._state[2])
         try:
-            new = _rk4_period(
-                self._state,
-                tau_u,
-                tau_r,
-                forces,
-                current,
-                self.dt,
-                n,
-                self.params,
-            )
+            new = _rk4_period(self._state, tau_u, tau_r, forcing, current, self.dt, self.params)
         except (ValueError, OverflowError) as exc:  # math.cos(inf), float overflow
             raise SimulationDiverged(
                 t0,
@@ -257,42 +254,44 @@ class PlantSimulator:
             self._check(new, t0, tau_u, tau_r)
         self._state = new
 
-    CHUNK_PERIODS = 200
+    CHUNK_STEPS = 2000
 
-    def _disturbance(
-        self, first: int, count: int
-    ) -> tuple[list[list[float]], list[list[float]] | None]:
-        """Disturbance at half-step indices ``first .. first + count - 1`` (``t = t0 + i dt/2``).
+    def _forcing(self, first: int, count: int) -> tuple[list[float], list[float] | None]:
+        """Forcing of RK4 steps ``first .. first + count - 1`` in :func:`_rk4_period`'s layout.
 
-        Sampled vectorised for :attr:`CHUNK_PERIODS` periods at a time: one numpy call per chunk
-        instead of one per period (the per-period call cost more than the integration).
+        The disturbance is sampled vectorised at the half steps of :attr:`CHUNK_STEPS` steps at
+        a time (a numpy call per period cost more than the integration), into flat lists: one
+        list object per chunk keeps the garbage collector out of the loop.
         """
-        end = self._chunk_start + len(self._chunk_forces)
-        if first < self._chunk_start or first + count > end:
-            size = max(count, (count - 1) * self.CHUNK_PERIODS + 1)
-            times = seconds(self._t0_ns) + 0.5 * self.dt * np.arange(first, first + size)
+        k = first - self._chunk_start
+        if k < 0 or k + count > self._chunk_steps:
+            steps = max(count, self.CHUNK_STEPS)
+            half = 0.5 * self.dt
+            times = seconds(self._t0_ns) + half * np.arange(2 * first, 2 * (first + steps) + 1)
             forces, current = self.disturbance.sample(times)
-            self._chunk_start = first
-            self._chunk_forces = forces.tolist()
-            self._chunk_current = None if current is None else current.tolist()
-        i = first - self._chunk_start
+            p = self.params
+            scaled = forces * (half / np.array([p.m11, p.m22, p.m33]))
+            self._chunk_start, self._chunk_steps, k = first, steps, 0
+            self._chunk_forcing = scaled.ravel().tolist()
+            self._chunk_current = None if current is None else current.ravel().tolist()
+            self._chunk_body = forces[::2], None if current is None else current[::2]
+        forcing = self._chunk_forcing[6 * k : 6 * (k + count) + 3]
         cur = self._chunk_current
-        return self._chunk_forces[i : i + count], None if cur is None else cur[i : i + count]
+        return forcing, None if cur is None else cur[4 * k : 4 * (k + count) + 2]
 
-    def _body_disturbance(
-        self, force: list[float], current: list[float] | None, psi: float
-    ) -> FloatArray:
+    def _body_disturbance(self, step: int, psi: float) -> tuple[float, float, float]:
+        """Body-frame disturbance at the start of ``step``: the forces plus the current's damping
+        of the relative velocity (what :func:`_rk4_period` applies at its first stage).
+        """
+        forces, current = self._chunk_body
+        k = step - self._chunk_start
+        fu, fv, fr = forces[k].tolist()
         if current is None:
-            return np.array(force)
+            return fu, fv, fr
+        cx, cy = current[k].tolist()
         c, s = math.cos(psi), math.sin(psi)
         p = self.params
-        return np.array(
-            [
-                force[0] + p.d11 * (c * current[0] + s * current[1]),
-                force[1] + p.d22 * (-s * current[0] + c * current[1]),
-                force[2],
-            ]
-        )
+        return fu + p.d11 * (c * cx + s * cy), fv + p.d22 * (c * cy - s * cx), fr
 
     def _check(self, new: list[float], t0: float, tau_u: float, tau_r: float) -> None:
         lim = self.limits

@@ -51,7 +51,10 @@ class ActuatorChannel:
         """One sample: returns ``(J, tau_f, tau, fault truth)``."""
         j = self.quantizer.quantize(mu)
         tau_f = self.dead_zone(j)
-        tau_f = max(-self.tau_max, min(self.tau_max, tau_f))
+        if tau_f > self.tau_max:
+            tau_f = self.tau_max
+        elif tau_f < -self.tau_max:
+            tau_f = -self.tau_max
         tau, st = self.fault.apply(t, tau_f)
         return j, tau_f, tau, st
 

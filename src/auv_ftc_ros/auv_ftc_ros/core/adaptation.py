@@ -11,6 +11,11 @@ over one control period ``Ts``. Two integrators:
   ``b = 1 + Ts g k1``, ``c = theta + Ts g p``) has one real root, taken in closed form
   (hyperbolic form, no cancellation). Unconditionally stable and it keeps the fixed point of the
   continuous law.
+
+The closed form: with ``p = b / a`` and ``k = sqrt(p / 3)``,
+``x = 2 k sinh(asinh(c / (2 a k^3)) / 3)`` (substitute ``x = 2 k sinh(u)``:
+``x^3 + p x = 2 k^3 sinh(3u)``). asinh and sinh are accurate for small arguments, so the linear
+regime ``x ~ c / b`` keeps full relative precision (tested against the residual).
 """
 
 from __future__ import annotations
@@ -24,50 +29,71 @@ FloatArray = NDArray[np.float64]
 INTEGRATORS = ("euler", "implicit")
 
 
-def solve_monotone_cubic(a: float, b: float, c: FloatArray) -> FloatArray:
-    """The real root of ``a x^3 + b x = c`` for scalars ``a >= 0``, ``b > 0``, element-wise in c.
+class CubicLeakLaw:
+    """``theta' = gain (drive - k1 theta - k3 theta^3)`` advanced over one period ``ts``.
 
-    With ``p = b / a`` and ``k = sqrt(p / 3)``, ``x = 2 k sinh(asinh(c / (2 a k^3)) / 3)``
-    (substitute ``x = 2 k sinh(u)``: ``x^3 + p x = 2 k^3 sinh(3u)``). asinh and sinh are
-    accurate for small arguments, so the linear regime ``x ~ c / b`` keeps full relative
-    precision (tested against the residual).
+    The integrator's constants (those of the closed form above) are computed once: the laws run
+    at every control sample.
+
+    Args:
+        gain: the law's gain (``Gamma``, ``H_i`` or ``Phi_i``).
+        k1, k3: linear and cubic leakage (``sigma_1, sigma_2``, ``Xi_1, Xi_2``, ...).
+        ts: the control period (s).
+        method: one of :data:`INTEGRATORS`.
+
+    Raises:
+        ValueError: for an unknown method.
+
     """
-    if a == 0.0:
-        return np.asarray(c, dtype=float) / b
-    k = math.sqrt(b / (3.0 * a))
-    x = np.multiply(c, 1.0 / (2.0 * a * k**3))
-    np.arcsinh(x, out=x)
-    x *= 1.0 / 3.0
-    np.sinh(x, out=x)
-    x *= 2.0 * k
-    return x
 
+    def __init__(self, gain: float, k1: float, k3: float, ts: float, method: str) -> None:
+        if method not in INTEGRATORS:
+            raise ValueError(
+                f"unknown adaptation integrator {method!r}; expected one of {INTEGRATORS}"
+            )
+        self.method = method
+        self._g = g = gain * ts
+        self._gk1, self._gk3 = g * k1, g * k3
+        a, b = g * k3, 1.0 + g * k1  # implicit: a x^3 + b x = theta + g drive
+        self._linear = a == 0.0
+        if self._linear:
+            self._scale_in, self._scale_out = 1.0, 1.0 / b
+        else:
+            k = math.sqrt(b / (3.0 * a))
+            self._scale_in, self._scale_out = 1.0 / (2.0 * a * k**3), 2.0 * k
 
-def solve_monotone_cubic_scalar(a: float, b: float, c: float) -> float:
-    """Scalar :func:`solve_monotone_cubic` on Python floats (the 2-channel laws)."""
-    if a == 0.0:
-        return c / b
-    k = math.sqrt(b / (3.0 * a))
-    return 2.0 * k * math.sinh(math.asinh(c / (2.0 * a * k**3)) / 3.0)
+    def step(self, theta: float, drive: float) -> float:
+        """One period of a scalar law (the 2-channel laws (28), (29))."""
+        if self.method == "euler":
+            return theta + self._g * drive - self._gk1 * theta - self._gk3 * theta * theta * theta
+        c = theta + self._g * drive
+        if self._linear:
+            return c * self._scale_out
+        return self._scale_out * math.sinh(math.asinh(c * self._scale_in) / 3.0)
 
+    def step_outer(
+        self, theta: FloatArray, left: tuple[float, ...], right: FloatArray, scratch: FloatArray
+    ) -> None:
+        """One period of a matrix law with ``drive = left right^T``, in place (law (27)).
 
-def step_cubic_leak(
-    theta: FloatArray, drive: FloatArray, gain: float, k1: float, k3: float, ts: float, method: str
-) -> FloatArray:
-    """Advance ``theta' = gain (drive - k1 theta - k3 theta^3)`` by ``ts`` (scalar gains)."""
-    if method == "euler":
-        return theta + ts * gain * (drive - k1 * theta - k3 * theta * theta * theta)
-    if method == "implicit":
-        g = gain * ts
-        return solve_monotone_cubic(g * k3, 1.0 + g * k1, theta + g * drive)
-    raise ValueError(f"unknown adaptation integrator {method!r}; expected one of {INTEGRATORS}")
+        Args:
+            theta: the estimate, shape ``(len(left), len(right))``, overwritten.
+            left: the drive's left factor (``s2`` in (27)).
+            right: the drive's right factor (``phi`` in (27)).
+            scratch: a work array of ``theta``'s shape.
 
-
-def step_cubic_leak_scalar(
-    theta: float, drive: float, gain: float, k1: float, k3: float, ts: float, method: str
-) -> float:
-    """Scalar :func:`step_cubic_leak`."""
-    if method == "euler":
-        return theta + ts * gain * (drive - k1 * theta - k3 * theta * theta * theta)
-    g = gain * ts
-    return solve_monotone_cubic_scalar(g * k3, 1.0 + g * k1, theta + g * drive)
+        """
+        g = self._g
+        np.multiply.outer([g * v for v in left], right, out=scratch)  # g drive
+        if self.method == "euler":
+            theta += scratch - self._gk1 * theta - self._gk3 * theta * theta * theta
+            return
+        scratch += theta
+        if self._linear:
+            np.multiply(scratch, self._scale_out, out=theta)
+            return
+        scratch *= self._scale_in
+        np.arcsinh(scratch, out=scratch)
+        scratch *= 1.0 / 3.0
+        np.sinh(scratch, out=theta)
+        theta *= self._scale_out

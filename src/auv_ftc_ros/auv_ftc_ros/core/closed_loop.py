@@ -80,10 +80,11 @@ def simulate(
         raise ValueError("duration and control_period must be finite and > 0")
     n = round(duration / control_period)
     plant.substeps(control_period)  # validate the period against dt before starting
-    # one row per sample: SIGNALS, then the internals' pairs (NaN where not reported)
-    rows = np.full((n, len(SIGNALS) + 2 * len(INTERNAL_SIGNALS)), np.nan)
-    reported: set[str] = set()
-    missing = (math.nan, math.nan)
+    # one row per sample: SIGNALS, then the pairs of the internals the controller reports; rows
+    # are appended to one flat list (one container for the garbage collector, no numpy call
+    # per sample) and shaped at the end
+    flat: list[float] = []
+    reported: list[str] = []
     diverged_at: float | None = None
     reason: str | None = None
     every = max(1, round(1.0 / control_period))
@@ -113,27 +114,26 @@ def simulate(
                 diverged_at, reason = exc.t, f"{exc.detail}; {_controller_context(out)}"
                 n = k + 1  # this sample's inputs are recorded below, then the loop ends
             d = plant.last_disturbance  # acting at t_k, at the start of the period
-            row = [
+            flat += [
                 t, x, y, psi, st[3], st[4], st[5], x + l * cos(psi), y + l * sin(psi),
                 ref.pos[0], ref.pos[1], mu[0], mu[1], q[0], q[1], tf[0], tf[1], tau[0], tau[1],
                 d[0], d[1], d[2], fu.gamma, fr.gamma, fu.chi, fr.chi,
             ]  # fmt: skip
             got = out.internals
             if k == 0:
-                reported.update(name for name in INTERNAL_SIGNALS if name in got)
-            for name in INTERNAL_SIGNALS:
-                row.extend(got.get(name, missing))
-            rows[k] = row
+                reported = [name for name in INTERNAL_SIGNALS if name in got]
+            for name in reported:
+                flat += got[name]
             k += 1
             if progress is not None and k % every == 0:
                 progress(plant.t)
-    wall = time.perf_counter() - wall0
+    rows = np.fromiter(flat, np.float64, len(flat)).reshape(k, len(SIGNALS) + 2 * len(reported))
+    wall = time.perf_counter() - wall0  # the recording is part of the run's cost
     series = {name: rows[:k, j].copy() for j, name in enumerate(SIGNALS)}
-    for j, name in enumerate(INTERNAL_SIGNALS):
-        if name in reported:
-            col = len(SIGNALS) + 2 * j
-            series[name + "_1"] = rows[:k, col].copy()
-            series[name + "_2"] = rows[:k, col + 1].copy()
+    for j, name in enumerate(reported):
+        col = len(SIGNALS) + 2 * j
+        series[name + "_1"] = rows[:k, col].copy()
+        series[name + "_2"] = rows[:k, col + 1].copy()
     return RunResult(
         series=series,
         switches=chain.switches,

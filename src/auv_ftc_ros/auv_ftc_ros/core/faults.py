@@ -82,6 +82,7 @@ class ChannelFault:
 
     spec: FaultSpec = field(default_factory=FaultSpec)
     _held: float | None = field(default=None, init=False)
+    _last: FaultState = field(default=_HEALTHY, init=False)  # the last state (mostly constant)
 
     def reset(self) -> None:
         """Release any lock."""
@@ -92,16 +93,20 @@ class ChannelFault:
         if not (spec.lock and spec.enabled):
             self._held = None
         self.spec = spec
+        self._last = _HEALTHY
 
     def state(self, t: float) -> FaultState:
         """Ground truth at time ``t``."""
         a = self.spec.activation(t)
-        return FaultState(
+        if a == self._last.activation:  # a step stays at a = 1: no new object per sample
+            return self._last
+        self._last = FaultState(
             gamma=1.0 - a * (1.0 - self.spec.loe),
             chi=a * self.spec.bias,
             locked=self.spec.lock and a >= 1.0,
             activation=a,
         )
+        return self._last
 
     def apply(self, t: float, tau_f: float) -> tuple[float, FaultState]:
         """``tau = gamma (locked or live tau_f) + chi``, eq. (10); returns ``(tau, truth)``."""

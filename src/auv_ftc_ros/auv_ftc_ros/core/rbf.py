@@ -35,16 +35,19 @@ class RBFBasis:
         axis = np.linspace(-extent, extent, per_dim) if per_dim > 1 else np.zeros(1)
         self.centres = np.array(list(itertools.product(axis, repeat=dim)), dtype=float)
         self.nodes, self.dim, self.width = nodes, dim, float(width)
-        self._k = -1.0 / (self.width * self.width)
-        # |z - c|^2 = |c|^2 - 2 c.z + |z|^2: one matrix-vector product per call
-        self._kc2 = self._k * np.einsum("ij,ij->i", self.centres, self.centres)
-        self._m2kc = (-2.0 * self._k) * self.centres
+        k = -1.0 / (self.width * self.width)
+        # k |z - c|^2 = -2k c.z + k |c|^2 + k |z|^2: one product with [z, 1, |z|^2] per call
+        self._expand = np.hstack(
+            [
+                (-2.0 * k) * self.centres,
+                k * np.einsum("ij,ij->i", self.centres, self.centres)[:, None],
+                np.full((nodes, 1), k),
+            ]
+        )
 
     def __call__(self, z: FloatArray | tuple[float, ...]) -> FloatArray:
         """``phi(z)``, eq. (7b); shape ``(nodes,)``, ordered like :attr:`centres`."""
-        zz = sum(float(v) * float(v) for v in z)
-        arg = self._m2kc @ np.asarray(z, dtype=float)
-        arg += self._kc2
-        arg += self._k * zz
+        zn = math.hypot(*z)
+        arg = self._expand @ np.array((*z, 1.0, zn * zn))
         np.minimum(arg, 0.0, out=arg)  # |z - c|^2 >= 0 (guards the rounding of the expansion)
         return np.exp(arg, out=arg)

@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Protocol
+from typing import NamedTuple, Protocol
 
 import numpy as np
 from numpy.typing import NDArray
@@ -14,13 +14,15 @@ from numpy.typing import NDArray
 FloatArray = NDArray[np.float64]
 
 
-@dataclass(frozen=True)
-class RefSample:
-    """``eta_d``, ``eta_d'``, ``eta_d''`` at one time (world frame, m, m/s, m/s^2)."""
+class RefSample(NamedTuple):
+    """``eta_d``, ``eta_d'``, ``eta_d''`` at one time (world frame, m, m/s, m/s^2).
 
-    pos: FloatArray
-    vel: FloatArray
-    acc: FloatArray
+    Pairs of floats, not arrays: a sample is built at every control step.
+    """
+
+    pos: tuple[float, float]
+    vel: tuple[float, float]
+    acc: tuple[float, float]
 
 
 class Trajectory(Protocol):
@@ -51,9 +53,9 @@ class Circle:
         s, c = math.sin(a), math.cos(a)
         r, w = self.radius, self.omega
         return RefSample(
-            np.array([self.center[0] + r * s, self.center[1] + r * c]),
-            np.array([r * w * c, -r * w * s]),
-            np.array([-r * w * w * s, -r * w * w * c]),
+            (self.center[0] + r * s, self.center[1] + r * c),
+            (r * w * c, -r * w * s),
+            (-r * w * w * s, -r * w * w * c),
         )
 
     @property
@@ -72,8 +74,8 @@ class StraightLine:
 
     def sample(self, t: float) -> RefSample:
         """Constant velocity, zero acceleration."""
-        d = np.array([math.cos(self.heading), math.sin(self.heading)])
-        return RefSample(np.asarray(self.start) + self.speed * t * d, self.speed * d, np.zeros(2))
+        dx, dy = self.speed * math.cos(self.heading), self.speed * math.sin(self.heading)
+        return RefSample((self.start[0] + dx * t, self.start[1] + dy * t), (dx, dy), (0.0, 0.0))
 
     @property
     def max_speed(self) -> float:
@@ -98,9 +100,9 @@ class Lemniscate:
         s1, c1 = math.sin(w * t), math.cos(w * t)
         s2, c2 = math.sin(2 * w * t), math.cos(2 * w * t)
         return RefSample(
-            np.array([self.center[0] + a * s1, self.center[1] + 0.5 * b * s2]),
-            np.array([a * w * c1, b * w * c2]),
-            np.array([-a * w * w * s1, -2.0 * b * w * w * s2]),
+            (self.center[0] + a * s1, self.center[1] + 0.5 * b * s2),
+            (a * w * c1, b * w * c2),
+            (-a * w * w * s1, -2.0 * b * w * w * s2),
         )
 
     @property
@@ -161,19 +163,20 @@ class WaypointPath:
 
     def sample(self, t: float) -> RefSample:
         """Piecewise-cubic samples; holds the end points outside ``[0, duration]``."""
+        rest = (0.0, 0.0)
         if t <= 0.0:
-            return RefSample(self._coef[0, 0].copy(), np.zeros(2), np.zeros(2))
+            return RefSample(_pair(self._coef[0, 0]), rest, rest)
         if t >= self.duration:
             c = self._coef[-1]
             s = self._knots[-1] - self._knots[-2]
-            return RefSample(c[0] + c[1] * s + c[2] * s * s + c[3] * s**3, np.zeros(2), np.zeros(2))
+            return RefSample(_pair(c[0] + c[1] * s + c[2] * s * s + c[3] * s**3), rest, rest)
         i = int(np.searchsorted(self._knots, t, side="right") - 1)
         c = self._coef[i]
         s = t - self._knots[i]
         return RefSample(
-            c[0] + c[1] * s + c[2] * s * s + c[3] * s**3,
-            c[1] + 2.0 * c[2] * s + 3.0 * c[3] * s * s,
-            2.0 * c[2] + 6.0 * c[3] * s,
+            _pair(c[0] + c[1] * s + c[2] * s * s + c[3] * s**3),
+            _pair(c[1] + 2.0 * c[2] * s + 3.0 * c[3] * s * s),
+            _pair(2.0 * c[2] + 6.0 * c[3] * s),
         )
 
     @property
@@ -181,6 +184,10 @@ class WaypointPath:
         """Largest speed on a fine grid (the spline overshoots ``speed`` a little)."""
         ts = np.linspace(0.0, self.duration, 2001)
         return max(float(np.linalg.norm(self.sample(t).vel)) for t in ts)
+
+
+def _pair(a: FloatArray) -> tuple[float, float]:
+    return float(a[0]), float(a[1])
 
 
 TRAJECTORY_TYPES = ("circle", "line", "lemniscate", "waypoints")

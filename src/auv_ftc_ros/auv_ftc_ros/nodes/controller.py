@@ -126,7 +126,7 @@ class ControllerNode(Node):
 
     def _on_ref(self, data: bytes) -> None:
         ns, pos, vel, acc = unpack_reference(data)
-        self._refs[ns] = RefSample(pos, vel, acc)  # type: ignore[arg-type]
+        self._refs[ns] = RefSample(pos, vel, acc)
         if ns in self._odom:
             self._step(ns, self._odom.pop(ns))
 

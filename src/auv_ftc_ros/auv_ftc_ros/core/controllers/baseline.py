@@ -20,7 +20,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from auv_ftc_ros.core.adaptation import step_cubic_leak
+from auv_ftc_ros.core.adaptation import CubicLeakLaw
 from auv_ftc_ros.core.controllers.base import ControlOutput, vector2
 from auv_ftc_ros.core.rbf import RBFBasis
 from auv_ftc_ros.core.trajectories import RefSample
@@ -83,10 +83,12 @@ class BaselineController:
         self._k1, self._k2 = vector2(g.k1, "k1").tolist(), vector2(g.k2, "k2").tolist()
         self._xi0 = [g.m11_nominal, g.m33_nominal / g.l]
         self._mu_max = [float(m) for m in g.mu_max]
+        self._w_law = CubicLeakLaw(g.gamma, g.sigma, 0.0, self.control_period, "implicit")
 
     def reset(self) -> None:
         """Zero NN weights."""
-        self.w = np.zeros((2, self.gains.nodes))
+        self.w = np.zeros((2, self.gains.nodes))  # updated in place
+        self._scratch = np.empty_like(self.w)
 
     def compute(self, t: float, state: Sequence[float], ref: RefSample) -> ControlOutput:
         """Backstepping command, then one sigma-modification step of the NN weights."""
@@ -95,12 +97,12 @@ class BaselineController:
         c, s = math.cos(psi), math.sin(psi)
         vl = v + g.l * r
         eta2 = (u * c - vl * s, u * s + vl * c)
-        s1 = (x + g.l * c - float(ref.pos[0]), y + g.l * s - float(ref.pos[1]))
+        s1 = (x + g.l * c - ref.pos[0], y + g.l * s - ref.pos[1])
         fb = (-self._k1[0] * s1[0], -self._k1[1] * s1[1])
         shrink = math.sqrt(1.0 + (fb[0] * fb[0] + fb[1] * fb[1]) / g.alpha_bound**2)
-        alpha = (fb[0] / shrink + float(ref.vel[0]), fb[1] / shrink + float(ref.vel[1]))
+        alpha = (fb[0] / shrink + ref.vel[0], fb[1] / shrink + ref.vel[1])
         s2 = (eta2[0] - alpha[0], eta2[1] - alpha[1])
-        phi = self.basis((float(ref.vel[0]) / self.ref_speed, float(ref.vel[1]) / self.ref_speed))
+        phi = self.basis((ref.vel[0] / self.ref_speed, ref.vel[1] / self.ref_speed))
         nn = (self.w @ phi).tolist()
         beta = (self._k2[0] * s2[0] + nn[0], self._k2[1] * s2[1] + nn[1])
         b = (c * beta[0] + s * beta[1], -s * beta[0] + c * beta[1])
@@ -110,13 +112,5 @@ class BaselineController:
         if not (math.isfinite(mu[0]) and math.isfinite(mu[1])):
             raise SimulationDiverged(t, "baseline controller output mu is non-finite")
         internals = {"s1": s1, "s2": s2, "alpha": alpha, "beta": beta}
-        self.w = step_cubic_leak(
-            self.w,
-            np.multiply.outer(s2, phi),
-            g.gamma,
-            g.sigma,
-            0.0,
-            self.control_period,
-            "implicit",
-        )
+        self._w_law.step_outer(self.w, s2, phi, self._scratch)
         return ControlOutput((mu[0], mu[1]), internals)

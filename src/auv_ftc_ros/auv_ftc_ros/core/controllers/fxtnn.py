@@ -20,7 +20,7 @@ from dataclasses import dataclass, field, fields, replace
 
 import numpy as np
 
-from auv_ftc_ros.core.adaptation import INTEGRATORS, step_cubic_leak, step_cubic_leak_scalar
+from auv_ftc_ros.core.adaptation import INTEGRATORS, CubicLeakLaw
 from auv_ftc_ros.core.controllers.base import ControlOutput, vector2
 from auv_ftc_ros.core.rbf import RBFBasis
 from auv_ftc_ros.core.trajectories import RefSample
@@ -177,7 +177,7 @@ class FxtnnController:
     def reset(self) -> None:
         """Initial estimates: ``w = 0``, ``h = 0``, ``xi`` (or ``theta``) ``= xi_init``."""
         g, o = self.gains, self.options
-        self.w = np.zeros((2, g.nodes))  # rows: omega_1^T, omega_2^T of (27)
+        self.w = np.zeros((2, g.nodes))  # rows: omega_1^T, omega_2^T of (27); updated in place
         self.h = [0.0, 0.0]
         self.xi = [o.xi_init, o.xi_init]
         self._cache()
@@ -196,18 +196,31 @@ class FxtnnController:
         self._cache()
 
     def _cache(self) -> None:
-        """Python-float copies of the gains for the per-sample arithmetic."""
+        """Python-float constants of the per-sample arithmetic, and the adaptive laws."""
         g, o = self.gains, self.options
-        self._k11, self._k12 = vector2(g.k11, "k11").tolist(), vector2(g.k12, "k12").tolist()
-        self._k21, self._k22 = vector2(g.k21, "k21").tolist(), vector2(g.k22, "k22").tolist()
-        self._phi_gain, self._h_gain = vector2(g.phi, "phi").tolist(), vector2(g.h, "h").tolist()
-        self._mu_max = [m if m > 0.0 else math.inf for m in o.mu_max]
-        self._xi0 = [o.m11_nominal, o.m33_nominal / g.l] if o.gain_scaling != "none" else [1.0, 1.0]
+        k11, k12 = vector2(g.k11, "k11").tolist(), vector2(g.k12, "k12").tolist()
+        k21, k22 = vector2(g.k21, "k21").tolist(), vector2(g.k22, "k22").tolist()
+        xi0 = [o.m11_nominal, o.m33_nominal / g.l] if o.gain_scaling != "none" else [1.0, 1.0]
+        # (25) uses xi_hat = xi_mult * xi and mu = scale * (...): 'estimate' scales inside
+        # (xi_hat = xi0 theta), 'output' outside (mu = xi0 * (25)), 'none' not at all
+        xi_mult = xi0 if o.gain_scaling == "estimate" else [1.0, 1.0]
+        scale = [1.0, 1.0] if o.gain_scaling == "estimate" else xi0
+        mu_max = [m if m > 0.0 else math.inf for m in o.mu_max]
+        inv_bound2 = 1.0 / o.alpha_bound**2 if o.alpha_bound > 0.0 else 0.0
+        self._c = (g.l, g.iota, g.iota * g.iota, 1.0 / g.aleph, inv_bound2, *k11, *k12, *k21,
+                   *k22, *xi_mult, *scale, *mu_max)  # fmt: skip
+        ts, meth = self.control_period, o.integrator
+        self._w_law = CubicLeakLaw(g.gamma, g.sigma1, g.sigma2, ts, meth)  # (27)
+        phi_gain, h_gain = vector2(g.phi, "phi").tolist(), vector2(g.h, "h").tolist()
+        self._xi_laws = [CubicLeakLaw(hg, g.xi1, g.xi2, ts, meth) for hg in h_gain]  # (28)
+        self._h_laws = [CubicLeakLaw(pg, g.theta1, g.theta2, ts, meth) for pg in phi_gain]  # (29)
+        self._scratch = np.empty_like(self.w)
+        self._w_rows = (self.w[0], self.w[1])  # views, for the norms
 
     def _nn_input(self, eta2: tuple[float, float], ref: RefSample) -> tuple[float, float]:
         kind = self.options.nn_input
         if kind == "ref_velocity":
-            return (float(ref.vel[0]) / self.ref_speed, float(ref.vel[1]) / self.ref_speed)
+            return (ref.vel[0] / self.ref_speed, ref.vel[1] / self.ref_speed)
         if kind == "velocity":
             return (eta2[0] / self.ref_speed, eta2[1] / self.ref_speed)
         return eta2
@@ -215,75 +228,73 @@ class FxtnnController:
     def compute(self, t: float, state: Sequence[float], ref: RefSample) -> ControlOutput:
         """One sample of (19)-(26), then one step of (27)-(29).
 
-        Two-vectors are handled as Python floats: numpy's call overhead on length-2 arrays is
-        larger than the arithmetic, and this runs at every control sample.
+        Written out per channel (suffix ``x, y`` world frame, ``u, r`` body channels) on Python
+        floats: numpy's call overhead on length-2 arrays is larger than the arithmetic, and this
+        runs at every control sample.
         """
-        g, o = self.gains, self.options
+        (l, iota, iota2, inv_aleph, inv_bound2, k11x, k11y, k12x, k12y, k21x, k21y, k22x, k22y,
+         mult_u, mult_r, scale_u, scale_r, max_u, max_r) = self._c  # fmt: skip
         x, y, psi, u, v, r = state.tolist() if isinstance(state, np.ndarray) else state
         c, s = math.cos(psi), math.sin(psi)
-        iota, iota2 = g.iota, g.iota * g.iota
-        k11, k12, k21, k22 = self._k11, self._k12, self._k21, self._k22
-        vl = v + g.l * r
+        vl = v + l * r
         eta2 = (u * c - vl * s, u * s + vl * c)  # eta1' = R [u, v + l r]
+        (px, py), (vx, vy) = ref.pos, ref.vel
 
-        s1 = (x + g.l * c - float(ref.pos[0]), y + g.l * s - float(ref.pos[1]))  # (19), (8)
-        n1 = math.sqrt(s1[0] * s1[0] + s1[1] * s1[1] + iota2)
-        fb = [-k11[i] * s1[i] / n1 - k12[i] * s1[i] * s1[i] * s1[i] for i in (0, 1)]  # (22)
-        if o.alpha_bound > 0.0:
-            shrink = math.sqrt(1.0 + (fb[0] * fb[0] + fb[1] * fb[1]) / o.alpha_bound**2)
-            fb = [fb[0] / shrink, fb[1] / shrink]
-        alpha = (fb[0] + float(ref.vel[0]), fb[1] + float(ref.vel[1]))
-        s2 = (eta2[0] - alpha[0], eta2[1] - alpha[1])  # (20)
+        s1x, s1y = x + l * c - px, y + l * s - py  # (19), (8)
+        n1 = math.sqrt(s1x * s1x + s1y * s1y + iota2)
+        fbx = -k11x * s1x / n1 - k12x * s1x * s1x * s1x  # (22)
+        fby = -k11y * s1y / n1 - k12y * s1y * s1y * s1y
+        if inv_bound2 > 0.0:  # practical: smooth radial bound on the feedback part
+            shrink = math.sqrt(1.0 + (fbx * fbx + fby * fby) * inv_bound2)
+            fbx, fby = fbx / shrink, fby / shrink
+        ax, ay = fbx + vx, fby + vy
+        s2x, s2y = eta2[0] - ax, eta2[1] - ay  # (20)
 
         phi = self.basis(self._nn_input(eta2, ref))  # (7b)
-        nn = (self.w @ phi).tolist()
-        th = (math.tanh(s2[0] / g.aleph), math.tanh(s2[1] / g.aleph))
-        n2 = math.sqrt(s2[0] * s2[0] + s2[1] * s2[1] + iota2)
-        beta = [
-            k21[i] * s2[i] / n2 + k22[i] * s2[i] * s2[i] * s2[i] + nn[i] + self.h[i] * th[i]
-            for i in (0, 1)
-        ]  # (26)
+        nnx, nny = (self.w @ phi).tolist()
+        hx, hy = self.h
+        thx, thy = math.tanh(s2x * inv_aleph), math.tanh(s2y * inv_aleph)
+        n2 = math.sqrt(s2x * s2x + s2y * s2y + iota2)
+        betax = k21x * s2x / n2 + k22x * s2x * s2x * s2x + nnx + hx * thx  # (26)
+        betay = k21y * s2y / n2 + k22y * s2y * s2y * s2y + nny + hy * thy
 
         # (25) per channel in the body frame: e = R^T s2, b = R^T beta (errata)
-        e = (c * s2[0] + s * s2[1], -s * s2[0] + c * s2[1])
-        b = (c * beta[0] + s * beta[1], -s * beta[0] + c * beta[1])
-        xi_hat = [0.0, 0.0]
-        mu = [0.0, 0.0]
-        for i in (0, 1):
-            if o.gain_scaling == "estimate":
-                xi_hat[i] = self._xi0[i] * self.xi[i]
-                scale = 1.0
-            else:  # "none", or "output": mu = xi0 * (25) evaluated with the normalised estimate
-                xi_hat[i] = self.xi[i]
-                scale = self._xi0[i]
-            z = xi_hat[i] * e[i] * b[i]
-            m = -scale * e[i] * xi_hat[i] * xi_hat[i] * b[i] * b[i] / math.sqrt(z * z + iota)
-            mu[i] = max(-self._mu_max[i], min(self._mu_max[i], m))
+        eu, er = c * s2x + s * s2y, -s * s2x + c * s2y
+        bu, br = c * betax + s * betay, -s * betax + c * betay
+        xi_u, xi_r = self.xi
+        xh_u, xh_r = mult_u * xi_u, mult_r * xi_r
+        z = xh_u * eu * bu
+        mu_u = -scale_u * eu * xh_u * xh_u * bu * bu / math.sqrt(z * z + iota)
+        z = xh_r * er * br
+        mu_r = -scale_r * er * xh_r * xh_r * br * br / math.sqrt(z * z + iota)
+        # the bound (practical) by comparisons: NaN passes through to the check below
+        if mu_u > max_u:
+            mu_u = max_u
+        elif mu_u < -max_u:
+            mu_u = -max_u
+        if mu_r > max_r:
+            mu_r = max_r
+        elif mu_r < -max_r:
+            mu_r = -max_r
 
+        w0, w1 = self._w_rows
         internals = {
-            "s1": s1,
-            "s2": s2,
-            "alpha": alpha,
-            "beta": tuple(beta),
-            "xi_hat": tuple(xi_hat),
-            "h_hat": tuple(self.h),
-            "w_norm": tuple(math.sqrt(q) for q in np.einsum("ij,ij->i", self.w, self.w).tolist()),
+            "s1": (s1x, s1y),
+            "s2": (s2x, s2y),
+            "alpha": (ax, ay),
+            "beta": (betax, betay),
+            "xi_hat": (xh_u, xh_r),
+            "h_hat": (hx, hy),
+            "w_norm": (math.sqrt(w0 @ w0), math.sqrt(w1 @ w1)),
         }
-        if not (math.isfinite(mu[0]) and math.isfinite(mu[1])):
+        if not (math.isfinite(mu_u) and math.isfinite(mu_r)):
             self._raise_diverged(t, internals)
 
-        ts, meth = self.control_period, o.integrator
-        self.w = step_cubic_leak(
-            self.w, np.multiply.outer(s2, phi), g.gamma, g.sigma1, g.sigma2, ts, meth
-        )  # (27)
-        for i in (0, 1):
-            self.xi[i] = step_cubic_leak_scalar(
-                self.xi[i], b[i] * e[i], self._h_gain[i], g.xi1, g.xi2, ts, meth
-            )  # (28)
-            self.h[i] = step_cubic_leak_scalar(
-                self.h[i], th[i] * s2[i], self._phi_gain[i], g.theta1, g.theta2, ts, meth
-            )  # (29)
-        return ControlOutput((mu[0], mu[1]), internals)
+        self._w_law.step_outer(self.w, (s2x, s2y), phi, self._scratch)  # (27)
+        xi_law, h_law = self._xi_laws, self._h_laws
+        self.xi = [xi_law[0].step(xi_u, bu * eu), xi_law[1].step(xi_r, br * er)]  # (28)
+        self.h = [h_law[0].step(hx, thx * s2x), h_law[1].step(hy, thy * s2y)]  # (29)
+        return ControlOutput((mu_u, mu_r), internals)
 
     def _raise_diverged(self, t: float, internals: dict[str, tuple[float, ...]]) -> None:
         bad = [k for k, v in internals.items() if not all(math.isfinite(q) for q in v)]
