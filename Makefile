@@ -30,11 +30,11 @@ test: setup
 	$(PY) -m pytest
 
 lint: setup
-	$(VENV)/bin/ruff check src test
-	$(VENV)/bin/ruff format --check src test
+	$(VENV)/bin/ruff check src test docs
+	$(VENV)/bin/ruff format --check src test docs
 
 bench: setup
-	$(VENV)/bin/auv-ftc bench sim --scenario paper
+	$(VENV)/bin/auv-ftc bench sim --scenario paper --breakdown
 
 clean:
 	rm -rf $(VENV) results .pytest_cache

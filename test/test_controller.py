@@ -42,6 +42,15 @@ def test_nonfinite_mu_raises_divergence():
         ctl.compute(0.0, [1.0, 0.0, 0.0, 0.0, 0.0, 0.0], Circle().sample(0.0))
 
 
+def test_bounded_command_does_not_hide_a_nonfinite_law():
+    """With mu_max (practical) a NaN command must not be clamped to the bound: the estimate
+    overflowed, and the run has to say so (as euler + practical does at t = 0.05 s)."""
+    ctl = FxtnnController(FxtnnGains(), options_for("practical"), 0.01, Circle().max_speed)
+    ctl.xi = [1e200, 1.0]  # xi^2 overflows inside (25): inf / inf
+    with pytest.raises(SimulationDiverged, match=r"mu is non-finite.*\|xi_hat\|=1e\+200"):
+        ctl.compute(0.0, [-20.0, 90.0, 0.0, 0.0, 0.0, 0.0], Circle().sample(0.0))
+
+
 def test_gain_conditions_50_51():
     with pytest.raises(ValueError, match=r"\(50\)"):
         FxtnnGains(k12=(0.25, 0.3))

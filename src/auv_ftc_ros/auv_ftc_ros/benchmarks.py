@@ -5,7 +5,8 @@ measurements and references, the actuator chain on the recorded commands, the pl
 recorded torques. The components are deterministic, so a replay repeats the run's arithmetic
 exactly (checked: the replayed outputs must equal the recorded ones), and timing a component in
 a loop of its own needs no timer inside the closed loop. What the sum leaves of the loop's wall
-time is the loop's own bookkeeping (recording a row per sample).
+time is the rest: the loop's own work (recording a row per sample, about 1.5 us) and, mostly,
+the components running slower interleaved than alone (caches, CPython's inline caches).
 """
 
 from __future__ import annotations
@@ -30,7 +31,7 @@ class Breakdown:
     chain_us: float
     reference_us: float
     measurement_us: float
-    loop_us: float
+    rest_us: float
     steps: int
     substeps: int
 
@@ -43,7 +44,7 @@ class Breakdown:
             + self.chain_us
             + self.reference_us
             + self.measurement_us
-            + self.loop_us
+            + self.rest_us
         )
 
     def line(self) -> str:
@@ -54,7 +55,7 @@ class Breakdown:
             "actuator chain": self.chain_us,
             "reference": self.reference_us,
             "measurement": self.measurement_us,
-            "loop bookkeeping": self.loop_us,
+            "rest (loop, interleaving)": self.rest_us,
         }
         body = ", ".join(
             f"{name} {us:.1f} us"
@@ -121,14 +122,14 @@ def breakdown(run: OfflineRun) -> Breakdown:
     us_meas = _timed(measurement, n)
     if outs != [tuple(m) for m in mus] or applied != [tuple(a) for a in taus]:
         raise RuntimeError("the replay did not reproduce the run: timings would not be comparable")
-    loop = run.result.wall_time_s / n * 1e6 - (us_ref + us_ctl + us_chain + us_plant + us_meas)
+    rest = run.result.wall_time_s / n * 1e6 - (us_ref + us_ctl + us_chain + us_plant + us_meas)
     return Breakdown(
         plant_us=us_plant,
         controller_us=us_ctl,
         chain_us=us_chain,
         reference_us=us_ref,
         measurement_us=us_meas,
-        loop_us=max(loop, 0.0),
+        rest_us=max(rest, 0.0),
         steps=n,
         substeps=plant.substeps(ts),
     )

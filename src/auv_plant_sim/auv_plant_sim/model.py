@@ -5,7 +5,7 @@ same form in NED/FRD and ENU/FLU, so the state is published as is in an ENU worl
 FLU body frame (see ``docs/interfaces.md`` and the errata).
 
 Everything here is numpy only; the fast fixed-step integrator lives in
-:mod:`auv_plant_sim.integrator`.
+:mod:`auv_plant_sim.simulator` and is tested against :func:`state_derivative`.
 """
 
 from __future__ import annotations

@@ -1,9 +1,10 @@
 """Fixed-step RK4 plant simulator with zero-order-hold input and divergence detection.
 
 The inner loop is written on Python floats on purpose: for a 6-state model, numpy's per-call
-overhead is larger than the arithmetic, and this loop dominates the run time (benchmarked by
-``auv-ftc bench sim``). :func:`auv_plant_sim.model.state_derivative` is the readable reference it
-is tested against.
+overhead is larger than the arithmetic, and this loop is the largest part of the run time
+(``auv-ftc bench sim --breakdown``). The disturbance is sampled vectorised, a chunk of steps at a
+time, into flat lists the loop walks. :func:`auv_plant_sim.model.state_derivative` is the
+readable reference it is tested against.
 """
 
 from __future__ import annotations

@@ -298,9 +298,13 @@ class FxtnnController:
 
     def _raise_diverged(self, t: float, internals: dict[str, tuple[float, ...]]) -> None:
         bad = [k for k, v in internals.items() if not all(math.isfinite(q) for q in v)]
-        sizes = ", ".join(f"|{k}|={math.hypot(*internals[k]):.3g}" for k in ("s1", "s2"))
+        sizes = ", ".join(
+            f"|{k}|={math.hypot(*internals[k]):.3g}"
+            for k in ("s1", "s2", "beta", "xi_hat", "h_hat")
+        )
         raise SimulationDiverged(
             t,
             f"controller output mu is non-finite (non-finite internals: {bad or 'none'}; {sizes}); "
-            f"adaptive estimates overflowed under the '{self.options.integrator}' integrator",
+            f"the adaptive estimates grew without bound under the '{self.options.integrator}' "
+            "integrator",
         )
