@@ -37,7 +37,8 @@ class CubicLeakLaw:
 
     Args:
         gain: the law's gain (``Gamma``, ``H_i`` or ``Phi_i``).
-        k1, k3: linear and cubic leakage (``sigma_1, sigma_2``, ``Xi_1, Xi_2``, ...).
+        k1: the linear leakage (``sigma_1``, ``Xi_1`` or ``vartheta_1``).
+        k3: the cubic leakage (``sigma_2``, ``Xi_2`` or ``vartheta_2``).
         ts: the control period (s).
         method: one of :data:`INTEGRATORS`.
 
