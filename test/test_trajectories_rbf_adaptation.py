@@ -90,5 +90,11 @@ def test_implicit_law_is_stable_where_euler_explodes():
     assert not math.isfinite(th_e) or abs(th_e) > 1e10
     # the implicit step converges to the fixed point p = k1 theta + k3 theta^3
     assert k1 * th_i + k3 * th_i**3 == pytest.approx(3000.0, rel=1e-6)
+    # euler is the textbook step, scalar and matrix alike
+    th, p = 0.7, -3.0
+    assert euler.step(th, p) == pytest.approx(th + ts * g * (p - k1 * th - k3 * th**3), rel=1e-14)
+    w = np.full((2, 3), th)
+    euler.step_outer(w, (1.0, 2.0), np.array([p, 0.0, 1.0]), np.empty((2, 3)))
+    assert w[1, 0] == pytest.approx(th + ts * g * (2.0 * p - k1 * th - k3 * th**3), rel=1e-14)
     with pytest.raises(ValueError, match="integrator"):
         CubicLeakLaw(g, k1, k3, ts, "rk4")
