@@ -3,7 +3,9 @@ import math
 import numpy as np
 import pytest
 
+from auv_ftc_ros.core.controllers.baseline import BaselineController, BaselineGains
 from auv_ftc_ros.core.controllers.fxtnn import FxtnnController, FxtnnGains, options_for
+from auv_ftc_ros.core.saturation import saturate
 from auv_ftc_ros.core.trajectories import Circle
 from auv_plant_sim.simulator import SimulationDiverged
 from conftest import run_scenario
@@ -48,6 +50,20 @@ def test_bounded_command_does_not_hide_a_nonfinite_law():
     ctl = FxtnnController(FxtnnGains(), options_for("practical"), 0.01, Circle().max_speed)
     ctl.xi = [1e200, 1.0]  # xi^2 overflows inside (25): inf / inf
     with pytest.raises(SimulationDiverged, match=r"mu is non-finite.*\|xi_hat\|=1e\+200"):
+        ctl.compute(0.0, [-20.0, 90.0, 0.0, 0.0, 0.0, 0.0], Circle().sample(0.0))
+
+
+def test_saturation_bounds_finite_values_and_passes_non_finite_ones():
+    assert saturate(3.0, 2.0) == 2.0 and saturate(-3.0, 2.0) == -2.0 and saturate(1.5, 2.0) == 1.5
+    assert saturate(1e300, math.inf) == 1e300
+    assert math.isnan(saturate(math.nan, 2.0))
+    assert saturate(math.inf, 2.0) == math.inf and saturate(-math.inf, 2.0) == -math.inf
+
+
+def test_baseline_bound_does_not_hide_a_nonfinite_law():
+    ctl = BaselineController(BaselineGains(), 0.01, Circle().max_speed)
+    ctl.w[:] = math.inf  # an overflowed NN: its output is +-inf or nan, never the bound
+    with pytest.raises(SimulationDiverged, match="non-finite"):
         ctl.compute(0.0, [-20.0, 90.0, 0.0, 0.0, 0.0, 0.0], Circle().sample(0.0))
 
 

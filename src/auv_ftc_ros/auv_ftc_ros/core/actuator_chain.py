@@ -16,6 +16,7 @@ from typing import NamedTuple
 from auv_ftc_ros.core.dead_zone import DeadZone
 from auv_ftc_ros.core.faults import ChannelFault, FaultSpec, FaultState
 from auv_ftc_ros.core.quantizer import Quantizer, make_quantizer
+from auv_ftc_ros.core.saturation import saturate
 
 CHANNELS = ("u", "r")
 
@@ -50,11 +51,7 @@ class ActuatorChannel:
     def apply(self, t: float, mu: float) -> tuple[float, float, float, FaultState]:
         """One sample: returns ``(J, tau_f, tau, fault truth)``."""
         j = self.quantizer.quantize(mu)
-        tau_f = self.dead_zone(j)
-        if tau_f > self.tau_max:
-            tau_f = self.tau_max
-        elif tau_f < -self.tau_max:
-            tau_f = -self.tau_max
+        tau_f = saturate(self.dead_zone(j), self.tau_max)
         tau, st = self.fault.apply(t, tau_f)
         return j, tau_f, tau, st
 

@@ -23,6 +23,7 @@ import numpy as np
 from auv_ftc_ros.core.adaptation import CubicLeakLaw
 from auv_ftc_ros.core.controllers.base import ControlOutput, vector2
 from auv_ftc_ros.core.rbf import RBFBasis
+from auv_ftc_ros.core.saturation import saturate
 from auv_ftc_ros.core.trajectories import RefSample
 from auv_plant_sim.simulator import SimulationDiverged
 
@@ -106,9 +107,8 @@ class BaselineController:
         nn = (self.w @ phi).tolist()
         beta = (self._k2[0] * s2[0] + nn[0], self._k2[1] * s2[1] + nn[1])
         b = (c * beta[0] + s * beta[1], -s * beta[0] + c * beta[1])
-        mu = tuple(
-            max(-self._mu_max[i], min(self._mu_max[i], -self._xi0[i] * b[i])) for i in (0, 1)
-        )
+        mu = (saturate(-self._xi0[0] * b[0], self._mu_max[0]),
+              saturate(-self._xi0[1] * b[1], self._mu_max[1]))  # fmt: skip
         if not (math.isfinite(mu[0]) and math.isfinite(mu[1])):
             raise SimulationDiverged(t, "baseline controller output mu is non-finite")
         internals = {"s1": s1, "s2": s2, "alpha": alpha, "beta": beta}

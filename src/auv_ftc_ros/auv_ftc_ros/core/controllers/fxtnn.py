@@ -23,6 +23,7 @@ import numpy as np
 from auv_ftc_ros.core.adaptation import INTEGRATORS, CubicLeakLaw
 from auv_ftc_ros.core.controllers.base import ControlOutput, vector2
 from auv_ftc_ros.core.rbf import RBFBasis
+from auv_ftc_ros.core.saturation import saturate
 from auv_ftc_ros.core.trajectories import RefSample
 from auv_plant_sim.simulator import SimulationDiverged
 
@@ -267,15 +268,8 @@ class FxtnnController:
         mu_u = -scale_u * eu * xh_u * xh_u * bu * bu / math.sqrt(z * z + iota)
         z = xh_r * er * br
         mu_r = -scale_r * er * xh_r * xh_r * br * br / math.sqrt(z * z + iota)
-        # the bound (practical) by comparisons: NaN passes through to the check below
-        if mu_u > max_u:
-            mu_u = max_u
-        elif mu_u < -max_u:
-            mu_u = -max_u
-        if mu_r > max_r:
-            mu_r = max_r
-        elif mu_r < -max_r:
-            mu_r = -max_r
+        # the bound (practical); a non-finite command passes through to the check below
+        mu_u, mu_r = saturate(mu_u, max_u), saturate(mu_r, max_r)
 
         w0, w1 = self._w_rows
         internals = {
