@@ -7,9 +7,14 @@ cross-talk. Discovery stays on this host.
 
 from __future__ import annotations
 
+import contextlib
 import itertools
 import os
 import random
+import subprocess
+import sys
+from collections.abc import Iterator
+from pathlib import Path
 
 import pytest
 
@@ -35,6 +40,24 @@ def wait_running(out, proc, timeout: float = 60.0) -> None:
             return
         time.sleep(0.2)
     raise AssertionError("SIL run did not start")
+
+
+@contextlib.contextmanager
+def long_sil_run(out: Path, *args: str, env: dict[str, str]) -> Iterator[subprocess.Popen[str]]:
+    """A running ``auv-ftc sil`` writing into ``out``, longer (3000 s) than any test waits on
+    any machine, yielded once its plant has started; killed on exit if the test left it running.
+    """
+    cmd = [sys.executable, "-m", "auv_ftc_ros.cli", "sil", "--duration", "3000", "--out", str(out)]
+    proc = subprocess.Popen(
+        [*cmd, *args], env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+    )
+    try:
+        wait_running(out, proc)
+        yield proc
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.communicate()
 
 
 def fresh_domain() -> int:

@@ -13,7 +13,7 @@ import pytest
 import yaml
 
 from auv_ftc_ros.recording.bag import CONTRACT_TYPES
-from conftest import fresh_domain, wait_running
+from conftest import fresh_domain, long_sil_run
 
 ROS2_BAG_INFO_FIELDS = {
     "version",
@@ -179,32 +179,11 @@ def test_recorder_keeps_up_with_a_1khz_loop_and_closes_on_sigint(tmp_path):
 
 def test_sigkill_leaves_a_readable_truncated_bag(tmp_path):
     env = dict(os.environ, ROS_DOMAIN_ID=str(fresh_domain()))
-    proc = subprocess.Popen(
-        [
-            sys.executable,
-            "-m",
-            "auv_ftc_ros.cli",
-            "sil",
-            "--duration",
-            "3000",
-            "--no-figures",
-            "--out",
-            str(tmp_path / "run"),
-        ],
-        env=env,
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-    )
-    try:
-        wait_running(tmp_path / "run", proc)
+    with long_sil_run(tmp_path / "run", "--no-figures", env=env) as proc:
         time.sleep(4.0)  # a few 1 MiB chunks
         pid = json.loads((tmp_path / "run" / "pids.json").read_text())["recorder"]
         os.kill(pid, signal.SIGKILL)
         _, err = proc.communicate(timeout=120)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
     assert proc.returncode == 3 and "node 'recorder' died" in err, err
     assert not (tmp_path / "run" / "bag" / "metadata.yaml").exists()
     res = cli("analyze", str(tmp_path / "run" / "bag"), "--out", str(tmp_path / "ana"))

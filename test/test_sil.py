@@ -11,11 +11,7 @@ from pathlib import Path
 import numpy as np
 
 from auv_ftc_ros.offline import configure, run_offline
-from conftest import fresh_domain, wait_running
-
-
-def sil_cmd(out: Path, *args: str) -> list[str]:
-    return [sys.executable, "-m", "auv_ftc_ros.cli", "sil", "--out", str(out), *args]
+from conftest import fresh_domain, long_sil_run
 
 
 def env_for(domain: int) -> dict[str, str]:
@@ -50,18 +46,14 @@ def test_fault_injected_live_with_param_set(tmp_path):
     """Set a fault on the running graph; the run is long enough for any machine speed, and is
     stopped with Ctrl-C once the sets are done (the time series come from the bag either way).
     """
-    domain = fresh_domain()
-    env = env_for(domain)
+    env = env_for(fresh_domain())
     healthy = (
         "--set",
         "actuator_channel.fault.u.enabled=false",
         "--set",
         "actuator_channel.fault.r.enabled=false",
     )
-    cmd = sil_cmd(tmp_path, "--duration", "3000", "--no-figures", *healthy)
-    proc = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    try:
-        wait_running(tmp_path, proc)
+    with long_sil_run(tmp_path, "--no-figures", *healthy, env=env) as proc:
         time.sleep(1.0)
         for name, value in (
             ("fault.u.loe", "0.5"),
@@ -78,9 +70,6 @@ def test_fault_injected_live_with_param_set(tmp_path):
         assert proc.poll() is None, "the run ended before the fault was set"
         proc.send_signal(signal.SIGINT)
         _, err = proc.communicate(timeout=180)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
     assert proc.returncode == 130, err
     s = np.load(tmp_path / "timeseries.npz")
     g, chi, tau, tf = s["gamma_u"], s["chi_u"], s["tau_u"], s["tau_f_u"]
@@ -93,18 +82,12 @@ def test_fault_injected_live_with_param_set(tmp_path):
 
 
 def test_killing_the_controller_fails_safe_and_names_it(tmp_path):
-    proc = subprocess.Popen(sil_cmd(tmp_path, "--duration", "3000"), env=env_for(fresh_domain()),
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)  # fmt: skip
-    try:
-        wait_running(tmp_path, proc)
+    with long_sil_run(tmp_path, env=env_for(fresh_domain())) as proc:
         time.sleep(1.0)
         pid = json.loads((tmp_path / "pids.json").read_text())["controller"]
         killed_at = time.time()
         os.kill(pid, signal.SIGKILL)
         _, err = proc.communicate(timeout=120)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
     assert proc.returncode == 3, err
     assert "node 'controller' died" in err and "SIGKILL" in err
     events = json.loads((tmp_path / "events.json").read_text())
@@ -118,17 +101,10 @@ def test_killing_the_controller_fails_safe_and_names_it(tmp_path):
 
 
 def test_ctrl_c_shuts_the_graph_down_cleanly(tmp_path):
-    proc = subprocess.Popen(sil_cmd(tmp_path, "--duration", "3000", "--no-figures"),
-                            env=env_for(fresh_domain()), stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True)  # fmt: skip
-    try:
-        wait_running(tmp_path, proc)
+    with long_sil_run(tmp_path, "--no-figures", env=env_for(fresh_domain())) as proc:
         time.sleep(2.0)
         proc.send_signal(signal.SIGINT)
         _, err = proc.communicate(timeout=120)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
     assert proc.returncode == 130, err
     pids = json.loads((tmp_path / "pids.json").read_text())
     for name in ("plant", "reference", "actuator_channel", "controller", "recorder"):
