@@ -6,6 +6,8 @@ Run from the repository root: ``.venv/bin/python docs/ablation.py`` (about 20 s)
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 from auv_ftc_ros.offline import configure, run_offline
 from auv_ftc_ros.scenario import Scenario
 
@@ -35,7 +37,7 @@ CHAIN_CHANGES = [
 ]
 
 
-def row(label: str, variant: str, options: list[str], raw: list[str] = ()) -> str:
+def row(label: str, variant: str, options: Sequence[str], raw: Sequence[str] = ()) -> str:
     """One markdown row from one run."""
     sets = [f"controller.options.{o}" for o in options] + list(raw)
     m = run_offline(configure(Scenario.load("paper"), "fxtnn", variant, None, sets)).metrics
