@@ -16,6 +16,7 @@ from auv_ftc_ros.core.metrics import MetricsAccumulator, compute_metrics, tracki
 from auv_ftc_ros.core.trajectories import Circle, Lemniscate, RefSample, StraightLine
 from auv_ftc_ros.offline import build_all, configure, run_offline
 from auv_ftc_ros.scenario import Scenario
+from auv_msgs_py.contract import LINK_FIELDS
 from auv_plant_sim.batch import BatchPlant
 
 RNG = np.random.default_rng(20261215)
@@ -145,7 +146,8 @@ def test_metrics_accumulate_block_by_block_as_the_whole_series():
             sl = slice(a, a + block)
             cols = [np.stack([v[sl], v[sl]], axis=1) for v in (err, s["u"], s["r"], s["tau_u"],
                                                                s["tau_r"])]  # fmt: skip
-            acc.update(s["t"][sl], *cols)
+            link = np.stack([np.stack([s[k][sl], s[k][sl]], axis=1) for k in LINK_FIELDS])
+            acc.update(s["t"][sl], *cols, link=link)
         for i in range(2):
             got = acc.result(i, sw)
             for key, want in whole.items():

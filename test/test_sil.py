@@ -166,3 +166,27 @@ def test_two_namespaced_graphs_share_a_domain(tmp_path):
         }
         m = json.loads((tmp_path / ns / "metrics.json").read_text())
         assert m["scenario"] == scn and m["exit_code"] == 0
+
+
+def test_lockstep_with_an_impaired_link_equals_the_offline_run(tmp_path):
+    """Loss 20 %, delay 30 ms, jitter, duplicates and reordering, seed fixed: the node graph
+    makes the same link decisions as ``auv-ftc sim``, sample for sample and signal for signal.
+    """
+    sets = ["actuator_channel.link.loss=0.2", "actuator_channel.link.delay=0.03",
+            "actuator_channel.link.jitter=0.02", "actuator_channel.link.duplicate=0.1",
+            "actuator_channel.link.reorder=0.1", "actuator_channel.link.seed=5"]  # fmt: skip
+    out = tmp_path / "run"
+    args = [a for s in sets for a in ("--set", s)]
+    res = subprocess.run(
+        [sys.executable, "-m", "auv_ftc_ros.cli", "sil", "--duration", "3", "--out", str(out),
+         "--no-figures", *args],
+        env=env_for(fresh_domain()), capture_output=True, text=True, timeout=180,
+    )  # fmt: skip
+    assert res.returncode == 0, res.stderr
+    sil = np.load(out / "timeseries.npz")
+    off = run_offline(configure(Scenario.load("paper"), None, None, 3.0, sets))
+    assert len(sil["t"]) == len(off.result.series["t"]) == 300
+    worst = {k: float(np.max(np.abs(sil[k] - v))) for k, v in off.result.series.items()}
+    assert max(worst.values()) <= 1e-9, worst
+    m = json.loads((out / "metrics.json").read_text())
+    assert m["link"] == off.metrics["link"] and m["link"]["lost"] > 0 and m["link"]["late"] > 0

@@ -28,7 +28,7 @@ import signal
 import subprocess
 import sys
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -150,6 +150,7 @@ class Graph:
         env: their environment (:func:`child_environment`).
         namespace: the graph's namespace (``''``: the root, today's names).
         commands: executables replacing nodes (``--exec NODE=COMMAND``).
+        mu_sources: the channel's ``security.mu_sources``, which the recorder pins ``mu`` to.
 
     """
 
@@ -160,8 +161,10 @@ class Graph:
         env: dict[str, str],
         namespace: str = "",
         commands: dict[str, list[str]] | None = None,
+        mu_sources: Sequence[str] = ("controller",),
     ) -> None:
         self.out, self.params_file, self.env = out, params_file, env
+        self.mu_sources = list(mu_sources)
         self.namespace = c.normalize_namespace(namespace)
         self.commands = commands or {}
         self.nodes: dict[str, subprocess.Popen[bytes]] = {}
@@ -192,7 +195,7 @@ class Graph:
         self.recorder = self._popen(
             c.RECORDER,
             [sys.executable, "-m", RECORDER_MODULE, *self.ros_args(c.RECORDER),
-             "-p", f"output:={bag}"],
+             "-p", f"output:={bag}", "-p", f"security.mu_sources:={json.dumps(self.mu_sources)}"],
         )  # fmt: skip
         for name, module in NODE_MODULES.items():
             exe = self.commands.get(name) or [sys.executable, "-m", module]
@@ -299,6 +302,9 @@ class Supervisor:
                 self.rec.recorder_ready = True
             if st.name == channel and st.message.startswith("fail-safe"):
                 self.rec.event("failsafe", node=st.name, message=st.message, **values)
+            if st.message.startswith("foreign publisher"):  # any node's pinned reader
+                self.rec.event("foreign_publisher", reported_by=st.name, message=st.message,
+                               **values)  # fmt: skip
 
     def spin(self, seconds_: float) -> None:
         """Process callbacks for about ``seconds_``."""
@@ -542,7 +548,8 @@ def run_sil(
     params_file = out / "params.yaml"
     params_file.write_text(node_scn.to_yaml(namespace))
     domain = pick_domain_id() if domain_id is None else domain_id
-    graph = Graph(out, params_file, child_environment(domain), namespace, commands)
+    sources = node_scn.params("actuator_channel").get("security.mu_sources")
+    graph = Graph(out, params_file, child_environment(domain), namespace, commands, sources)
     graph.start()
     rec = Recording()
     sup = None

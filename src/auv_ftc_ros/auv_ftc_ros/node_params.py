@@ -23,6 +23,7 @@ from auv_ftc_ros.core.controllers.los_pid import LosPidGains
 from auv_ftc_ros.core.controllers.open_loop import OpenLoopController
 from auv_ftc_ros.core.dead_zone import DeadZone
 from auv_ftc_ros.core.faults import FAULT_PROFILES, FaultSpec
+from auv_ftc_ros.core.link import LINK_POLICIES, BurstSpec, LinkSpec
 from auv_ftc_ros.core.quantizer import QUANTIZER_TYPES, HysteresisQuantizer, UniformQuantizer
 from auv_ftc_ros.core.trajectories import (
     TRAJECTORY_TYPES,
@@ -91,6 +92,59 @@ _FAULT_DESCRIPTIONS = {
     "duty": "intermittent duty cycle in (0, 1]",
 }
 _FAULT_RANGES = {"loe": (0.0, 1.0), "duty": (0.0, 1.0)}
+_LINK_DESCRIPTIONS = {
+    "loss": "Bernoulli loss probability per command (docs/link.md); unused with burst.enabled",
+    "delay": "fixed delay (s), rounded up to whole control periods",
+    "jitter": "extra delay uniform in [0, jitter) (s), rounded up to whole control periods",
+    "duplicate": "probability that a command arrives twice (one sample apart)",
+    "reorder": "probability that a command arrives behind its successor",
+    "policy": "no new command at a sample: hold | zero | failsafe (after failsafe_samples)",
+    "failsafe_samples": "consecutive samples without a command before failsafe.tau (policy "
+    "failsafe)",
+    "seed": "seed of the link's random stream",
+    "qos": "QoS of the mu subscription: reliable (DDS retransmits: loss becomes delay) | "
+    "best_effort (DDS loss shows); the model's loss is separate (docs/interfaces.md)",
+}
+_BURST_DESCRIPTIONS = {
+    "enabled": "Gilbert-Elliott burst loss instead of link.loss",
+    "p_good_bad": "per-command probability good -> bad",
+    "p_bad_good": "per-command probability bad -> good",
+    "loss_good": "loss probability in the good state",
+    "loss_bad": "loss probability in the bad state",
+}
+_PROB = (0.0, 1.0)
+LINK_QOS = ("reliable", "best_effort")
+# the channel applies, and the recorder records as the command, only these publishers' mu; the
+# launcher gives the recorder the channel's value (docs/security.md)
+MU_SOURCES = ParamSpec(
+    "security.mu_sources", ["controller"], "node names (in the graph's namespace) whose mu is "
+    "applied; any other publisher's is dropped and reported (docs/security.md)",
+    variable_length=True,
+)  # fmt: skip
+
+
+def link_specs() -> list[ParamSpec]:
+    """The link model's parameters (``link.*``, core/link.py), on the actuator channel."""
+    ranges: dict[str, tuple[float, float]] = {
+        "loss": _PROB, "duplicate": _PROB, "reorder": _PROB, "delay": (0.0, 10.0),
+        "jitter": (0.0, 10.0), "failsafe_samples": (1, 100000), "seed": (0, 2**31 - 1),
+    }  # fmt: skip
+    burst_ranges = dict.fromkeys(("p_good_bad", "p_bad_good", "loss_good", "loss_bad"), _PROB)
+    link = specs_from_dataclass(
+        LinkSpec(), "link.", _LINK_DESCRIPTIONS, ranges, read_only=("seed",),
+        choices={"policy": LINK_POLICIES}, exclude=("burst",),
+    )  # fmt: skip
+    burst = specs_from_dataclass(BurstSpec(), "link.burst.", _BURST_DESCRIPTIONS, burst_ranges)
+    return [
+        *link,
+        *burst,
+        ParamSpec(
+            "link.qos", "reliable", _LINK_DESCRIPTIONS["qos"], read_only=True, choices=LINK_QOS
+        ),
+        MU_SOURCES,
+    ]
+
+
 FAILSAFE_TIMEOUT_S = 0.5  # s of the steady clock without mu before the channel fails safe
 
 
@@ -122,6 +176,7 @@ def channel_specs() -> list[ParamSpec]:
         ),
         ParamSpec("failsafe.tau", _pair(0.0), "tau applied when mu is stale or non-finite"),
         ParamSpec("body_frame", DEFAULT_BODY_FRAME, "frame id of the wrenches", read_only=True),
+        *link_specs(),
     ]
     for ch in CHANNELS:
         specs += specs_from_dataclass(
@@ -250,6 +305,7 @@ def recorder_specs() -> list[ParamSpec]:
             "topics to record (contract names)",
             read_only=True,
         ),
+        MU_SOURCES,
     ]
 
 

@@ -14,6 +14,7 @@ import numpy as np
 from auv_ftc_ros.core.actuator_chain import ActuatorChain
 from auv_ftc_ros.core.closed_loop import RunResult, simulate
 from auv_ftc_ros.core.controllers.base import Controller
+from auv_ftc_ros.core.link import LinkModel, LinkSpec
 from auv_ftc_ros.core.metrics import compute_metrics
 from auv_ftc_ros.core.trajectories import Trajectory
 from auv_ftc_ros.scenario import (
@@ -25,6 +26,7 @@ from auv_ftc_ros.scenario import (
     build_trajectory,
     check_known,
     fault_time,
+    link_spec,
 )
 from auv_msgs_py.contract import NODES
 from auv_plant_sim.simulator import PlantSimulator
@@ -74,6 +76,8 @@ class Parts:
     controller: Controller
     fault_time: float | None
     hand_offset: float  # l of the scored point (scenario.hand_offset)
+    link: LinkSpec  # the command link (core/link.py); ideal by default
+    failsafe_tau: tuple[float, float]  # what the channel applies when the link fails safe
 
 
 def build_all(scenario: Scenario) -> Parts:
@@ -89,7 +93,9 @@ def build_all(scenario: Scenario) -> Parts:
     trajectory = build_trajectory(rp)
     chain = build_chain(ap)
     controller = build_controller(cp, scenario.control_period, max(trajectory.max_speed, 1e-6))
-    return Parts(plant, trajectory, chain, controller, fault_time(ap), scenario.hand_offset)
+    safe = ap.get("failsafe.tau")
+    return Parts(plant, trajectory, chain, controller, fault_time(ap), scenario.hand_offset,
+                 link_spec(ap), (safe[0], safe[1]))  # fmt: skip
 
 
 def run_comparison(
@@ -125,6 +131,8 @@ def run_offline(scenario: Scenario, progress: Callable[[float], None] | None = N
         ts,
         parts.hand_offset,
         progress,
+        link=None if parts.link.ideal else LinkModel(parts.link, ts),
+        failsafe_tau=parts.failsafe_tau,
     )
     metrics = assemble_metrics(
         result.series,
@@ -192,6 +200,7 @@ def metrics_record(
         "fault_time_s": fault_time,
     }
     out.update(signal_metrics)
+    out["foreign_commands"] = 0  # an offline run has no other publisher; analyze counts a bag's
     out["wall_time_s"] = wall_time_s
     out["real_time_factor"] = simulated / wall_time_s if wall_time_s > 0 else None
     return out

@@ -34,6 +34,7 @@ from auv_ftc_ros.core.controllers.los_pid import LosPidController, LosPidGains
 from auv_ftc_ros.core.controllers.open_loop import OpenLoopController
 from auv_ftc_ros.core.dead_zone import DeadZone
 from auv_ftc_ros.core.faults import ChannelFault, FaultSpec
+from auv_ftc_ros.core.link import BurstSpec, LinkSpec
 from auv_ftc_ros.core.quantizer import make_quantizer
 from auv_ftc_ros.core.trajectories import Circle, Lemniscate, StraightLine, Trajectory, WaypointPath
 from auv_ftc_ros.node_params import CONTROLLERS, NODE_SPECS, controller_specs
@@ -303,6 +304,14 @@ def build_chain(p: Params) -> ActuatorChain:
                 )
             )
     return ActuatorChain((channels[0], channels[1]))
+
+
+def link_spec(p: Params) -> LinkSpec:
+    """``link.*`` parameters of the actuator channel to a :class:`LinkSpec` (validated)."""
+    burst = {f.name: p.get(f"link.burst.{f.name}") for f in fields(BurstSpec)}
+    values = {f.name: p.get(f"link.{f.name}") for f in fields(LinkSpec) if f.name != "burst"}
+    with refusing("actuator_channel"):
+        return LinkSpec(**values, burst=BurstSpec(**burst))
 
 
 def fault_time(p: Params) -> float | None:

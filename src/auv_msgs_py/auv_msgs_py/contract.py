@@ -107,7 +107,9 @@ DEAD_ZONE = Topic(
 )  # fmt: skip
 FAULT_TRUTH = Topic(
     "auv/fault_truth", "std_msgs/msg/Float64MultiArray", DATA_QOS, "actuator_channel", (),
-    "labelled vector: stamp, gamma_u, gamma_r, chi_u, chi_r, locked_u, locked_r, safe",
+    "labelled vector: stamp, gamma_u, gamma_r, chi_u, chi_r, locked_u, locked_r, safe, and the "
+    "link model's state: age of the applied command (s), cumulative sent, delivered, lost, late, "
+    "duplicated",
 )  # fmt: skip
 DIAGNOSTICS = Topic(
     "diagnostics", "diagnostic_msgs/msg/DiagnosticArray", DATA_QOS, "all", (),
@@ -126,13 +128,18 @@ ROSOUT = Topic("/rosout", "rcl_interfaces/msg/Log", DATA_QOS, "all", (),
                "log messages of every node (rclpy)")  # fmt: skip
 RECORDED = (*TOPICS, PARAMETER_EVENTS, ROSOUT)
 
+FOREIGN = "/_foreign"  # bag topic suffix for samples of publishers a pinned reader dropped
+COMMAND_TOPICS = (MU, TAU)  # their foreign samples are metrics.json's foreign_commands
 START_SERVICE = "plant/start"  # std_srvs/Trigger, the plant's: start once the graph is connected
 
 # labelled-vector layouts (Float64MultiArray, dim[0].label = comma-separated names)
 INTERNALS_PAIRS = ("s1", "s2", "alpha", "beta", "xi_hat", "h_hat", "w_norm")  # per channel _1, _2
 INTERNALS_FIELDS = ("stamp_s", *(f"{n}_{i}" for n in INTERNALS_PAIRS for i in (1, 2)))
+# the link model's state per sample (core/link.py): the applied command's age, cumulative counts
+LINK_FIELDS = ("link_age_s", "link_sent", "link_delivered", "link_lost", "link_late",
+               "link_duplicated")  # fmt: skip
 FAULT_TRUTH_FIELDS = ("stamp_s", "gamma_u", "gamma_r", "chi_u", "chi_r", "locked_u", "locked_r",
-                      "safe")  # fmt: skip
+                      "safe", *LINK_FIELDS)  # fmt: skip
 INTERNALS_LABEL = ",".join(INTERNALS_FIELDS).encode()  # dim[0].label, as the CDR fast path packs it
 FAULT_TRUTH_LABEL = ",".join(FAULT_TRUTH_FIELDS).encode()
 
@@ -141,7 +148,7 @@ FAULT_TRUTH_LABEL = ",".join(FAULT_TRUTH_FIELDS).encode()
 SERIES_SIGNALS = (
     "t", "x", "y", "psi", "u", "v", "r", "x1", "y1", "x_d", "y_d",
     "mu_u", "mu_r", "q_u", "q_r", "tau_f_u", "tau_f_r", "tau_u", "tau_r",
-    "d_u", "d_v", "d_r", "gamma_u", "gamma_r", "chi_u", "chi_r",
+    "d_u", "d_v", "d_r", "gamma_u", "gamma_r", "chi_u", "chi_r", *LINK_FIELDS,
 )  # fmt: skip
 
 

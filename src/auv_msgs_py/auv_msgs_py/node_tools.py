@@ -235,3 +235,49 @@ def run(factory: Callable[[], Node], args: Sequence[str] | None = None) -> int:
         rclpy.try_shutdown()
         faulthandler.cancel_dump_traceback_later()
     return code
+
+
+class SourceGuard:
+    """A node's pinned subscriptions (:mod:`auv_msgs_py.pinned`) and what they dropped: each
+    newly seen foreign publisher is an ERROR in the log and on ``diagnostics`` (message
+    ``foreign publisher on TOPIC: NODE``, values ``topic``, ``node``, ``gid``, ``first_wall_time``),
+    and the node's reports carry ``foreign_samples``.
+    """
+
+    def __init__(self, node: Node, diag: Any) -> None:
+        self.node = node
+        self.diag = diag
+        self.subs: dict[str, Any] = {}
+        self._tap_host: Node | None = None
+
+    def subscribe(
+        self,
+        topic: Topic,
+        callback: Callable[[bytes], None],
+        sources: Sequence[str] | None = None,
+        foreign_sample: Callable[[bytes, Any], None] | None = None,
+    ) -> Any:
+        """Subscribe to ``topic`` accepting only ``sources`` (default: its contract publisher);
+        ``foreign_sample`` gets the dropped samples (see :mod:`auv_msgs_py.pinned`).
+        """
+        from auv_msgs_py.pinned import PinnedSubscription, tap_node
+
+        if self._tap_host is None:
+            self._tap_host = tap_node(self.node)
+        pin = PinnedSubscription(self.node, self._tap_host, topic, callback,
+                                 sources or (topic.publisher,), self._report, subscription,
+                                 foreign_sample)  # fmt: skip
+        self.subs[topic.name] = pin
+        return pin
+
+    @property
+    def dropped(self) -> int:
+        """Samples dropped from foreign publishers, all topics."""
+        return sum(p.dropped for p in self.subs.values())
+
+    def _report(self, pub: Any) -> None:
+        what = f"foreign publisher on {pub.topic}: {pub.node}"
+        self.node.get_logger().error(f"{what} (gid {pub.gid}); its samples are dropped")
+        entries = {"topic": pub.topic, "node": pub.node, "gid": pub.gid,
+                   "first_wall_time": pub.first_wall_time}  # fmt: skip
+        self.diag.publish(diagnostic(self.node, LEVEL_ERROR, what, entries))

@@ -83,13 +83,15 @@ def specs_from_dataclass(
     ranges: dict[str, tuple[float, float]] | None = None,
     read_only: Sequence[str] = (),
     choices: dict[str, tuple[str, ...]] | None = None,
+    exclude: Sequence[str] = (),
 ) -> list[ParamSpec]:
     """Specs for the public fields of a config dataclass, defaults from ``instance`` (tuples
-    become lists of floats, as ROS parameters hold them).
+    become lists of floats, as ROS parameters hold them); ``exclude`` names fields stated
+    elsewhere (a nested dataclass).
     """
     out = []
     for f in fields(instance):
-        if f.name.startswith("_") or not f.init:
+        if f.name.startswith("_") or not f.init or f.name in exclude:
             continue
         default = getattr(instance, f.name)
         if isinstance(default, tuple):

@@ -30,12 +30,12 @@ from auv_msgs_py.node_tools import (
     LEVEL_ERROR,
     LEVEL_OK,
     LEVEL_WARN,
+    SourceGuard,
     declare,
     diagnostic,
     diagnostics_publisher,
     publisher,
     run,
-    subscription,
 )
 from auv_msgs_py.params import Params, spec_table
 from auv_msgs_py.timebase import period_ns
@@ -61,7 +61,8 @@ class PlantNode(Node):
         self.pub_odom = publisher(self, c.ODOMETRY)
         self.pub_dist = publisher(self, c.DISTURBANCE)
         self.pub_diag = diagnostics_publisher(self)
-        subscription(self, c.TAU, self._on_tau)
+        self.guard = SourceGuard(self, self.pub_diag)  # tau from actuator_channel only
+        self.guard.subscribe(c.TAU, self._on_tau)
         self.create_service(Trigger, c.START_SERVICE, self._on_start)
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.state = "waiting"  # waiting | running | finished | diverged
@@ -196,7 +197,8 @@ class PlantNode(Node):
         self._advance(self._tau)
 
     def _summary(self) -> dict[str, Any]:
-        out: dict[str, Any] = {"t": self.plant.t, "samples": self.k, **self.stats}
+        out: dict[str, Any] = {"t": self.plant.t, "samples": self.k, **self.stats,
+                               "foreign_samples": self.guard.dropped}  # fmt: skip
         if self.latencies_ms:
             lat = sorted(self.latencies_ms)
             out["latency_median_ms"] = statistics.median(lat)

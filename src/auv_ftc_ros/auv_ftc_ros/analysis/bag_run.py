@@ -131,7 +131,9 @@ def fault_timeline(
 def link_traffic(
     contents: BagContents, series: dict[str, np.ndarray] | None, namespace: str = ""
 ) -> dict[str, np.ndarray]:
-    """Per simulated second: messages and bytes on ``auv/control/mu``, quantizer switches."""
+    """Per whole simulated second: messages and bytes on ``auv/control/mu``, quantizer
+    switches and the link model's lost and late commands (a last, partial second is left out).
+    """
     stamps, sizes = [], []
     for data in contents.messages(c.resolve(c.MU.name, namespace)):
         ns, _ = unpack_wrench(data)
@@ -140,7 +142,11 @@ def link_traffic(
     if not stamps:
         return {}
     t = np.asarray(stamps)
-    edges = np.arange(0.0, float(np.floor(t.max())) + 2.0)
+    ts = float(np.median(np.diff(np.unique(t)))) if len(set(stamps)) > 1 else 1.0
+    full = int(np.floor(t.max() + ts + 1e-9))  # seconds every sample of which is in the bag
+    if full < 1:
+        return {}
+    edges = np.arange(0.0, full + 1.0)
     msgs, _ = np.histogram(t, edges)
     byts, _ = np.histogram(t, edges, weights=np.asarray(sizes, dtype=float))
     out = {"t": edges[:-1], "messages": msgs.astype(float), "bytes": byts}
@@ -149,6 +155,10 @@ def link_traffic(
             q = series[f"q_{ch}"]
             sw = series["t"][1:][np.diff(q) != 0]
             out[f"switches_{ch}"] = np.histogram(sw, edges)[0].astype(float)
+        for key in ("link_lost", "link_late"):
+            if key in series and np.all(np.isfinite(series[key])):
+                steps = np.diff(np.concatenate([[0.0], series[key]]))
+                out[key] = np.histogram(series["t"], edges, weights=steps)[0]
     return out
 
 
@@ -203,6 +213,15 @@ def analyze_bag(path: Path | str) -> BagRun:
             if key in plant:
                 metrics[key] = float(plant[key])
         metrics["bag_truncated"] = contents.truncated
+        # samples of publishers the graph's pinned readers dropped, kept by the recorder
+        metrics["foreign_commands"] = sum(
+            len(contents.raw.get(c.resolve(t.name, namespace) + c.FOREIGN, []))
+            for t in c.COMMAND_TOPICS
+        )
+        metrics["foreign_samples"] = {
+            t.removesuffix(c.FOREIGN): len(v) for t, v in contents.raw.items()
+            if t.endswith(c.FOREIGN) and v
+        }  # fmt: skip
         # nothing lost: every sample the plant published has all its messages in the bag
         metrics["recorded_messages"] = {t: len(v) for t, v in contents.raw.items() if v}
         published = plant.get("samples")

@@ -161,7 +161,7 @@ def write_link_traffic(
     traffic: Mapping[str, NDArray[np.float64]], path: Path, timeline: Timeline = ()
 ) -> Path:
     """Messages and bytes per simulated second on the quantized link, and quantizer switches."""
-    fig, axes = plt.subplots(3, 1, figsize=(8, 7), sharex=True)
+    fig, axes = plt.subplots(4, 1, figsize=(8, 9), sharex=True)
     t = traffic["t"]
     axes[0].step(t, traffic["messages"], where="post")
     axes[0].set_ylabel("mu messages / s")
@@ -172,7 +172,12 @@ def write_link_traffic(
             axes[2].step(t, traffic[f"switches_{ch}"], where="post", label=f"Q(mu_{ch})")
     axes[2].set_ylabel("switches / s")
     axes[2].legend(fontsize=8)
-    axes[2].set_xlabel("t (s, simulated)")
+    for key, label in (("link_lost", "lost (link model)"), ("link_late", "late (link model)")):
+        if key in traffic:
+            axes[3].step(t, traffic[key], where="post", label=label)
+    axes[3].set_ylabel("commands / s")
+    axes[3].legend(fontsize=8)
+    axes[3].set_xlabel("t (s, simulated)")
     for ax in axes:
         _mark(ax, None, timeline)
         ax.grid(True, lw=0.3)

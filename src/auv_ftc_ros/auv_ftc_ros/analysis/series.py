@@ -86,6 +86,8 @@ def series_from_raw(
         f = by[c.FAULT_TRUTH.name][ns]
         for k in ("gamma_u", "gamma_r", "chi_u", "chi_r"):
             put(k, f[k])
+        for k in c.LINK_FIELDS:  # NaN in a recording made before the link model
+            put(k, f.get(k, math.nan))
         internals = by[c.INTERNALS.name].get(ns)
         if internals is not None:
             for k in c.INTERNALS_FIELDS[1:]:

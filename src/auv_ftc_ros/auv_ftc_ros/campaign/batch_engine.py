@@ -15,8 +15,10 @@ from auv_ftc_ros.campaign.rows import converged, flatten_metrics, new_row, run_s
 from auv_ftc_ros.campaign.spec import CampaignSpec
 from auv_ftc_ros.core.batch.chain import BatchChain
 from auv_ftc_ros.core.batch.controllers import batch_controller
+from auv_ftc_ros.core.batch.link import BatchLink
 from auv_ftc_ros.core.batch.loop import BatchResult, simulate_batch
 from auv_ftc_ros.core.batch.reference import BatchReference
+from auv_ftc_ros.core.link import LinkModel
 from auv_ftc_ros.offline import Parts, build_all, metrics_record
 from auv_ftc_ros.scenario import Scenario
 from auv_msgs_py.contract import CHANNELS
@@ -80,6 +82,14 @@ def simulate_scenarios(
         window,
         tol,
         record,
+        link=(
+            None
+            if all(p.link.ideal for p in parts)
+            else BatchLink(
+                [LinkModel(p.link, s.control_period) for p, s in zip(parts, scenarios, strict=True)]
+            )
+        ),
+        failsafe_tau=np.array([p.failsafe_tau for p in parts]),
     )
     return Batch(list(scenarios), parts, result)
 

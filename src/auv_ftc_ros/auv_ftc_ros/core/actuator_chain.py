@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 from typing import NamedTuple
 
 from auv_ftc_ros.core.dead_zone import DeadZone
-from auv_ftc_ros.core.faults import ChannelFault, FaultSpec, FaultState
+from auv_ftc_ros.core.faults import HEALTHY, ChannelFault, FaultSpec, FaultState
 from auv_ftc_ros.core.quantizer import Quantizer, make_quantizer
 from auv_ftc_ros.core.saturation import saturate
 from auv_msgs_py.contract import CHANNELS
@@ -27,6 +27,14 @@ class ActuatorOutput(NamedTuple):
     dead_zone: tuple[float, float]  # tau_f = H(J), after saturation
     tau: tuple[float, float]  # applied to the plant
     faults: tuple[FaultState, FaultState]
+
+
+def failsafe_output(tau: tuple[float, float]) -> ActuatorOutput:
+    """What the channel applies when it fails safe (no valid command): ``failsafe.tau`` as it
+    is, past quantizer, dead zone and faults, whose states stay untouched (the node graph's
+    stale-command fail-safe and the link model's ``failsafe`` policy alike).
+    """
+    return ActuatorOutput((0.0, 0.0), (0.0, 0.0), tau, (HEALTHY, HEALTHY))
 
 
 @dataclass

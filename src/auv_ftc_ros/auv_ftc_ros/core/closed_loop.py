@@ -20,8 +20,9 @@ from typing import Protocol
 
 import numpy as np
 
-from auv_ftc_ros.core.actuator_chain import ActuatorChain
+from auv_ftc_ros.core.actuator_chain import ActuatorChain, failsafe_output
 from auv_ftc_ros.core.controllers.base import Controller, ControlOutput, FloatArray
+from auv_ftc_ros.core.link import LinkModel
 from auv_ftc_ros.core.trajectories import Trajectory
 from auv_msgs_py.contract import INTERNALS_PAIRS, SERIES_SIGNALS
 from auv_msgs_py.errors import SimulationDiverged
@@ -76,6 +77,8 @@ def simulate(
     control_period: float = 0.01,
     hand_offset: float = 0.12,
     progress: Callable[[float], None] | None = None,
+    link: LinkModel | None = None,
+    failsafe_tau: tuple[float, float] = (0.0, 0.0),
 ) -> RunResult:
     """Run the closed loop for ``duration`` seconds (``round(duration / Ts)`` samples).
 
@@ -93,6 +96,9 @@ def simulate(
         hand_offset: ``l`` of the scored point recorded as ``x1, y1`` (eq. (8)), the metrics'
             point whatever offset the controller uses.
         progress: called with the simulated time about once per simulated second.
+        link: the command link between controller and chain (``None``: an ideal wire, every
+            command applied at its own sample; the loop then skips the model).
+        failsafe_tau: what the chain applies when the link's ``failsafe`` policy acts.
 
     """
     if not (control_period > 0.0 and math.isfinite(duration) and duration > 0.0):
@@ -118,7 +124,13 @@ def simulate(
             ref = trajectory.sample(t)
             try:
                 out = controller.compute(t, st, ref)
-                act = chain.apply(t, out.mu)
+                if link is None:
+                    act = chain.apply(t, out.mu)
+                    lk: tuple[float, ...] = (0.0, k + 1.0, k + 1.0, 0.0, 0.0, 0.0)  # all delivered
+                else:
+                    rx = link.transfer(k, out.mu)
+                    act = failsafe_output(failsafe_tau) if rx.failsafe else chain.apply(t, rx.mu)
+                    lk = (rx.age * control_period, *map(float, link.stats))
             except SimulationDiverged as exc:
                 diverged_at, reason = exc.t, exc.detail
                 break
@@ -137,7 +149,7 @@ def simulate(
             flat += [
                 t, x, y, psi, st[3], st[4], st[5], x + ls * cos(psi), y + ls * sin(psi),
                 ref.pos[0], ref.pos[1], mu[0], mu[1], q[0], q[1], tf[0], tf[1], tau[0], tau[1],
-                d[0], d[1], d[2], fu.gamma, fr.gamma, fu.chi, fr.chi,
+                d[0], d[1], d[2], fu.gamma, fr.gamma, fu.chi, fr.chi, *lk,
             ]  # fmt: skip
             got = out.internals
             if k == 0:

@@ -73,7 +73,7 @@ class FaultState(NamedTuple):
     activation: float
 
 
-_HEALTHY = FaultState(gamma=1.0, chi=0.0, locked=False, activation=0.0)
+HEALTHY = FaultState(gamma=1.0, chi=0.0, locked=False, activation=0.0)
 
 
 @dataclass
@@ -82,7 +82,7 @@ class ChannelFault:
 
     spec: FaultSpec = field(default_factory=FaultSpec)
     _held: float | None = field(default=None, init=False)
-    _last: FaultState = field(default=_HEALTHY, init=False)  # the last state (mostly constant)
+    _last: FaultState = field(default=HEALTHY, init=False)  # the last state (mostly constant)
 
     def reset(self) -> None:
         """Release any lock."""
@@ -93,7 +93,7 @@ class ChannelFault:
         if not (spec.lock and spec.enabled):
             self._held = None
         self.spec = spec
-        self._last = _HEALTHY
+        self._last = HEALTHY
 
     def state(self, t: float) -> FaultState:
         """Ground truth at time ``t``."""
@@ -112,7 +112,7 @@ class ChannelFault:
         """``tau = gamma (locked or live tau_f) + chi``, eq. (10); returns ``(tau, truth)``."""
         if not self.spec.enabled or t < self.spec.start:
             self._held = None
-            return tau_f, _HEALTHY
+            return tau_f, HEALTHY
         st = self.state(t)
         if st.locked:
             if self._held is None:

@@ -15,6 +15,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from auv_msgs_py.contract import LINK_FIELDS
+
 FloatArray = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]
 
@@ -67,6 +69,10 @@ class MetricsAccumulator:
         self.win = np.zeros(n, dtype=np.int64)
         self.win_max = np.full(n, -np.inf)
         self.finite = np.ones(n, dtype=bool)
+        self.link_seen = False
+        self.age_sum = np.zeros(n)
+        self.age_max = np.zeros(n)
+        self.link_counts = np.zeros((len(LINK_FIELDS) - 1, n))  # the cumulative counters
 
     def update(
         self,
@@ -78,10 +84,12 @@ class MetricsAccumulator:
         tau_r: FloatArray,
         valid: BoolArray | None = None,
         finite: BoolArray | None = None,
+        link: FloatArray | None = None,
     ) -> None:
         """One block: ``t`` shape ``(m,)``, the signals ``(m, n)``; ``valid`` marks the samples
         each run has (a diverged run has none after its divergence); ``finite`` (``(m, n)``)
-        whether every recorded signal of that sample is finite (default: these signals).
+        whether every recorded signal of that sample is finite (default: these signals);
+        ``link`` the :data:`LINK_FIELDS` as ``(6, m, n)`` (age in s, then cumulative counts).
         """
         t = np.asarray(t, dtype=float)
         m = len(t)
@@ -123,6 +131,12 @@ class MetricsAccumulator:
             finite &= np.isfinite(tau_u) & np.isfinite(tau_r)
         self.finite &= np.where(valid, finite, True).all(axis=0)
         self.samples += valid.sum(axis=0)
+        if link is not None:
+            self.link_seen = True
+            self.age_sum += np.where(valid, link[0], 0.0).sum(axis=0)
+            self.age_max = np.maximum(self.age_max, np.where(valid, link[0], 0.0).max(axis=0))
+            counts = np.where(valid, link[1:], 0.0).max(axis=1)  # cumulative: the last is largest
+            self.link_counts = np.maximum(self.link_counts, counts)
 
     def _settle(self, last: int, count: int, t_all: FloatArray) -> float | None:
         if count == 0:
@@ -140,7 +154,10 @@ class MetricsAccumulator:
         which the error stays below 1 m up to the fault time, ``None`` if never),
         ``max_error_post_fault_m`` (max over [fault, end]), ``tau_u_range``, ``tau_r_range``
         ([min, max] over [20 s, end]), ``peak_surge_speed_m_s``, ``peak_yaw_rate_rad_s``,
-        ``quantizer_switches``, ``all_finite``. A window with no samples gives ``None``.
+        ``quantizer_switches``, ``all_finite``, ``link`` (the command link's ``sent``,
+        ``delivered``, ``lost``, ``late``, ``duplicated`` and the applied command's
+        ``age_mean_s`` / ``age_max_s``; ``None`` for a record without the link's signals). A
+        window with no samples gives ``None``.
         """
         t_all = np.concatenate(self.times) if self.times else np.zeros(0)
         has = int(self.samples[i]) > 0
@@ -159,6 +176,16 @@ class MetricsAccumulator:
             "peak_surge_speed_m_s": float(self.peak_u[i]) if has else None,
             "peak_yaw_rate_rad_s": float(self.peak_r[i]) if has else None,
             "all_finite": bool(self.finite[i]),
+            "link": self._link(i) if self.link_seen else None,
+        }
+
+    def _link(self, i: int) -> dict[str, Any]:
+        names = [name.removeprefix("link_") for name in LINK_FIELDS[1:]]
+        counts = {k: int(v) for k, v in zip(names, self.link_counts[:, i], strict=True)}
+        n = int(self.samples[i])
+        return counts | {
+            "age_mean_s": float(self.age_sum[i]) / n if n else None,
+            "age_max_s": float(self.age_max[i]) if n else None,
         }
 
     def convergence(self, i: int) -> dict[str, Any]:
@@ -204,6 +231,11 @@ def compute_metrics(
         col["tau_u"],
         col["tau_r"],
         finite=every,
+        link=(
+            np.stack([np.asarray(series[k], dtype=float)[:, None] for k in LINK_FIELDS])
+            if all(k in series and np.all(np.isfinite(series[k])) for k in LINK_FIELDS)
+            else None
+        ),
     )
     return acc.result(0, switches)
 

@@ -1,9 +1,14 @@
 """``actuator_channel`` node: the quantized controller-to-actuator link.
 
-Receives ``mu`` (``/auv/control/mu``), runs it through the core actuator chain (quantizer (15),
-dead zone (11), saturation, faults (10)) and publishes the applied ``tau`` (``/auv/actuator/tau``)
-first, then the quantizer and dead-zone outputs and the fault ground truth. Every chain and
-fault parameter can be changed live; a change takes effect at the next control sample.
+Receives ``mu`` (``/auv/control/mu``) from the nodes in ``security.mu_sources`` only (any other
+publisher's samples are dropped and reported: :mod:`auv_msgs_py.pinned`), passes it through the
+link model (``link.*``: loss, delay, jitter, bursts, duplication, reordering; core/link.py), runs
+the command the link delivers through the core actuator chain (quantizer (15), dead zone (11),
+saturation, faults (10)) and publishes the applied ``tau`` (``/auv/actuator/tau``) first, then
+the quantizer and dead-zone outputs and the fault and link ground truth. Every chain, fault and
+link parameter can be changed live; a change takes effect at the next control sample. In
+lock-step the channel still answers every sample at once: a lost or delayed command is the
+model's decision, not a wait, so the run equals ``auv-ftc sim`` with the same seed.
 
 Fail-safe: when ``mu`` for the current sample has not arrived within ``failsafe.timeout``
 seconds (steady wall clock: in lock-step the simulated clock waits for us) or is non-finite, the
@@ -13,20 +18,24 @@ fail-safe, answering each new sample at once, until a valid ``mu`` arrives.
 
 from __future__ import annotations
 
+import math
+from dataclasses import replace
 from typing import Any
 
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 
-from auv_ftc_ros.core.actuator_chain import ActuatorChain
+from auv_ftc_ros.core.actuator_chain import ActuatorChain, ActuatorOutput, failsafe_output
+from auv_ftc_ros.core.link import LinkModel
 from auv_ftc_ros.node_params import channel_specs
-from auv_ftc_ros.scenario import build_chain, fault_spec, node_params
+from auv_ftc_ros.scenario import build_chain, fault_spec, link_spec, node_params
 from auv_msgs_py import contract as c
 from auv_msgs_py.cdr import pack_labelled, pack_wrench, unpack_clock, unpack_wrench
 from auv_msgs_py.node_tools import (
     LEVEL_ERROR,
     LEVEL_OK,
     LEVEL_WARN,
+    SourceGuard,
     declare,
     diagnostic,
     diagnostics_publisher,
@@ -36,11 +45,13 @@ from auv_msgs_py.node_tools import (
     validator,
     values,
 )
-from auv_msgs_py.timebase import seconds
+from auv_msgs_py.timebase import period_ns, seconds
 
 
 def _check(vals: dict[str, Any]) -> None:
-    build_chain(node_params("actuator_channel", vals))
+    table = node_params("actuator_channel", vals)
+    build_chain(table)
+    link_spec(table)
 
 
 class ActuatorChannelNode(Node):
@@ -50,7 +61,11 @@ class ActuatorChannelNode(Node):
         super().__init__("actuator_channel", **kwargs)
         self.specs = channel_specs()
         vals = declare(self, self.specs)
-        self.chain: ActuatorChain = build_chain(node_params("actuator_channel", vals))
+        table = node_params("actuator_channel", vals)
+        self.chain: ActuatorChain = build_chain(table)
+        self.ts = vals["scenario.control_period"]
+        self.ts_ns = period_ns(self.ts, "scenario.control_period")
+        self.link = LinkModel(link_spec(table), self.ts)
         self._apply_node_params(vals)
         self.add_on_set_parameters_callback(validator(self, self.specs, _check))
         self.add_post_set_parameters_callback(self._on_changed)
@@ -60,7 +75,13 @@ class ActuatorChannelNode(Node):
         self.pub_dz = publisher(self, c.DEAD_ZONE)
         self.pub_fault = publisher(self, c.FAULT_TRUTH)
         self.pub_diag = diagnostics_publisher(self)
-        subscription(self, c.MU, self._on_mu)
+        self.guard = SourceGuard(self, self.pub_diag)
+        # reliable (default): DDS retransmits, so only the link model loses commands, reproducibly;
+        # best effort: what the network drops is dropped too (docs/interfaces.md)
+        reliable = vals["link.qos"] == "reliable"
+        mu_topic = replace(c.MU, qos=replace(c.MU.qos, reliable=reliable))
+        self.mu_pin = self.guard.subscribe(mu_topic, self._on_mu, vals["security.mu_sources"])
+        # /clock is not pinned: rclpy's own time source reads it unpinned anyway (docs/security.md)
         subscription(self, c.CLOCK, self._on_clock)
 
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
@@ -93,6 +114,10 @@ class ActuatorChannelNode(Node):
             new.channels[i].fault = old.fault  # keep a lock's captured value
         self.chain = new
         self._apply_node_params(vals)
+        if any(n.startswith("link.") for n in changed):
+            self.link.retune(link_spec(table))
+        if "security.mu_sources" in changed:
+            self.mu_pin.set_sources(vals["security.mu_sources"])
         self.get_logger().info(f"parameters changed: {', '.join(sorted(changed))}")
 
     # --- the link ---------------------------------------------------------------------
@@ -114,12 +139,19 @@ class ActuatorChannelNode(Node):
             self.stats["late_mu"] += 1  # already answered (fail-safe); never apply twice
             return
         mu = (w[0], w[5])
-        try:
-            out = self.chain.apply(seconds(ns), mu)
-        except ValueError as exc:  # non-finite mu
+        if not (math.isfinite(mu[0]) and math.isfinite(mu[1])):
             self.stats["nonfinite_mu"] += 1
-            self._publish_safe(ns, f"refused: {exc}", level=LEVEL_ERROR)
+            self._publish_safe(ns, f"refused: non-finite mu [{mu[0]}, {mu[1]}]", LEVEL_ERROR)
             return
+        rx = self.link.transfer(round(ns / self.ts_ns), mu)
+        if rx.failsafe:
+            out = failsafe_output(self.safe_tau)
+        else:
+            try:
+                out = self.chain.apply(seconds(ns), rx.mu)
+            except ValueError as exc:  # cannot happen for a finite mu; never let it through
+                self._publish_safe(ns, f"refused: {exc}", level=LEVEL_ERROR)
+                return
         self._answered_ns = ns
         self._last_tau = pack_wrench(ns, out.tau, self.frame)
         self.pub_tau.publish(self._last_tau)  # the critical path first
@@ -130,22 +162,13 @@ class ActuatorChannelNode(Node):
             )
         self.pub_q.publish(pack_wrench(ns, out.q, self.frame))
         self.pub_dz.publish(pack_wrench(ns, out.dead_zone, self.frame))
+        self._publish_truth(ns, out, rx.failsafe, rx.age * self.ts)
+
+    def _publish_truth(self, ns: int, out: ActuatorOutput, safe: bool, age_s: float) -> None:
         fu, fr = out.faults
-        self.pub_fault.publish(
-            pack_labelled(
-                c.FAULT_TRUTH_LABEL,
-                (
-                    seconds(ns),
-                    fu.gamma,
-                    fr.gamma,
-                    fu.chi,
-                    fr.chi,
-                    float(fu.locked),
-                    float(fr.locked),
-                    0.0,
-                ),
-            )
-        )
+        truth = (seconds(ns), fu.gamma, fr.gamma, fu.chi, fr.chi, float(fu.locked),
+                 float(fr.locked), float(safe), age_s, *map(float, self.link.stats))  # fmt: skip
+        self.pub_fault.publish(pack_labelled(c.FAULT_TRUTH_LABEL, truth))
 
     def _publish_safe(self, ns: int, why: str, level: bytes = LEVEL_WARN) -> None:
         """Fail safe for sample ``ns``: publish ``failsafe.tau`` and say why."""
@@ -153,9 +176,8 @@ class ActuatorChannelNode(Node):
         self.stats["failsafe_samples"] += 1
         self._last_tau = pack_wrench(ns, self.safe_tau, self.frame)
         self.pub_tau.publish(self._last_tau)
-        self.pub_fault.publish(
-            pack_labelled(c.FAULT_TRUTH_LABEL, (seconds(ns), 1.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0))
-        )
+        age = max(0, round(ns / self.ts_ns) - self.link.last_stamp) * self.ts
+        self._publish_truth(ns, failsafe_output(self.safe_tau), True, age)
         if not self.failsafe or level == LEVEL_ERROR:
             self.get_logger().warning(f"fail-safe at t={seconds(ns):.3f} s: {why}")
             self.pub_diag.publish(
@@ -175,9 +197,10 @@ class ActuatorChannelNode(Node):
     def _report(self) -> None:
         level = LEVEL_WARN if self.failsafe else LEVEL_OK
         msg = "fail-safe" if self.failsafe else "ok"
-        self.pub_diag.publish(
-            diagnostic(self, level, msg, dict(self.stats), max(self._answered_ns, 0))
-        )
+        link = {f"link_{k}": v for k, v in self.link.stats._asdict().items()}
+        entries = {**self.stats, **link, "foreign_commands": self.mu_pin.dropped,
+                   "foreign_samples": self.guard.dropped}  # fmt: skip
+        self.pub_diag.publish(diagnostic(self, level, msg, entries, max(self._answered_ns, 0)))
 
 
 def main(args: list[str] | None = None) -> int:

@@ -21,12 +21,12 @@ from auv_msgs_py.cdr import pack_labelled, pack_wrench, unpack_odometry, unpack_
 from auv_msgs_py.errors import SimulationDiverged
 from auv_msgs_py.node_tools import (
     LEVEL_ERROR,
+    SourceGuard,
     declare,
     diagnostic,
     diagnostics_publisher,
     publisher,
     run,
-    subscription,
     validator,
     values,
 )
@@ -55,8 +55,11 @@ class ControllerNode(Node):
         self.pub_mu = publisher(self, c.MU)
         self.pub_int = publisher(self, c.INTERNALS)
         self.pub_diag = diagnostics_publisher(self)
-        subscription(self, c.ODOMETRY, self._on_odom)
-        subscription(self, c.REFERENCE, self._on_ref)
+        self.guard = SourceGuard(
+            self, self.pub_diag
+        )  # odometry from plant, reference from reference
+        self.guard.subscribe(c.ODOMETRY, self._on_odom)
+        self.guard.subscribe(c.REFERENCE, self._on_ref)
         self._refs: dict[int, RefSample] = {}
         self._odom: dict[int, list[float]] = {}
         self.diverged = False

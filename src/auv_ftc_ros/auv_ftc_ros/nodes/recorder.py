@@ -6,6 +6,11 @@ system-clock receive time like ``ros2 bag record``. The per-topic counts (and ``
 per-sample topic has a matched publisher) are on ``/diagnostics`` every second, and in the bag's
 ``custom_data`` when it is closed (SIGINT/SIGTERM close it cleanly; after a SIGKILL,
 ``auv-ftc analyze`` still reads every complete chunk).
+
+The per-sample topics are pinned to their contract publisher (``auv/control/mu`` to
+``security.mu_sources``, the channel's list): a sample of any other publisher is kept as
+evidence, under the hidden sibling topic ``TOPIC/_foreign`` (:data:`auv_msgs_py.contract.FOREIGN`),
+so the bag's own topics hold exactly what the graph used and ``auv-ftc analyze`` counts the rest.
 """
 
 from __future__ import annotations
@@ -21,6 +26,7 @@ from auv_ftc_ros.recording.bag import BagWriter
 from auv_msgs_py import contract as c
 from auv_msgs_py.node_tools import (
     LEVEL_OK,
+    SourceGuard,
     declare,
     diagnostic,
     diagnostics_publisher,
@@ -45,12 +51,20 @@ class RecorderNode(Node):
         self._wall = Clock(clock_type=ClockType.SYSTEM_TIME)
         self.pub_diag = diagnostics_publisher(self)
         self._subs: dict[str, Any] = {}
+        self.guard = SourceGuard(self, self.pub_diag)
+        pinned = {t.name for t in c.PER_SAMPLE}
         for name in vals["topics"]:
             topic = by_name[name]
-            self._subs[name] = self.create_subscription(
-                msg_class(topic.type_name), name, self._callback(topic), qos_profile(topic.qos),
-                raw=True,
-            )  # fmt: skip
+            if name in pinned:
+                sources = vals["security.mu_sources"] if topic is c.MU else None
+                self._subs[name] = self.guard.subscribe(
+                    topic, self._callback(topic), sources, self._foreign_callback(topic)
+                ).doorbell
+            else:
+                self._subs[name] = self.create_subscription(
+                    msg_class(topic.type_name), name, self._callback(topic),
+                    qos_profile(topic.qos), raw=True,
+                )  # fmt: skip
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(1.0, self._report, clock=steady)
         # "ready" once every per-sample topic of the graph has a matched publisher, so a run
@@ -81,6 +95,16 @@ class RecorderNode(Node):
             if name not in bag.counts:
                 bag.add_topic(name, topic.type_name, self._offered_qos(topic))
             bag.write(name, now().nanoseconds, data)
+
+        return cb
+
+    def _foreign_callback(self, topic: c.Topic) -> Any:
+        name = c.resolve(topic.name, self.get_namespace()) + c.FOREIGN
+
+        def cb(data: bytes, _pub: Any) -> None:
+            if name not in self.bag.counts:
+                self.bag.add_topic(name, topic.type_name, [topic.qos])
+            self.bag.write(name, self._wall.now().nanoseconds, data)
 
         return cb
 

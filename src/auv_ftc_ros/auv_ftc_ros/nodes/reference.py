@@ -30,7 +30,7 @@ class ReferenceNode(Node):
         self.ts_ns = period_ns(vals["scenario.control_period"], "scenario.control_period")
         self.frame = vals["world_frame"].encode()
         self.pub = publisher(self, c.REFERENCE)
-        subscription(self, c.CLOCK, self._on_clock)
+        subscription(self, c.CLOCK, self._on_clock)  # unpinned, as rclpy's time source
         self._sent = -1
         self._last_clock = -1
 

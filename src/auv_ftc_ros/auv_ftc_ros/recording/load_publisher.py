@@ -2,7 +2,8 @@
 
 ``python -m auv_ftc_ros.recording.load_publisher RATE SECONDS [TOPICS]`` waits until every
 topic is matched, publishes, and prints ``PUBLISHED <samples> <seconds>`` (and ``HASH <type
-hash of /auv/control/mu>``).
+hash of /auv/control/mu>``). Each topic comes from a node named as its contract publisher, so the
+recorder's source pinning records them as the graph's own.
 """
 
 from __future__ import annotations
@@ -24,8 +25,9 @@ def main(argv: list[str]) -> int:
     rate, seconds = float(argv[0]), float(argv[1])
     n_topics = int(argv[2]) if len(argv) > 2 else len(TOPICS)
     rclpy.init()
-    node = rclpy.create_node("load_publisher")
-    pubs = [publisher(node, t) for t in TOPICS[:n_topics]]
+    nodes = {t.publisher: rclpy.create_node(t.publisher) for t in TOPICS[:n_topics]}
+    node = next(iter(nodes.values()))
+    pubs = [publisher(nodes[t.publisher], t) for t in TOPICS[:n_topics]]
     deadline = time.monotonic() + 30.0
     while min(p.get_subscription_count() for p in pubs) < 1 and time.monotonic() < deadline:
         time.sleep(0.05)
@@ -43,7 +45,8 @@ def main(argv: list[str]) -> int:
             pass
     print("PUBLISHED", k, round(time.monotonic() - t0, 3), flush=True)
     time.sleep(1.0)
-    node.destroy_node()
+    for n in nodes.values():
+        n.destroy_node()
     rclpy.try_shutdown()
     return 0
 

@@ -59,7 +59,7 @@ def write_offline_bag(run: OfflineRun, path: Path) -> None:
             cdr.pack_wrench(ns, (s["d_u"][k], s["d_r"][k]), body, force_y=float(s["d_v"][k])),
         )
         fault = [ns / 1e9, s["gamma_u"][k], s["gamma_r"][k], s["chi_u"][k], s["chi_r"][k],
-                 0.0, 0.0, 0.0]  # fmt: skip
+                 0.0, 0.0, 0.0, *(s[f][k] for f in c.LINK_FIELDS)]  # fmt: skip
         bag.write(name[c.FAULT_TRUTH], ns, cdr.pack_labelled(c.FAULT_TRUTH_LABEL, fault))
         row = [ns / 1e9]
         for f in c.INTERNALS_FIELDS[1:]:

@@ -16,21 +16,23 @@ import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Protocol
+from typing import Any, Protocol
 
 import numpy as np
 from numpy.typing import NDArray
 
-from auv_ftc_ros.core.batch.chain import BatchChain
+from auv_ftc_ros.core.batch.chain import BatchChain, BatchChainOutput, BatchFaultState
 from auv_ftc_ros.core.batch.controllers import BatchController, BatchOutput, run_internals
+from auv_ftc_ros.core.batch.link import BatchLink
 from auv_ftc_ros.core.batch.reference import BatchReference
 from auv_ftc_ros.core.closed_loop import controller_context
 from auv_ftc_ros.core.controllers.base import ControlOutput
 from auv_ftc_ros.core.metrics import MetricsAccumulator
-from auv_msgs_py.contract import INTERNALS_PAIRS, SERIES_SIGNALS
+from auv_msgs_py.contract import INTERNALS_PAIRS, LINK_FIELDS, SERIES_SIGNALS
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
+BoolArray = NDArray[np.bool_]
 BLOCK = 256  # samples accumulated before the metrics are updated
 
 
@@ -92,6 +94,8 @@ def simulate_batch(
     tol: float | None = None,
     record: bool = False,
     progress: Callable[[float], None] | None = None,
+    link: BatchLink | None = None,
+    failsafe_tau: FloatArray | None = None,
 ) -> BatchResult:
     """Run every run's closed loop for ``duration`` s (``round(duration / Ts)`` samples).
 
@@ -108,6 +112,8 @@ def simulate_batch(
         tol: the convergence tolerance (m).
         record: also return every run's full time series (the run record's layout).
         progress: called with the simulated time about once per simulated second.
+        link: the runs' command links (``None``: ideal wires, the model skipped).
+        failsafe_tau: ``(runs, 2)``, what each chain applies when its link fails safe.
 
     """
     n = plant.n
@@ -122,6 +128,8 @@ def simulate_batch(
     buf_valid = np.zeros((BLOCK, n), dtype=bool)
     buf_finite = np.zeros((BLOCK, n), dtype=bool)
     buf_t = np.zeros(BLOCK)
+    buf_link = np.zeros((len(LINK_FIELDS), BLOCK, n))
+    safe = np.zeros((n, 2)) if failsafe_tau is None else np.asarray(failsafe_tau, dtype=float)
     filled = 0
     rec: dict[str, list[FloatArray]] = {}
     every = max(1, round(1.0 / control_period))
@@ -132,7 +140,7 @@ def simulate_batch(
         if filled:
             acc.update(buf_t[:filled], buf["err"][:filled], buf["u"][:filled], buf["r"][:filled],
                        buf["tau_u"][:filled], buf["tau_r"][:filled], buf_valid[:filled],
-                       buf_finite[:filled])  # fmt: skip
+                       buf_finite[:filled], buf_link[:, :filled])  # fmt: skip
             filled = 0
 
     with np.errstate(all="ignore"):
@@ -148,7 +156,13 @@ def simulate_batch(
                 diverged_at[i], reasons[i] = t, controller.reason(int(i), out)
             alive = alive & ~out.bad
             mu = (np.where(alive, out.mu[0], 0.0), np.where(alive, out.mu[1], 0.0))
-            act = chain.apply(t, mu, alive)
+            if link is None:
+                act = chain.apply(t, mu, alive)
+                lk: tuple[Any, ...] = (0.0, k + 1.0, k + 1.0, 0.0, 0.0, 0.0)
+            else:
+                rx = link.transfer(k, mu)
+                act = _failsafe(chain.apply(t, rx.mu, alive & ~rx.failsafe), rx.failsafe, safe)
+                lk = (rx.age * control_period, *link.stats)
             tau_u, tau_r = np.where(alive, act.tau[0], 0.0), np.where(alive, act.tau[1], 0.0)
             plant.step(tau_u, tau_r, control_period)
             d = plant.last_disturbance  # acting at t_k, at the start of the period
@@ -164,7 +178,7 @@ def simulate_batch(
             if record:
                 row = (t, x, y, psi, u, v, r, x1, y1, *ref.pos, *mu, *act.q, *act.dead_zone,
                        tau_u, tau_r, *d, act.faults[0].gamma, act.faults[1].gamma,
-                       act.faults[0].chi, act.faults[1].chi)  # fmt: skip
+                       act.faults[0].chi, act.faults[1].chi, *lk)  # fmt: skip
                 for key, val in zip(SERIES_SIGNALS, row, strict=True):
                     rec.setdefault(key, []).append(np.broadcast_to(np.asarray(val, float), (n,)))
                 for name in INTERNALS_PAIRS:
@@ -175,6 +189,8 @@ def simulate_batch(
             for key, val in (("err", err), ("u", u), ("r", r), ("tau_u", tau_u),
                              ("tau_r", tau_r)):  # fmt: skip
                 buf[key][filled] = val
+            for j, val in enumerate(lk):
+                buf_link[j, filled] = val
             buf_valid[filled] = alive
             buf_finite[filled] = probe == 0.0
             filled += 1
@@ -205,6 +221,29 @@ def simulate_batch(
         wall_time_s=time.perf_counter() - wall0,
         control_period_s=control_period,
         series=series,
+    )
+
+
+def _failsafe(act: BatchChainOutput, failsafe: BoolArray, safe: FloatArray) -> BatchChainOutput:
+    """:func:`auv_ftc_ros.core.actuator_chain.failsafe_output` for the runs whose link fails
+    safe (their chains did not step).
+    """
+    if not failsafe.any():
+        return act
+
+    def pick(value: FloatArray, other: Any) -> FloatArray:
+        out: FloatArray = np.where(failsafe, other, value)
+        return out
+
+    faults = tuple(
+        BatchFaultState(pick(f.gamma, 1.0), pick(f.chi, 0.0), np.where(failsafe, False, f.locked))
+        for f in act.faults
+    )
+    return BatchChainOutput(
+        (pick(act.q[0], 0.0), pick(act.q[1], 0.0)),
+        (pick(act.dead_zone[0], 0.0), pick(act.dead_zone[1], 0.0)),
+        (pick(act.tau[0], safe[:, 0]), pick(act.tau[1], safe[:, 1])),
+        (faults[0], faults[1]),
     )
 
 

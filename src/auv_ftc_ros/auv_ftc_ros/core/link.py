@@ -1,0 +1,230 @@
+"""A seeded model of the controller-to-actuator network link (``mu`` in, the command applied out).
+
+The paper's point is a command link that quantizes to save bandwidth; a real acoustic or radio
+link also loses, delays, duplicates and reorders packets. This model sits in the actuator
+channel's receive path (after the real DDS hop in the node graph, before the quantizer in
+``auv-ftc sim`` and in campaigns) and decides, per control sample ``k``, which command the channel
+applies. Everything is counted in control samples, so a lock-step SIL run and the offline loop
+with the same seed make the same decisions sample for sample.
+
+Per message (the command of sample ``k``, stamped ``k``), in this order, one row of five uniform
+draws ``(loss, state, jitter, duplicate, reorder)`` from ``numpy.random.default_rng(seed)`` in
+blocks of :data:`BLOCK` rows (every draw is made whatever the parameters, so changing one
+parameter never shifts the others' streams):
+
+1. loss: Bernoulli with ``loss``; or, with ``burst.enabled``, Gilbert-Elliott: the state (good at
+   the start) first moves good -> bad with ``burst.p_good_bad`` or bad -> good with
+   ``burst.p_bad_good``, then the message is lost with ``burst.loss_good`` / ``burst.loss_bad``;
+2. delay: ``ceil(delay / Ts)`` samples plus ``ceil(U jitter / Ts)``, ``U`` uniform in [0, 1):
+   delays are rounded up to whole control periods (a command can only act at a sample);
+3. duplicate: with ``duplicate``, a copy arrives one sample after the original;
+4. reorder: with ``reorder``, the message is held back two more samples, behind its successor.
+
+Receive at sample ``k``: of the copies arriving at ``k`` the newest stamp wins; it is applied if it
+is newer than the last applied command (``delivered``), else dropped (``late``; a stale copy of a
+duplicate is dropped silently). A copy superseded in the same sample counts as late too. When no
+new command arrives the ``policy`` decides: ``hold`` the last applied command (zero before the
+first), apply ``zero``, or ``failsafe``: hold, and after ``failsafe_samples`` consecutive samples
+without a new command apply the channel's ``failsafe.tau`` until one arrives.
+
+Statistics (cumulative): ``sent``, ``delivered``, ``lost``, ``late``, ``duplicated``; and the age of
+the applied command, ``k - stamp`` samples. ``sent = delivered + lost + late + in flight``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, fields
+from typing import NamedTuple
+
+import numpy as np
+
+LINK_POLICIES = ("hold", "zero", "failsafe")
+BLOCK = 256  # rows of draws per refill (a constant of the stream: scalar and batch share it)
+DRAWS = 5  # loss, state, jitter, duplicate, reorder
+REORDER_SAMPLES = 2  # a reordered message arrives this many samples later, behind its successor
+GRID_EPS = 1e-9  # delay / Ts on a float grid: 0.03 / 0.01 must be 3 samples, not 4
+
+
+@dataclass(frozen=True)
+class BurstSpec:
+    """Gilbert-Elliott burst loss: a two-state Markov chain with a loss probability per state."""
+
+    enabled: bool = False
+    p_good_bad: float = 0.01  # per message
+    p_bad_good: float = 0.3
+    loss_good: float = 0.0
+    loss_bad: float = 1.0
+
+
+@dataclass(frozen=True)
+class LinkSpec:
+    """The link's parameters (``actuator_channel.link.*``); the defaults are an ideal wire."""
+
+    loss: float = 0.0  # Bernoulli loss probability per message (unless burst.enabled)
+    delay: float = 0.0  # s
+    jitter: float = 0.0  # s, extra delay uniform in [0, jitter)
+    duplicate: float = 0.0  # probability of a copy one sample later
+    reorder: float = 0.0  # probability of arriving behind the successor
+    policy: str = "hold"
+    failsafe_samples: int = 10  # consecutive samples without a command before failsafe.tau
+    seed: int = 0
+    burst: BurstSpec = field(default_factory=BurstSpec)
+
+    def __post_init__(self) -> None:
+        probs = {"loss": self.loss, "duplicate": self.duplicate, "reorder": self.reorder}
+        probs |= {f"burst.{f.name}": getattr(self.burst, f.name) for f in fields(BurstSpec)
+                  if f.name != "enabled"}  # fmt: skip
+        for name, p in probs.items():
+            if not (0.0 <= p <= 1.0):
+                raise ValueError(f"link.{name} must be a probability in [0, 1], got {p!r}")
+        for name in ("delay", "jitter"):
+            v = getattr(self, name)
+            if not (math.isfinite(v) and 0.0 <= v <= 10.0):
+                raise ValueError(f"link.{name} must be in [0, 10] s, got {v!r}")
+        if self.policy not in LINK_POLICIES:
+            raise ValueError(f"link.policy must be one of {LINK_POLICIES}, got {self.policy!r}")
+        if self.failsafe_samples < 1:
+            raise ValueError(f"link.failsafe_samples must be >= 1, got {self.failsafe_samples!r}")
+        if self.seed < 0:
+            raise ValueError(f"link.seed must be >= 0, got {self.seed!r}")
+
+    @property
+    def ideal(self) -> bool:
+        """No loss, delay, duplication or reordering: every command applies at its own sample."""
+        b = self.burst
+        lossless = (b.loss_good == b.loss_bad == 0.0) if b.enabled else (self.loss == 0.0)
+        return lossless and self.delay == self.jitter == self.duplicate == self.reorder == 0.0
+
+
+def delay_samples(seconds: float, control_period: float) -> int:
+    """``seconds`` as whole control periods, rounded up (``0.03 / 0.01`` is 3)."""
+    return max(0, math.ceil(seconds / control_period - GRID_EPS))
+
+
+def max_delay_samples(spec: LinkSpec, control_period: float) -> int:
+    """The longest a copy can be in flight (samples): delay, jitter, reorder and duplicate."""
+    return (
+        delay_samples(spec.delay, control_period)
+        + delay_samples(spec.jitter, control_period)
+        + REORDER_SAMPLES
+        + 1
+    )
+
+
+class LinkOutput(NamedTuple):
+    """The receive side's decision at one sample."""
+
+    mu: tuple[float, float]  # the command to run through the chain (unless failsafe)
+    failsafe: bool  # apply the channel's failsafe.tau instead
+    age: int  # samples since the applied (held) command was sent; k + 1 before the first
+
+
+class LinkStats(NamedTuple):
+    """Cumulative counts and the current age (samples)."""
+
+    sent: int
+    delivered: int
+    lost: int
+    late: int
+    duplicated: int
+
+
+class _Pending(NamedTuple):
+    stamp: int
+    mu: tuple[float, float]
+    copy: bool
+
+
+class LinkModel:
+    """The link of one run (see the module docstring)."""
+
+    def __init__(self, spec: LinkSpec, control_period: float) -> None:
+        if not control_period > 0.0:
+            raise ValueError(f"control_period must be > 0, got {control_period!r}")
+        self.control_period = control_period
+        self.spec = spec
+        self.rng = np.random.default_rng(spec.seed)
+        self._block = np.empty((0, DRAWS))
+        self._row = 0
+        self.reset_state()
+
+    def reset_state(self) -> None:
+        """No message in flight, nothing applied, the Gilbert-Elliott chain in its good state."""
+        self._pending: dict[int, _Pending] = {}
+        self._bad = False
+        self._last_stamp = -1
+        self._last_mu = (0.0, 0.0)
+        self._missing = 0
+        self.sent = self.delivered = self.lost = self.late = self.duplicated = 0
+
+    def retune(self, spec: LinkSpec) -> None:
+        """New parameters mid-run, keeping what is in flight and the random stream (the seed
+        is fixed at construction).
+        """
+        self.spec = spec
+
+    @property
+    def last_stamp(self) -> int:
+        """Stamp (sample) of the last applied command, -1 before the first."""
+        return self._last_stamp
+
+    @property
+    def stats(self) -> LinkStats:
+        """The cumulative counts."""
+        return LinkStats(self.sent, self.delivered, self.lost, self.late, self.duplicated)
+
+    def _draws(self) -> tuple[float, float, float, float, float]:
+        if self._row == len(self._block):
+            self._block = self.rng.random((BLOCK, DRAWS))
+            self._row = 0
+        r = self._block[self._row]
+        self._row += 1
+        return float(r[0]), float(r[1]), float(r[2]), float(r[3]), float(r[4])
+
+    def _put(self, arrival: int, item: _Pending) -> None:
+        old = self._pending.get(arrival)
+        if old is not None and not old.copy:
+            self.late += 1  # superseded in its arrival sample by a newer command
+        self._pending[arrival] = item
+
+    def transfer(self, k: int, mu: tuple[float, float]) -> LinkOutput:
+        """Send the command of sample ``k`` and decide what the channel applies at ``k``."""
+        s, b, ts = self.spec, self.spec.burst, self.control_period
+        r_loss, r_state, r_jitter, r_dup, r_reorder = self._draws()
+        self.sent += 1
+        if b.enabled:
+            self._bad = (r_state >= b.p_bad_good) if self._bad else (r_state < b.p_good_bad)
+            p_loss = b.loss_bad if self._bad else b.loss_good
+        else:
+            p_loss = s.loss
+        if r_loss < p_loss:
+            self.lost += 1
+        else:
+            d = delay_samples(s.delay, ts) + delay_samples(r_jitter * s.jitter, ts)
+            if r_reorder < s.reorder:
+                d += REORDER_SAMPLES
+            self._put(k + d, _Pending(k, mu, False))
+            if r_dup < s.duplicate:
+                self.duplicated += 1
+                self._put(k + d + 1, _Pending(k, mu, True))
+        if len(self._pending) > 1 and min(self._pending) < k:  # samples skipped (node graph)
+            for a in [a for a in self._pending if a < k]:
+                del self._pending[a]
+        got = self._pending.pop(k, None)
+        fresh = got is not None and got.stamp > self._last_stamp
+        if fresh:
+            assert got is not None
+            self.delivered += 1
+            self._last_stamp, self._last_mu = got.stamp, got.mu
+            self._missing = 0
+        else:
+            if got is not None and not got.copy:
+                self.late += 1
+            self._missing += 1
+        age = k - self._last_stamp
+        if fresh or s.policy == "hold":
+            return LinkOutput(self._last_mu, False, age)
+        if s.policy == "zero":
+            return LinkOutput((0.0, 0.0), False, age)
+        return LinkOutput(self._last_mu, self._missing >= s.failsafe_samples, age)

@@ -1,0 +1,249 @@
+"""Source pinning: a subscription that delivers only the samples of the publishers it trusts.
+
+Any process that joins the domain can publish on ``auv/control/mu``; without DDS security (not
+compiled into the PyPI wheels' Fast DDS) the only defence is to know, per sample, who wrote it.
+DDS knows: every sample carries its writer's GID, and rcl's take returns it in
+``rmw_message_info_t.publisher_gid``. rclpy 7.1.6 (the Jazzy wheels) does not pass it on: its
+``MessageInfo`` holds the two timestamps and the two sequence numbers only, and its
+EventsExecutor cannot call a message-info callback at all (``SystemError``). So a
+:class:`PinnedSubscription` reads the topic twice in the node's process (one DDS participant):
+
+- the executor's subscription is a doorbell: its callback only says "a sample arrived";
+- a tap, a second subscription on a helper node that no executor spins, from which the samples
+  are taken with ``rcl_take_serialized_message`` (through ``ctypes``), GID included.
+
+Each tapped sample's GID is looked up in the graph (``get_publishers_info_by_topic``, whose
+``endpoint_gid`` is the same DDS GUID): a sample of a trusted node (by name, in the node's
+namespace) goes to the callback as raw CDR, exactly as a raw subscription would deliver it;
+any other is dropped, counted, and reported once per publisher (node name, GID, first time).
+A GID the graph does not know yet is looked up again at once (a publisher that just joined);
+if it is still unknown it counts as foreign: nothing unauthorised is applied (fail closed).
+"""
+
+from __future__ import annotations
+
+import ctypes
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+from rclpy.node import Node
+
+from auv_msgs_py.contract import Topic
+
+RCL_RET_OK = 0
+RCL_RET_SUBSCRIPTION_TAKE_FAILED = 401
+GID_SIZE = 16  # RMW_GID_STORAGE_SIZE in Jazzy's rmw/types.h
+# The tap's reader usually has a sample microseconds after the doorbell's, but each reader has
+# its own delivery in Fast DDS, and on a loaded machine the second can lag by milliseconds.
+TAP_WAIT_S = 0.25
+
+
+class _Allocator(ctypes.Structure):
+    _fields_ = [(n, ctypes.c_void_p) for n in
+                ("allocate", "deallocate", "reallocate", "zero_allocate", "state")]  # fmt: skip
+
+
+class _SerializedMessage(ctypes.Structure):  # rcutils_uint8_array_t
+    _fields_ = [
+        ("buffer", ctypes.POINTER(ctypes.c_uint8)),
+        ("buffer_length", ctypes.c_size_t),
+        ("buffer_capacity", ctypes.c_size_t),
+        ("allocator", _Allocator),
+    ]
+
+
+class _Gid(ctypes.Structure):  # rmw_gid_t
+    _fields_ = [("implementation_identifier", ctypes.c_char_p), ("data", ctypes.c_uint8 * GID_SIZE)]
+
+
+class _MessageInfo(ctypes.Structure):  # rmw_message_info_t
+    _fields_ = [
+        ("source_timestamp", ctypes.c_int64),
+        ("received_timestamp", ctypes.c_int64),
+        ("publication_sequence_number", ctypes.c_uint64),
+        ("reception_sequence_number", ctypes.c_uint64),
+        ("publisher_gid", _Gid),
+        ("from_intra_process", ctypes.c_bool),
+    ]
+
+
+class _Rcl:
+    """The three C functions the tap needs, from the libraries rclpy has already loaded."""
+
+    def __init__(self) -> None:
+        rcl, rcutils = ctypes.CDLL("librcl.so"), ctypes.CDLL("librcutils.so")
+        rcutils.rcutils_get_default_allocator.restype = _Allocator
+        rcutils.rcutils_uint8_array_init.argtypes = [
+            ctypes.POINTER(_SerializedMessage), ctypes.c_size_t, ctypes.POINTER(_Allocator)
+        ]  # fmt: skip
+        rcl.rcl_take_serialized_message.argtypes = [
+            ctypes.c_void_p, ctypes.POINTER(_SerializedMessage), ctypes.POINTER(_MessageInfo),
+            ctypes.c_void_p,
+        ]  # fmt: skip
+        self.take = rcl.rcl_take_serialized_message
+        self.rcutils = rcutils
+
+
+_RCL: _Rcl | None = None
+
+
+def _rcl() -> _Rcl:
+    global _RCL
+    if _RCL is None:
+        _RCL = _Rcl()
+    return _RCL
+
+
+class _Tap:
+    """Takes serialized samples with their publisher GID from a subscription no executor spins."""
+
+    def __init__(self, subscription: Any) -> None:
+        self.rcl = _rcl()
+        self.sub = subscription  # kept alive: the handle's pointer is only valid while it is
+        self.msg = _SerializedMessage()  # grown by rcl as needed; lives as long as the process
+        allocator = self.rcl.rcutils.rcutils_get_default_allocator()
+        if self.rcl.rcutils.rcutils_uint8_array_init(ctypes.byref(self.msg), 4096,
+                                                     ctypes.byref(allocator)) != 0:  # fmt: skip
+            raise MemoryError("cannot allocate the source tap's buffer")
+        self.info = _MessageInfo()
+        self._take = self.rcl.take
+        self._args = (ctypes.c_void_p(subscription.handle.pointer), ctypes.byref(self.msg),
+                      ctypes.byref(self.info), None)  # fmt: skip
+
+    def take(self) -> tuple[bytes, bytes] | None:
+        """The next sample's CDR bytes and publisher GID, or ``None`` when there is none."""
+        rc = self._take(*self._args)  # the node outlives its callbacks: no handle lock needed
+        if rc == RCL_RET_SUBSCRIPTION_TAKE_FAILED:
+            return None
+        if rc != RCL_RET_OK:
+            raise RuntimeError(f"rcl_take_serialized_message failed ({rc})")
+        data = ctypes.string_at(self.msg.buffer, self.msg.buffer_length)
+        return data, bytes(self.info.publisher_gid.data)
+
+
+@dataclass
+class ForeignPublisher:
+    """A publisher whose samples a pinned subscription drops."""
+
+    topic: str  # resolved topic name
+    node: str  # its node's full name, or "unknown (not in the graph)"
+    gid: str  # hex
+    first_wall_time: float
+    samples: int = 0
+
+
+def tap_node(node: Node) -> Node:
+    """A helper node for ``node``'s taps (same namespace and context; never spun)."""
+    return Node(
+        f"{node.get_name()}_source_pin", namespace=node.get_namespace(), context=node.context,
+        start_parameter_services=False, enable_rosout=False,
+    )  # fmt: skip
+
+
+class PinnedSubscription:
+    """A raw subscription to contract topic ``topic`` that delivers only the samples of nodes
+    named in ``sources`` (in ``node``'s namespace), see the module docstring.
+
+    Args:
+        node: the subscribing node.
+        tap_host: the helper node the tap lives on (:func:`tap_node`; one per node).
+        topic: the contract topic.
+        callback: gets each trusted sample's CDR bytes.
+        sources: trusted node names (``controller``); change with :meth:`set_sources`.
+        on_foreign: called once per newly seen foreign publisher.
+        make_subscription: ``(node, topic, callback) -> subscription`` (the node's own QoS
+            helper), used for both readers so they match the same publishers.
+        foreign_sample: gets each dropped sample and its publisher (the recorder keeps them).
+
+    """
+
+    def __init__(
+        self,
+        node: Node,
+        tap_host: Node,
+        topic: Topic,
+        callback: Callable[[bytes], None],
+        sources: Sequence[str],
+        on_foreign: Callable[[ForeignPublisher], None],
+        make_subscription: Callable[[Node, Topic, Callable[..., None]], Any],
+        foreign_sample: Callable[[bytes, ForeignPublisher], None] | None = None,
+    ) -> None:
+        self.node = node
+        self.foreign_sample = foreign_sample
+        self.callback = callback
+        self.on_foreign = on_foreign
+        self.set_sources(sources)
+        self.doorbell = make_subscription(node, topic, self._rung)
+        self.tap = _Tap(make_subscription(tap_host, topic, lambda _msg: None))
+        self.resolved = self.doorbell.topic_name
+        self.foreign: dict[bytes, ForeignPublisher] = {}
+        self._owed = 0  # doorbells rung minus samples taken from the tap
+        self.dropped = 0
+        self.waits = 0  # doorbells that found the tap without the sample yet
+        self.missed = 0  # samples the tap never had (best effort): not delivered
+
+    def set_sources(self, sources: Sequence[str]) -> None:
+        """Trust these node names from now on (known GIDs are looked up again)."""
+        self.sources = frozenset(sources)
+        self._gids: dict[bytes, bool] = {}  # gid -> trusted
+        self._retry: dict[bytes, float] = {}  # unresolved gid -> when to look it up again
+
+    def _lookup(self) -> None:
+        ns = self.node.get_namespace()
+        for info in self.node.get_publishers_info_by_topic(self.resolved):
+            trusted = info.node_namespace == ns and info.node_name in self.sources
+            self._gids[bytes(info.endpoint_gid)[:GID_SIZE]] = trusted
+
+    def _trusted(self, gid: bytes) -> bool:
+        known = self._gids.get(gid)
+        if known is not None:
+            return known
+        now = time.monotonic()
+        if now < self._retry.get(gid, 0.0):
+            return False  # not in the graph a moment ago: do not query it for every sample
+        self._lookup()
+        if gid in self._gids:
+            return self._gids[gid]
+        self._retry[gid] = now + 1.0
+        return False
+
+    def _rung(self, _data: bytes) -> None:
+        self._owed += 1
+        deadline = 0.0
+        while self._owed > 0:
+            got = self.tap.take()
+            if got is None:
+                now = time.monotonic()
+                if not deadline:
+                    deadline = now + TAP_WAIT_S
+                    self.waits += 1
+                elif now > deadline:
+                    self._owed = 0  # the tap missed it (best effort); nothing applied unverified
+                    self.missed += 1
+                    return
+                time.sleep(0.0001)  # let the other processes of a busy machine run
+                continue
+            self._owed -= 1
+            data, gid = got
+            if self._trusted(gid):
+                self.callback(data)
+            else:
+                self._drop(data, gid)
+
+    def _drop(self, data: bytes, gid: bytes) -> None:
+        self.dropped += 1
+        pub = self.foreign.get(gid)
+        if pub is None:
+            name = "unknown (not in the graph)"
+            for info in self.node.get_publishers_info_by_topic(self.resolved):
+                if bytes(info.endpoint_gid)[:GID_SIZE] == gid:
+                    ns = info.node_namespace.rstrip("/")
+                    name = f"{ns}/{info.node_name}"
+            pub = ForeignPublisher(self.resolved, name, gid.hex(), time.time())
+            self.foreign[gid] = pub
+            self.on_foreign(pub)
+        pub.samples += 1
+        if self.foreign_sample is not None:
+            self.foreign_sample(data, pub)
