@@ -11,7 +11,7 @@ STAMP := $(VENV)/.installed
 PKGS := src/auv_msgs_py src/auv_plant_sim src/auv_ftc_ros
 OUT ?= results/paper
 
-.PHONY: setup run sim test lint bench clean
+.PHONY: setup run test lint bench clean
 
 setup: $(STAMP)
 

@@ -19,7 +19,14 @@ RUN source /opt/ros/jazzy/setup.bash \
  && colcon build --base-paths src --event-handlers console_direct+
 
 COPY docker/entrypoint.sh /entrypoint.sh
+# `docker compose exec SERVICE ros2 ...` does not run the entrypoint: a ros2 on the default PATH
+# (/usr/local/bin comes first) that sources the environment and runs the real one, and
+# `ros-env CMD ...` for any other command (python3, colcon, ...)
+RUN ln -s /entrypoint.sh /usr/local/bin/ros-env \
+ && printf '#!/bin/bash\nexec /entrypoint.sh /opt/ros/jazzy/bin/ros2 "$@"\n' > /usr/local/bin/ros2 \
+ && chmod +x /usr/local/bin/ros2
 ENV ROS_DOMAIN_ID=42 \
-    FASTDDS_BUILTIN_TRANSPORTS=UDPv4
+    FASTDDS_BUILTIN_TRANSPORTS=UDPv4 \
+    ROS_DISTRO=jazzy
 ENTRYPOINT ["/entrypoint.sh"]
 CMD ["ros2", "launch", "auv_ftc_ros", "sil.launch.py"]

@@ -1,8 +1,8 @@
 # One service per node, so the controller-to-actuator link crosses containers, plus a recorder.
 #   docker compose -f docker/compose.yaml up --build
 #   docker compose -f docker/compose.yaml exec actuator_channel ros2 param set /actuator_channel fault.u.loe 0.5
-#   docker compose -f docker/compose.yaml exec actuator_channel ros2 param set /actuator_channel fault.u.enabled true
-#   ros2 bag info docker/bags/run   (the recorder writes docker/bags/run on the host)
+#   docker compose -f docker/compose.yaml exec actuator_channel ros2 param set /actuator_channel fault.u.start 0.0
+#   ros2 bag info docker/bags/run_<UTC time>   (a fresh bag per up, in docker/bags on the host)
 x-node: &node
   build:
     context: ..
@@ -45,7 +45,9 @@ services:
 
   recorder:
     <<: *node
-    command: ros2 bag record --all --storage mcap --output /bags/run
+    # a fresh bag per `compose up` (rosbag2 refuses an existing output directory)
+    command: >-
+      bash -c 'exec ros2 bag record --all --storage mcap --output /bags/run_$$(date -u +%Y%m%dT%H%M%SZ)'
     volumes:
       - ./bags:/bags
 

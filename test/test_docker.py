@@ -114,7 +114,7 @@ def test_compose_runs_one_installed_executable_per_service(compose):
         m = re.fullmatch(r"/ws/install/(\w+)/share/\1/config/(\w+\.yaml)", params)
         assert m and (ROOT / "src" / m.group(1) / "config" / m.group(2)).is_file(), params
     rec = shlex.split(services["recorder"]["command"])
-    assert rec[:3] == ["ros2", "bag", "record"]
+    assert rec[:2] == ["bash", "-c"] and shlex.split(rec[2])[1:4] == ["ros2", "bag", "record"]
 
 
 def test_compose_shares_one_domain_and_builds_the_dockerfile(compose):
@@ -123,3 +123,29 @@ def test_compose_shares_one_domain_and_builds_the_dockerfile(compose):
     for s in compose["services"].values():
         build = s["build"]
         assert (COMPOSE.parent / build["context"] / build["dockerfile"]).resolve() == DOCKERFILE
+
+
+def test_ros2_works_in_compose_exec_without_the_entrypoint():
+    """`docker compose exec SERVICE ros2 ...` skips the entrypoint, so the image must put a ros2
+    on the default PATH (/usr/local/bin) that sources the environment itself."""
+    runs = " ".join(rest for op, rest in instructions() if op == "RUN")
+    m = re.search(r"printf '([^']*)' > /usr/local/bin/ros2", runs)
+    assert m, "no /usr/local/bin/ros2 wrapper"
+    script = m.group(1).encode().decode("unicode_escape")
+    assert script.startswith("#!/bin/bash\n")
+    assert 'exec /entrypoint.sh /opt/ros/jazzy/bin/ros2 "$@"' in script  # absolute: no recursion
+    assert "chmod +x /usr/local/bin/ros2" in runs
+    entry = (ROOT / "docker" / "entrypoint.sh").read_text()
+    assert "source /opt/ros/jazzy/setup.bash" in entry and 'exec "$@"' in entry
+
+
+def test_each_compose_up_records_a_fresh_bag(compose):
+    """rosbag2 refuses an existing output directory: a fixed name breaks the second `up`."""
+    words = shlex.split(compose["services"]["recorder"]["command"])
+    assert words[:2] == ["bash", "-c"]
+    inner = shlex.split(words[2])
+    assert inner[:4] == ["exec", "ros2", "bag", "record"]
+    out = " ".join(inner[inner.index("--output") + 1 :])
+    # $$ is compose's escape for a literal $: the shell in the container expands the date
+    assert out.startswith("/bags/run_$$(date") and out.endswith(")"), out
+    assert "./bags:/bags" in compose["services"]["recorder"]["volumes"]

@@ -58,8 +58,8 @@ def controller(context):
         ("quantizer.delta", [0.0, 0.2], "delta must lie in (0, 1)"),
         ("quantizer.u_min", [math.nan, 5.0], "must be finite"),
         ("quantizer.type", "fancy", "quantizer.type must be one of hysteresis"),
-        ("dead_zone.b_left", [20.0, -5.0], "b_P <= b_A"),
-        ("dead_zone.a_right", [0.0, 1.2], "slopes must be > 0"),
+        ("dead_zone.b_left", [20.0, -5.0], "dead_zone.b_left = 20.0 must be <= dead_zone.b_right"),
+        ("dead_zone.a_right", [0.0, 1.2], "dead_zone.a_right and a_left"),
         ("fault.u.loe", 1.5, "out of range"),
         ("fault.u.loe", 0.0, "loe"),
         ("fault.r.bias", math.inf, "must be finite"),
@@ -125,7 +125,7 @@ def test_every_parameter_is_described(context, channel, controller):
 
 
 def test_bad_params_file_value_stops_the_node_with_a_reason(context):
-    with pytest.raises(ValueError, match="b_P <= b_A"):
+    with pytest.raises(ValueError, match=r"b_left = 30\.0 must be <= dead_zone\.b_right"):
         ActuatorChannelNode(
             context=context, parameter_overrides=[Parameter("dead_zone.b_left", value=[30.0, 30.0])]
         )

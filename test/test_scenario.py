@@ -47,7 +47,7 @@ def test_overrides_and_their_errors(paper):
         ("controller.k22=[0.5,0.6]", r"condition \(51\)"),
         ("controller.iota=abc", "must be a number"),
         ("actuator_channel.quantizer.delta=[1.2,0.2]", "delta must lie in"),
-        ("actuator_channel.dead_zone.b_left=[20.0,-5.0]", "b_P <= b_A"),
+        ("actuator_channel.dead_zone.b_left=[20.0,-5.0]", "b_left = 20.0 must be <= dead_zone"),
         ("actuator_channel.fault.u.loe=0", "loe"),
         ("plant.mass=[200, 250]", "list of 3"),
         ("reference.trajectory.type=spiral", r"reference\.trajectory\.type must be one of circle"),

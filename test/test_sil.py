@@ -68,6 +68,14 @@ def test_fault_injected_live_with_param_set(tmp_path):
                 env=env, capture_output=True, text=True, timeout=60,
             )  # fmt: skip
             assert r.returncode == 0 and "Set parameter successful" in r.stdout, r.stderr
+        typo = subprocess.run(
+            [sys.executable, "-m", "auv_ftc_ros.cli", "param", "get", "/actuator_channel",
+             "fault.u.lo", "--timeout", "30"],
+            env=env, capture_output=True, text=True, timeout=60,
+        )  # fmt: skip
+        assert typo.returncode == 2, typo.stderr
+        assert "unknown parameter `fault.u.lo` on /actuator_channel" in typo.stderr
+        assert "did you mean fault.u.loe" in typo.stderr
         time.sleep(1.5)  # samples with the fault
         assert proc.poll() is None, "the run ended before the fault was set"
         proc.send_signal(signal.SIGINT)
@@ -116,7 +124,22 @@ def test_ctrl_c_shuts_the_graph_down_cleanly(tmp_path):
         ), f"{name} still running"
     m = json.loads((tmp_path / "metrics.json").read_text())
     assert m["exit_code"] == 130 and m["simulated_s"] > 1.0 and m["bag_truncated"] is False
+    assert m["deadline_misses"] == 0  # the plant's last report, though it never said "finished"
     assert (tmp_path / "bag" / "metadata.yaml").is_file()  # the recorder closed the bag
+
+
+def test_a_killed_recorder_leaves_clean_logs_and_a_complete_record(tmp_path):
+    with long_sil_run(tmp_path, "--no-figures", env=env_for(fresh_domain())) as proc:
+        time.sleep(2.0)
+        os.kill(json.loads((tmp_path / "pids.json").read_text())["recorder"], signal.SIGKILL)
+        _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 3, err
+    assert "node 'recorder' died (signal SIGKILL)" in err and "no error in its log" in err
+    for log in (tmp_path / "logs").glob("*.log"):
+        assert "Traceback" not in log.read_text(), log.name
+    m = json.loads((tmp_path / "metrics.json").read_text())  # from the truncated bag
+    assert m["exit_code"] == 3 and m["bag_truncated"] is True
+    assert m["real_time_factor"] is not None and m["node_exit_codes"]["plant"] == 0
 
 
 def test_two_namespaced_graphs_share_a_domain(tmp_path):

@@ -187,6 +187,11 @@ def bench_sim(args: argparse.Namespace) -> int:
     return 0
 
 
+def _stage(text: str) -> None:
+    """A line on stderr saying what a benchmark does next (the numbers go to stdout)."""
+    print(text, file=sys.stderr, flush=True)
+
+
 def bench_sil(args: argparse.Namespace) -> int:
     """``auv-ftc bench sil``: lock-step real-time factor and equivalence with ``auv-ftc sim``, or
     the real-time loop latency.
@@ -196,6 +201,7 @@ def bench_sil(args: argparse.Namespace) -> int:
 
     scenario = _scenario(args, 200.0 if args.mode == "lockstep" else 30.0)
     progress = Progress(f"bench sil {args.mode}", scenario.duration, after_s=0.0)
+    _stage(f"bench sil: starting the graph (five processes) for {scenario.duration:g} s simulated")
     with tempfile.TemporaryDirectory(prefix="auv-ftc-bench-") as tmp:
         res = run_sil(scenario, Path(tmp), args.mode, progress=progress)
     progress.done()
@@ -218,6 +224,7 @@ def bench_sil(args: argparse.Namespace) -> int:
             f"{m.get('deadline_misses', float('nan')):.0f} of {n}"
         )
     else:
+        _stage("bench sil: the same scenario offline, for the equivalence check")
         off = run_offline(scenario).result.series
         common = [k for k in off if k in res.series]
         same_len = len(off["t"]) == n
@@ -242,6 +249,8 @@ def bench_recorder(args: argparse.Namespace) -> int:
     env = child_environment(pick_domain_id())
     with tempfile.TemporaryDirectory(prefix="auv-ftc-bench-rec-") as tmp:
         bag = Path(tmp) / "bag"
+        _stage(f"bench recorder: {args.rate:g} samples/s x {args.topics} topics for "
+               f"{args.seconds:g} s into a recorder node")  # fmt: skip
         rec = subprocess.Popen(
             [sys.executable, "-m", "auv_ftc_ros.nodes.recorder", "--ros-args", "-p",
              f"output:={bag}"],
@@ -282,6 +291,7 @@ def bench_campaign(args: argparse.Namespace) -> int:
     from auv_ftc_ros.campaign.spec import CampaignSpec
 
     scenario = _scenario(args)
+    _stage(f"bench campaign: the single-run loop, {args.repeat} x {scenario.duration:g} s")
     single = [run_offline(scenario).result for _ in range(args.repeat)]
     loop_rate = statistics.median(r.simulated_s / r.wall_time_s for r in single)
     print(f"single-run loop ({scenario.name}, {scenario.duration:.0f} s): "

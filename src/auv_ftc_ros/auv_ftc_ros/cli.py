@@ -11,8 +11,9 @@ import argparse
 import os
 import shlex
 import sys
-from collections.abc import Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
+from typing import Any
 
 from auv_ftc_ros.node_params import CONTROLLERS
 from auv_ftc_ros.progress import Progress
@@ -39,15 +40,35 @@ def _add_set(p: argparse.ArgumentParser, text: str) -> None:
     )
 
 
-def _cmd_sim(args: argparse.Namespace) -> int:
-    from auv_ftc_ros.analysis.figures import write_figures
-    from auv_ftc_ros.offline import configure, run_comparison, run_offline, summary_line, write_run
+def _configured(args: argparse.Namespace) -> tuple[Scenario, list[str]]:
+    """The run's scenario and the ``--compare`` list, every configuration built and checked
+    (exit 2 with the reason, before anything runs or is written).
+    """
+    from auv_ftc_ros.offline import check_configurations, configure
 
     scenario = configure(
         Scenario.load(args.scenario), args.controller, args.variant, args.duration, args.overrides
     )
     compared = _compare_list(args.compare)
+    check_configurations(scenario, compared, args.scenario, args.duration, args.overrides)
+    return scenario, compared
+
+
+def _notes(runs: Iterable[tuple[str, Mapping[str, Any]]]) -> list[str]:
+    """What the figures must say about the runs (a divergence: where and why)."""
+    from auv_ftc_ros.analysis.figures import divergence_note
+
+    return [n for label, m in runs if (n := divergence_note(label, m)) is not None]
+
+
+def _cmd_sim(args: argparse.Namespace) -> int:
+    from auv_ftc_ros.analysis.figures import write_figures
+    from auv_ftc_ros.offline import run_comparison, run_offline, summary_line, write_run
+
+    scenario, compared = _configured(args)
     out = Path(args.out)
+    if args.bag and (out / "bag").exists():
+        raise ScenarioError(f"{out / 'bag'} exists already; choose a new --out")
     progress = Progress("sim", scenario.duration)
     run = run_offline(scenario, progress)
     progress.done()
@@ -55,8 +76,6 @@ def _cmd_sim(args: argparse.Namespace) -> int:
     if args.bag:
         from auv_ftc_ros.recording.offline_bag import write_offline_bag
 
-        if (out / "bag").exists():
-            raise ScenarioError(f"{out / 'bag'} exists already; choose a new --out")
         write_offline_bag(run, out / "bag")
     runs = [run]
     for name in compared:
@@ -71,6 +90,7 @@ def _cmd_sim(args: argparse.Namespace) -> int:
             [(r.label, r.result.series) for r in runs],
             out / "figures",
             fault if isinstance(fault, float) else None,
+            notes=_notes((r.label, r.metrics) for r in runs),
         )
     for r in runs:
         print(summary_line(r.metrics))
@@ -105,6 +125,7 @@ def _cmd_analyze(args: argparse.Namespace) -> int:
         out / "figures",
         fault if isinstance(fault, float) else None,
         main.timeline,
+        _notes((f"{r.label} ({Path(r.path).name})", m) for r, _, m, _ in runs),
     )
     traffic = link_traffic(contents, series, main.namespace)
     if traffic:
@@ -122,13 +143,9 @@ def _cmd_analyze(args: argparse.Namespace) -> int:
 def _cmd_sil(args: argparse.Namespace) -> int:
     from auv_ftc_ros.analysis.figures import write_figures
     from auv_ftc_ros.launcher import EXIT_CONFIG, EXIT_OK, pick_domain_id, run_sil
-    from auv_ftc_ros.offline import build_all, configure, run_comparison, summary_line
+    from auv_ftc_ros.offline import run_comparison, summary_line
 
-    scenario = configure(
-        Scenario.load(args.scenario), args.controller, args.variant, args.duration, args.overrides
-    )
-    build_all(scenario)  # a bad parameter is refused before any process starts
-    compared = _compare_list(args.compare)
+    scenario, compared = _configured(args)  # a bad parameter is refused before any process starts
     commands = {}
     for item in args.exec:
         name, sep, cmd = item.partition("=")
@@ -148,16 +165,19 @@ def _cmd_sil(args: argparse.Namespace) -> int:
     progress.done()
     if res.metrics is not None:
         print(summary_line(res.metrics))
-    runs = []
+    runs, metrics = [], []
     if res.series is not None and res.metrics is not None:
         runs.append((f"{res.metrics['controller']}/{res.metrics['variant']} (SIL)", res.series))
+        metrics.append((runs[-1][0], res.metrics))
     for name in compared if res.code == EXIT_OK else []:
         cmp_run = run_comparison(name, args.scenario, args.duration, args.overrides, Path(args.out))
         runs.append((cmp_run.label + " (offline)", cmp_run.result.series))
+        metrics.append((runs[-1][0], cmp_run.metrics))
         print(summary_line(cmp_run.metrics))
     if runs and not args.no_figures:
         fault = res.metrics.get("fault_time_s") if res.metrics else None
-        write_figures(runs, Path(args.out) / "figures", fault if isinstance(fault, float) else None)
+        write_figures(runs, Path(args.out) / "figures", fault if isinstance(fault, float) else None,
+                      notes=_notes(metrics))  # fmt: skip
     if res.code != EXIT_OK:
         print(f"auv-ftc sil: {res.message}", file=sys.stderr)
     return res.code
@@ -200,10 +220,15 @@ def _cmd_campaign(args: argparse.Namespace) -> int:
         spec.chunk_size = args.chunk_size
     if args.workers < 1:
         raise ScenarioError("--workers must be >= 1")
+    if args.runs is not None and args.runs < 1:
+        raise ScenarioError("--runs must be >= 1")
     controllers = _compare_list(args.compare)
     specs = {spec.controller or "default": spec}
     for name in controllers:
         specs[name] = compare_spec(spec, name)
+    for s in specs.values():
+        if args.runs is not None:
+            s.runs = min(s.runs, args.runs)  # runs 0..N-1: the same draws as in the full campaign
     out = Path(args.out)
     execution = Execution(args.workers, args.scheduler, args.engine)
     outs = {}
@@ -234,7 +259,13 @@ def _cmd_bench(args: argparse.Namespace) -> int:
 
 def build_parser() -> argparse.ArgumentParser:
     """The ``auv-ftc`` argument parser."""
-    parser = argparse.ArgumentParser(prog="auv-ftc", description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(
+        prog="auv-ftc",
+        description="SIL testbed for fault-tolerant quantized AUV control: run the paper's "
+        "scenarios offline (sim) or over the ROS 2 node graph (sil), analyse bags, run campaigns, "
+        "set parameters of a running graph, list every parameter, benchmark.",
+        epilog="Each command has its own --help. Docs: README.md and docs/ in the repository.",
+    )
     sub = parser.add_subparsers(dest="command", required=True)
 
     sim = sub.add_parser("sim", help="offline closed loop: metrics, time series, Figures 1-7")
@@ -278,6 +309,9 @@ def build_parser() -> argparse.ArgumentParser:
     _add_set(camp, "append to the spec's fixed set (repeatable), e.g. for an ablation")
     camp.add_argument("--seed", type=int, help="replace the spec's seed")
     camp.add_argument(
+        "--runs", type=int, help="only the first N runs (a quick look; the same draws as the full)"
+    )
+    camp.add_argument(
         "--workers",
         type=int,
         default=os.cpu_count() or 1,
@@ -301,8 +335,10 @@ def build_parser() -> argparse.ArgumentParser:
     camp.set_defaults(func=_cmd_campaign)
 
     from auv_ftc_ros.param_cli import add_parser as add_param_parser
+    from auv_ftc_ros.params_doc import add_parser as add_params_doc_parser
 
     add_param_parser(sub)
+    add_params_doc_parser(sub)
 
     bench = sub.add_parser("bench", help="benchmarks (print numbers)")
     bench_sub = bench.add_subparsers(dest="what", required=True)

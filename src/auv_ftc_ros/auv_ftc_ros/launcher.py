@@ -24,6 +24,7 @@ from __future__ import annotations
 import json
 import os
 import random
+import re
 import signal
 import subprocess
 import sys
@@ -339,7 +340,7 @@ class Supervisor:
         while time.monotonic() < deadline:
             if stop["signal"] is not None:
                 raise KeyboardInterrupt
-            _check_alive(graph.watched)
+            _check_alive(graph)
             missing = self.missing()
             if not missing:
                 return
@@ -407,10 +408,34 @@ class Supervisor:
         self.rclpy.try_shutdown(context=self.context)
 
 
-def _check_alive(procs: dict[str, subprocess.Popen[bytes]]) -> None:
-    for name, p in procs.items():
+_LOG_ERROR = re.compile(r"\[(FATAL|ERROR)\]|Error\b|Exception\b|error:")
+
+
+def last_error(log: Path) -> str:
+    """The last line of a node's log that reports an error ("" if none), for the message that
+    says the node died: the reason is there, and the user should not have to look for it.
+    """
+    try:
+        lines = [ln.strip() for ln in log.read_text(errors="replace").splitlines() if ln.strip()]
+    except OSError:
+        return ""
+    return next((line for line in reversed(lines) if _LOG_ERROR.search(line)), "")
+
+
+def death_note(graph: Graph, name: str) -> str:
+    """``; its log says: LINE (DIR/logs/NAME.log)`` for a node that died."""
+    log = graph.out / "logs" / f"{name}.log"
+    line = last_error(log)
+    return f"; its log says: {line} (see {log})" if line else f"; no error in its log ({log})"
+
+
+def _check_alive(graph: Graph) -> None:
+    for name, p in graph.watched.items():
         if p.poll() is not None:
-            raise LaunchError(f"node '{name}' died (exit code {p.returncode})", EXIT_NODE_DIED)
+            raise LaunchError(
+                f"node '{name}' died (exit code {p.returncode}){death_note(graph, name)}",
+                EXIT_NODE_DIED,
+            )
 
 
 def supervise(
@@ -457,8 +482,10 @@ def supervise(
             how = f"signal {signal.Signals(-rc).name}" if rc is not None and rc < 0 else (
                 f"exit code {rc}"
             )  # fmt: skip
-            raise LaunchError(f"node '{dead}' died ({how}) at t={rec.sim_time:.2f} s",
-                              EXIT_NODE_DIED)  # fmt: skip
+            raise LaunchError(
+                f"node '{dead}' died ({how}) at t={rec.sim_time:.2f} s{death_note(graph, dead)}",
+                EXIT_NODE_DIED,
+            )
 
 
 # --- collection ---------------------------------------------------------------------------
@@ -474,12 +501,26 @@ class SilResult:
     series: dict[str, np.ndarray] | None
 
 
-def collect(out: Path, code: int, message: str) -> SilResult:
-    """The run's metrics and time series from its bag (written into ``out``)."""
+def collect(
+    out: Path,
+    code: int,
+    message: str,
+    exits: dict[str, int | None] | None = None,
+    wall_time_s: float = 0.0,
+) -> SilResult:
+    """The run's metrics and time series from its bag (written into ``out``). What the bag
+    cannot hold when the recorder died first (the launcher's ``run_end``: exit codes, wall
+    time) comes from the launcher itself.
+    """
     metrics, series = None, None
     try:
         run = analyze_bag(out / "bag")
         metrics, series = run.metrics, run.series
+        if metrics is not None and "exit_code" not in metrics:
+            metrics["exit_code"], metrics["node_exit_codes"] = code, exits or {}
+            if not metrics.get("wall_time_s") and wall_time_s > 0.0:
+                metrics["wall_time_s"] = wall_time_s
+                metrics["real_time_factor"] = metrics["simulated_s"] / wall_time_s
         if metrics and metrics.get("samples_recorded_complete", 0) < metrics.get(
             "samples_published", 0
         ):
@@ -597,4 +638,4 @@ def run_sil(
     rec.event("stopped", exit_codes={**exits, c.RECORDER: rec_exit})
     write_json(out / "events.json", rec.events)
     (out / "scenario.yaml").write_text(scenario.to_yaml())
-    return collect(out, code, message)
+    return collect(out, code, message, exits, wall)

@@ -15,7 +15,7 @@ from auv_ftc_ros.core.actuator_chain import ActuatorChain
 from auv_ftc_ros.core.closed_loop import RunResult, simulate
 from auv_ftc_ros.core.controllers.base import Controller
 from auv_ftc_ros.core.link import LinkModel, LinkSpec
-from auv_ftc_ros.core.metrics import compute_metrics
+from auv_ftc_ros.core.metrics import TRANSIENT_END_S, compute_metrics
 from auv_ftc_ros.core.trajectories import Trajectory
 from auv_ftc_ros.scenario import (
     CONTROLLER_PRESETS,
@@ -24,11 +24,12 @@ from auv_ftc_ros.scenario import (
     build_controller,
     build_plant,
     build_trajectory,
-    check_known,
+    check_scenario,
     fault_time,
     link_spec,
 )
 from auv_msgs_py.contract import NODES
+from auv_msgs_py.params import ScenarioError
 from auv_plant_sim.simulator import PlantSimulator
 
 
@@ -87,7 +88,7 @@ def build_all(scenario: Scenario) -> Parts:
         ScenarioError: for a parameter that is unknown, mistyped or out of range.
 
     """
-    check_known(scenario)
+    check_scenario(scenario)
     pp, rp, ap, cp = (scenario.params(n) for n in NODES)
     plant = build_plant(pp)
     trajectory = build_trajectory(rp)
@@ -96,6 +97,33 @@ def build_all(scenario: Scenario) -> Parts:
     safe = ap.get("failsafe.tau")
     return Parts(plant, trajectory, chain, controller, fault_time(ap), scenario.hand_offset,
                  link_spec(ap), (safe[0], safe[1]))  # fmt: skip
+
+
+def comparison_scenario(
+    controller: str, scenario_name: str, duration: float | None, overrides: Sequence[str]
+) -> Scenario:
+    """The scenario of one ``--compare`` run: ``controller`` with its own default variant and
+    preset (the baseline's static quantizer), the same scenario and overrides.
+    """
+    return configure(Scenario.load(scenario_name), controller, None, duration, overrides)
+
+
+def check_configurations(
+    scenario: Scenario,
+    compared: Sequence[str],
+    scenario_name: str,
+    duration: float | None,
+    overrides: Sequence[str],
+) -> None:
+    """Build the run's parts and every comparison run's, so that a bad configuration is refused
+    (:class:`ScenarioError`) before anything runs or is written.
+    """
+    build_all(scenario)
+    for name in compared:
+        try:
+            build_all(comparison_scenario(name, scenario_name, duration, overrides))
+        except ScenarioError as exc:
+            raise ScenarioError(f"--compare {name}: {exc}") from None
 
 
 def run_comparison(
@@ -110,8 +138,7 @@ def run_comparison(
     the baseline, its static quantizer) offline on the same scenario and overrides, written into
     ``out/CONTROLLER``.
     """
-    scenario = configure(Scenario.load(scenario_name), controller, None, duration, overrides)
-    run = run_offline(scenario, progress)
+    run = run_offline(comparison_scenario(controller, scenario_name, duration, overrides), progress)
     write_run(run, out / controller)
     return run
 
@@ -234,21 +261,37 @@ def write_run(run: OfflineRun, out_dir: Path) -> None:
     (out_dir / "scenario.yaml").write_text(run.scenario.to_yaml())
 
 
+def why_missing(m: Mapping[str, Any], key: str) -> str:
+    """``n/a (the reason)`` for a metric that has no value, so a short run is not a puzzle."""
+    duration = float(m.get("duration_s") or 0.0)
+    fault = m.get("fault_time_s")
+    if key == "rms_error_m" and duration <= TRANSIENT_END_S:
+        return f"n/a (the run ends before {TRANSIENT_END_S:g} s, where the RMS window starts)"
+    if key == "max_error_post_fault_m":
+        if fault is None:
+            return "n/a (no fault enabled)"
+        if duration <= float(fault):
+            return f"n/a (the run ends before the fault at {float(fault):g} s)"
+    if key == "settle_time_s":
+        return "n/a (never settled)"
+    return "n/a"
+
+
 def summary_line(m: Mapping[str, Any]) -> str:
     """One human line per run."""
 
-    def f(key: str, fmt: str) -> str:
+    def f(key: str, fmt: str, unit: str = "") -> str:
         v = m.get(key)
-        return "n/a" if v is None else format(v, fmt)
+        return why_missing(m, key) if v is None else format(v, fmt) + unit
 
     head = f"{m['scenario']} {m['controller']}" + (f"/{m['variant']}" if m.get("variant") else "")
     if m["diverged"]:
         return f"{head}: DIVERGED at t={f('diverged_at_s', '.3f')} s: {m['divergence_reason']}"
     return (
-        f"{head}: rms {f('rms_error_m', '.4f')} m, settle {f('settle_time_s', '.2f')} s, "
-        f"max post-fault {f('max_error_post_fault_m', '.4f')} m, "
-        f"peak u {f('peak_surge_speed_m_s', '.2f')} m/s, "
-        f"peak r {f('peak_yaw_rate_rad_s', '.2f')} rad/s, "
+        f"{head}: rms {f('rms_error_m', '.4f', ' m')}, settle {f('settle_time_s', '.2f', ' s')}, "
+        f"max post-fault {f('max_error_post_fault_m', '.4f', ' m')}, "
+        f"peak u {f('peak_surge_speed_m_s', '.2f', ' m/s')}, "
+        f"peak r {f('peak_yaw_rate_rad_s', '.2f', ' rad/s')}, "
         f"switches u/r {m['quantizer_switches']['u']}/{m['quantizer_switches']['r']}, "
         f"RTF {f('real_time_factor', '.0f')}"
     )

@@ -9,6 +9,7 @@ double parameter is sent as a double (``ros2 param`` would refuse it as a type c
 from __future__ import annotations
 
 import argparse
+import difflib
 import os
 import sys
 from typing import Any
@@ -109,8 +110,12 @@ def run(args: argparse.Namespace) -> int:
             return 2
         got = client.call(GetParameters, "get_parameters", GetParameters.Request(names=[args.name]))
         if not got.values or got.values[0].type == 0:
-            print(f"Parameter not set: {args.name}", file=sys.stderr)
-            return 1
+            known = client.call(ListParameters, "list_parameters", ListParameters.Request())
+            close = difflib.get_close_matches(args.name, list(known.result.names), n=3)
+            hint = f" (did you mean {' or '.join(close)}?)" if close else ""
+            print(f"auv-ftc param: unknown parameter `{args.name}` on {client.target}{hint}; "
+                  f"`auv-ftc param list {client.target}` lists them", file=sys.stderr)  # fmt: skip
+            return 2
         current = got.values[0]
         if args.action == "get":
             print(TYPE_NAMES.get(current.type, "{}").format(_value_of(current)))

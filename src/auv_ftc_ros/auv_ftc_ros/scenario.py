@@ -45,6 +45,7 @@ from auv_msgs_py.params import (
     Params,
     ParamSpec,
     ScenarioError,
+    check_timing,
     check_value,
     refusing,
     spec_table,
@@ -293,14 +294,16 @@ def build_chain(p: Params) -> ActuatorChain:
     b_r, b_l = p.get("dead_zone.b_right"), p.get("dead_zone.b_left")
     sat = p.get("saturation")
     channels = []
-    with refusing("actuator_channel"):
-        for i, name in enumerate(CHANNELS):
+    for i, name in enumerate(CHANNELS):
+        fault = ChannelFault(fault_spec(p, name))
+        # the vector parameters' element i is channel i: say which one is refused
+        with refusing(f"actuator_channel, channel {name} (element [{i}])"):
             channels.append(
                 ActuatorChannel(
                     quantizer=make_quantizer(kind, u_min[i], delta[i], levels, step[i]),
                     dead_zone=DeadZone(a_r[i], a_l[i], b_r[i], b_l[i]),
                     tau_max=sat[i] if sat[i] > 0.0 else math.inf,
-                    fault=ChannelFault(fault_spec(p, name)),
+                    fault=fault,
                 )
             )
     return ActuatorChain((channels[0], channels[1]))
@@ -365,3 +368,16 @@ def check_known(scenario: Scenario) -> None:
     """Refuse any name no node's table has (typos), naming the closest known one."""
     for node in NODES:
         scenario.params(node).check_unknown(FOREIGN_PARAMETERS)
+
+
+def check_scenario(scenario: Scenario) -> None:
+    """The checks that need more than one parameter, before anything is built or written:
+    unknown names, the time base (:func:`auv_msgs_py.params.check_timing`, which the plant node
+    runs too). Each part's own conditions are checked when it is built (:func:`build_all`).
+
+    Raises:
+        ScenarioError: naming the parameters.
+
+    """
+    check_known(scenario)
+    check_timing(scenario.duration, scenario.control_period, scenario.params("plant").get("dt"))

@@ -15,6 +15,8 @@ from collections.abc import Iterable, Iterator, Sequence
 from dataclasses import dataclass, field, fields
 from typing import Any
 
+from auv_msgs_py.timebase import to_ns
+
 
 class ScenarioError(ValueError):
     """A scenario file, override or parameter value that cannot be used; the message says which
@@ -129,7 +131,9 @@ def check_value(spec: ParamSpec, value: Any, where: str) -> Any:
         ScenarioError: naming ``where.NAME`` and what is wrong.
 
     """
-    name, default = f"{where}.{spec.name}", spec.default
+    # scenario.* names are shared by every node: "plant.scenario.duration" would mislead
+    shared = spec.name.startswith("scenario.") or not where
+    name, default = spec.name if shared else f"{where}.{spec.name}", spec.default
     if isinstance(default, bool):
         if not isinstance(value, bool):
             raise ScenarioError(f"{name} must be true or false, got {value!r}")
@@ -214,6 +218,35 @@ class Params:
             close = difflib.get_close_matches(key, sorted(self.specs), n=1)
             hints.append(f"{key}" + (f" (did you mean {close[0]}?)" if close else ""))
         raise ScenarioError(f"unknown parameter(s) for {self.node}: {', '.join(hints)}")
+
+
+def check_timing(duration: float, control_period: float, dt: float) -> int:
+    """The time base every part relies on; returns the plant's RK4 steps per control period.
+
+    ``scenario.duration`` at least one control period, ``scenario.control_period`` a positive
+    whole multiple of ``plant.dt`` (the plant integrates whole steps between two samples; the
+    nodes' stamps are integer nanoseconds, so the multiple is checked in nanoseconds).
+
+    Raises:
+        ScenarioError: naming the parameters and their values.
+
+    """
+    if not math.isfinite(duration) or duration <= 0.0:
+        raise ScenarioError(f"scenario.duration must be > 0 s, got {duration!r}")
+    if not math.isfinite(control_period) or control_period <= 0.0:
+        raise ScenarioError(f"scenario.control_period must be > 0 s, got {control_period!r}")
+    if duration < control_period:
+        raise ScenarioError(
+            f"scenario.duration = {duration!r} s is shorter than one control period "
+            f"(scenario.control_period = {control_period!r} s)"
+        )
+    n = round(control_period / dt)
+    if n < 1 or to_ns(control_period) != n * to_ns(dt):
+        raise ScenarioError(
+            f"scenario.control_period = {control_period!r} s must be a whole multiple of "
+            f"plant.dt = {dt!r} s (the plant integrates whole RK4 steps per control period)"
+        )
+    return n
 
 
 # parameters rclpy declares on every node (a scenario may set use_sim_time)

@@ -37,7 +37,7 @@ from auv_msgs_py.node_tools import (
     publisher,
     run,
 )
-from auv_msgs_py.params import Params, spec_table
+from auv_msgs_py.params import Params, check_timing, spec_table
 from auv_msgs_py.timebase import period_ns
 from auv_plant_sim.config import plant_from_params, plant_specs
 
@@ -53,7 +53,7 @@ class PlantNode(Node):
         self.mode = vals["mode"]
         self.ts = vals["scenario.control_period"]
         self.ts_ns = period_ns(self.ts, "scenario.control_period")
-        self.plant.substeps(self.ts)  # Ts must be a multiple of dt
+        check_timing(vals["scenario.duration"], self.ts, vals["dt"])  # as auv-ftc sim checks it
         self.n_steps = round(vals["scenario.duration"] / self.ts)
         self.world, self.body = vals["world_frame"].encode(), vals["body_frame"].encode()
 

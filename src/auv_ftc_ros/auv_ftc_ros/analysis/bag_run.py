@@ -175,6 +175,7 @@ def analyze_bag(path: Path | str) -> BagRun:
     ours = {supervisor, *(c.resolve(n, namespace) for n in c.NODES)}
     end: dict[str, Any] = {}
     diverged: tuple[float, str] | None = None
+    last_report: dict[str, str] = {}
     for ns, st in _statuses(contents, topic):
         if st.name not in ours:
             continue  # the recorder, or another graph's node on a shared topic
@@ -186,6 +187,8 @@ def analyze_bag(path: Path | str) -> BagRun:
             diverged = (t, f"{st.name}: {st.message}")
         elif st.name == plant and st.message == "finished":
             end.setdefault("plant", vals)
+        elif st.name == plant and st.message == "running":
+            last_report = vals  # a run stopped early (Ctrl-C) has no "finished": at most 1 s old
     series = series_from_raw(contents.raw, float(info["l"]), namespace)
     metrics = None
     if series is not None:
@@ -208,7 +211,7 @@ def analyze_bag(path: Path | str) -> BagRun:
         for key in ("exit_code", "node_exit_codes", "ros_domain_id"):
             if key in end:
                 metrics[key] = end[key]
-        plant = end.get("plant", {})
+        plant = end.get("plant", last_report)
         for key in ("latency_median_ms", "latency_p99_ms", "latency_max_ms", "deadline_misses"):
             if key in plant:
                 metrics[key] = float(plant[key])

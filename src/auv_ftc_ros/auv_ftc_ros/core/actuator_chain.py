@@ -48,7 +48,7 @@ class ActuatorChannel:
 
     def __post_init__(self) -> None:
         if not (self.tau_max > 0.0):
-            raise ValueError(f"actuator saturation tau_max must be > 0, got {self.tau_max!r}")
+            raise ValueError(f"saturation (tau_max) must be > 0, got {self.tau_max!r}")
 
     def reset(self) -> None:
         """Reset the quantizer's relay and any lock."""

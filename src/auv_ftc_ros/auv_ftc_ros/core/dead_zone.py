@@ -27,14 +27,16 @@ class DeadZone:
     def __post_init__(self) -> None:
         for name in ("a_right", "a_left", "b_right", "b_left"):
             if not math.isfinite(getattr(self, name)):
-                raise ValueError(f"dead-zone {name} must be finite")
+                raise ValueError(f"dead_zone.{name} must be finite")
         if self.a_right <= 0.0 or self.a_left <= 0.0:
             raise ValueError(
-                f"dead-zone slopes must be > 0, got a_right={self.a_right}, a_left={self.a_left}"
+                f"dead_zone.a_right and a_left (the slopes) must be > 0, "
+                f"got a_right={self.a_right}, a_left={self.a_left}"
             )
         if self.b_left > self.b_right:
             raise ValueError(
-                f"dead zone needs b_P <= b_A, got b_P={self.b_left} > b_A={self.b_right}"
+                f"dead_zone.b_left = {self.b_left} must be <= dead_zone.b_right = {self.b_right} "
+                "(the dead band runs from b_left to b_right: b_P <= b_A in eq. (11))"
             )
 
     def __call__(self, j: float) -> float:

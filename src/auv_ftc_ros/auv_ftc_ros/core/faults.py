@@ -36,21 +36,21 @@ class FaultSpec:
 
     def __post_init__(self) -> None:
         if not (0.0 < self.loe <= 1.0):
-            raise ValueError(f"fault loe (gamma) must lie in (0, 1], got {self.loe!r}")
+            raise ValueError(f"loe (gamma of eq. (9)) must lie in (0, 1], got {self.loe!r}")
         if not math.isfinite(self.bias):
-            raise ValueError(f"fault bias must be finite, got {self.bias!r}")
+            raise ValueError(f"bias must be finite, got {self.bias!r}")
         if not math.isfinite(self.start):
-            raise ValueError(f"fault start must be finite, got {self.start!r}")
+            raise ValueError(f"start must be finite, got {self.start!r}")
         if self.profile not in FAULT_PROFILES:
-            raise ValueError(f"fault profile must be one of {FAULT_PROFILES}, got {self.profile!r}")
+            raise ValueError(f"profile must be one of {FAULT_PROFILES}, got {self.profile!r}")
         if not (self.ramp_duration > 0.0 and math.isfinite(self.ramp_duration)):
-            raise ValueError(f"fault ramp_duration must be > 0, got {self.ramp_duration!r}")
+            raise ValueError(f"ramp_duration must be > 0, got {self.ramp_duration!r}")
         if not (self.period > 0.0 and math.isfinite(self.period)):
-            raise ValueError(f"fault period must be > 0, got {self.period!r}")
+            raise ValueError(f"period must be > 0, got {self.period!r}")
         if not (0.0 < self.duty <= 1.0):
-            raise ValueError(f"fault duty must lie in (0, 1], got {self.duty!r}")
+            raise ValueError(f"duty must lie in (0, 1], got {self.duty!r}")
         if not math.isfinite(self.lock_value):
-            raise ValueError(f"fault lock_value must be finite, got {self.lock_value!r}")
+            raise ValueError(f"lock_value must be finite, got {self.lock_value!r}")
 
     def activation(self, t: float) -> float:
         """``a(t)`` in [0, 1]."""

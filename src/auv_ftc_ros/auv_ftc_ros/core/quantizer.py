@@ -27,11 +27,11 @@ class Quantizer(Protocol):
 
 def _check_log_params(u_min: float, delta: float, levels: int) -> None:
     if not (math.isfinite(u_min) and u_min > 0.0):
-        raise ValueError(f"quantizer u_min must be finite and > 0, got {u_min!r}")
+        raise ValueError(f"quantizer.u_min must be finite and > 0, got {u_min!r}")
     if not (0.0 < delta < 1.0):
-        raise ValueError(f"quantizer delta must lie in (0, 1), got {delta!r}")
+        raise ValueError(f"quantizer.delta must lie in (0, 1), got {delta!r}")
     if levels < 1:
-        raise ValueError(f"quantizer needs at least one level, got {levels!r}")
+        raise ValueError(f"quantizer.levels must be >= 1, got {levels!r}")
 
 
 @dataclass
@@ -192,7 +192,7 @@ class UniformQuantizer(_StaticQuantizer):
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.step) and self.step > 0.0):
-            raise ValueError(f"uniform quantizer step must be finite and > 0, got {self.step!r}")
+            raise ValueError(f"quantizer.step must be finite and > 0, got {self.step!r}")
 
     def level(self, mu: float) -> float:
         """``step * round(mu / step)``, ties away from zero (odd symmetry)."""

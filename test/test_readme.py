@@ -1,0 +1,133 @@
+"""Every command of the README that can run here runs, so the README cannot go stale.
+
+The fenced ``bash`` blocks are parsed in order. A block preceded by
+``<!-- readme-test: skip (REASON) -->`` is not run (a ROS install, a Docker engine, or ``make``
+itself); a block preceded by ``<!-- readme-test: live graph -->`` runs against a lock-step graph
+the test starts, with its ``ROS_DOMAIN_ID`` for the ``export`` line. Everything else runs as
+written, with these changes only, so that the whole README takes a minute or two:
+
+- ``.venv/bin/auv-ftc`` is this interpreter's ``auv-ftc``; ``results/...`` is under a
+  temporary directory (the commands run from the repository root);
+- ``sim``, ``sil`` and ``bench sim/sil`` get ``--duration`` of a few seconds; campaigns
+  ``--runs 1 --workers 1 --engine scalar --no-figures``; ``bench sim`` and ``bench campaign``
+  one repeat and a small batch.
+
+A command whose comment says ``refused`` must fail with a reason and no traceback; every other
+command must exit 0, and one with ``--out`` must have written its results there.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import shlex
+import subprocess
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+from conftest import fresh_domain, long_sil_run
+
+ROOT = Path(__file__).resolve().parents[1]
+MARKER = re.compile(r"<!-- readme-test: (skip \((?P<why>[^)]+)\)|live graph) -->")
+SHORT = {"sim": "3", "sil": "3"}
+
+
+@dataclass
+class Block:
+    line: int  # README line of the opening fence
+    commands: list[str]
+    marker: str  # "", "skip" or "live graph"
+
+
+def readme_blocks() -> list[Block]:
+    lines = (ROOT / "README.md").read_text().splitlines()
+    blocks, i = [], 0
+    while i < len(lines):
+        if lines[i].strip() == "```bash":
+            m = MARKER.search(lines[i - 1]) if i else None
+            marker = "" if m is None else ("skip" if m.group("why") else "live graph")
+            start, body = i + 1, []
+            i += 1
+            while lines[i].strip() != "```":
+                body.append(lines[i])
+                i += 1
+            text = "\n".join(body).replace("\\\n", " ")
+            blocks.append(Block(start, [c for c in text.splitlines() if c.strip()], marker))
+        i += 1
+    return blocks
+
+
+def _set(words: list[str], flag: str, value: str) -> list[str]:
+    if flag in words:
+        words[words.index(flag) + 1] = value
+        return words
+    return [*words, flag, value]
+
+
+def adapt(words: list[str], tmp: Path) -> list[str]:
+    """The command as this test runs it (see the module docstring)."""
+    assert words[0] == ".venv/bin/auv-ftc", f"not an auv-ftc command: {words}"
+    words = [str(tmp / w) if w.startswith("results/") else w for w in words[1:]]
+    sub = words[0] if words[0] != "bench" else f"bench {words[1]}"
+    if sub in ("sim", "sil", "bench sil"):
+        words = _set(words, "--duration", SHORT.get(sub, "3"))
+    elif sub == "bench sim":
+        words = _set(_set(words, "--duration", "3"), "--repeat", "1")
+    elif sub == "campaign":
+        # the batch engine pays off over many runs; for one run the scalar loop is 10x faster
+        words = _set(_set(_set(words, "--runs", "1"), "--workers", "1"), "--engine", "scalar")
+        words.append("--no-figures")
+    elif sub == "bench campaign":
+        for flag, value in (("--runs", "4"), ("--repeat", "1"), ("--duration", "5"),
+                            ("--workers", "1")):  # fmt: skip
+            words = _set(words, flag, value)
+    return [sys.executable, "-m", "auv_ftc_ros.cli", *words]
+
+
+def run_block(block: Block, tmp: Path, env: dict[str, str]) -> None:
+    for text in block.commands:
+        words = shlex.split(text, comments=True)
+        comment = text.partition(" # ")[2] if " # " in text else ""
+        if words[0] == "export":
+            continue  # the environment is the test's (the live graph's domain id)
+        cmd = adapt(words, tmp)
+        t0 = time.monotonic()
+        res = subprocess.run(cmd, cwd=ROOT, env=env, capture_output=True, text=True, timeout=600)
+        print(f"{time.monotonic() - t0:6.1f} s  {text.strip()[:90]}")
+        where = f"README line {block.line}: {text.strip()}\n{res.stdout}\n{res.stderr}"
+        assert "Traceback" not in res.stderr, where
+        if "refused" in comment:
+            assert res.returncode != 0 and res.stderr.strip(), where
+            continue
+        assert res.returncode == 0, where
+        if "--out" in cmd:
+            out = Path(cmd[cmd.index("--out") + 1])
+            assert (out / "metrics.json").is_file() or (out / "summary.json").is_file(), where
+
+
+def test_the_readme_has_the_blocks_this_test_knows():
+    blocks = readme_blocks()
+    assert len(blocks) >= 8
+    assert [b.marker for b in blocks].count("live graph") == 1
+    assert all(b.commands for b in blocks)
+
+
+def test_every_readme_command_runs(tmp_path):
+    env = dict(
+        os.environ, ROS_DOMAIN_ID=str(fresh_domain()), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST"
+    )
+    ran = 0
+    for block in readme_blocks():
+        if block.marker == "skip":
+            continue
+        if block.marker == "live graph":
+            live_env = dict(env, ROS_DOMAIN_ID=str(fresh_domain()))
+            with long_sil_run(tmp_path / "live", env=live_env) as proc:
+                run_block(block, tmp_path, live_env)
+                assert proc.poll() is None, "the live graph ended during the README's commands"
+        else:
+            run_block(block, tmp_path, env)
+        ran += len(block.commands)
+    assert ran >= 20
