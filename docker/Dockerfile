@@ -12,6 +12,8 @@ RUN apt-get update \
       python3-matplotlib \
       ros-jazzy-rosbag2-storage-mcap \
  && rm -rf /var/lib/apt/lists/*
+# the live view's server (the foxglove node); not in Ubuntu's archive
+RUN pip3 install --no-cache-dir --break-system-packages foxglove-sdk==0.30.3
 
 WORKDIR /ws
 COPY src /ws/src

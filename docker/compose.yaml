@@ -51,5 +51,14 @@ services:
     volumes:
       - ./bags:/bags
 
+  # the live view, on request: docker compose -f docker/compose.yaml --profile foxglove up
+  # (binds all addresses inside its container; published on this host's loopback only)
+  foxglove:
+    <<: *node
+    profiles: [foxglove]
+    command: ros2 run auv_ftc_ros foxglove --ros-args -p host:=0.0.0.0 -p port:=8765
+    ports:
+      - "127.0.0.1:8765:8765"
+
 networks:
   dds: {}

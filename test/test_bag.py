@@ -108,7 +108,8 @@ def test_analyze_gives_the_live_metrics(sil_run, tmp_path):
     live = json.loads((sil_run / "metrics.json").read_text())
     again = json.loads((tmp_path / "metrics.json").read_text())
     assert again == live
-    assert len(list((tmp_path / "figures").glob("fig*.png"))) == 8  # Figures 1-7 + link traffic
+    # Figures 1-7, the link traffic and the scene
+    assert len(list((tmp_path / "figures").glob("fig*.png"))) == 9
     timeline = json.loads((tmp_path / "fault_timeline.json").read_text())
     assert any("fault.u.loe=0.7" in e["what"] for e in timeline)  # injected via /parameter_events
 
@@ -132,6 +133,24 @@ def test_sim_bag_shares_the_analysis_path(tmp_path):
     ):
         assert ana[key] == pytest.approx(sim[key], rel=1e-12), key
     assert "t=   40.000 s  fault truth: u: gamma=0.7, chi=30" in res.stdout
+    # the 3D scene in standard types, 10 frames per simulated second, at the run's poses
+    from rosbags.highlevel import AnyReader
+
+    series = np.load(tmp_path / "run" / "timeseries.npz")
+    with AnyReader([tmp_path / "run" / "bag"]) as reader:
+        tf = [c for c in reader.connections if c.topic == "/tf"]
+        frames = [(t, reader.deserialize(raw, c.msgtype).transforms[0])
+                  for c, t, raw in reader.messages(connections=tf)]  # fmt: skip
+        assert {c.msgtype for c in reader.connections if c.topic == "/auv/scene/markers"} == {
+            "visualization_msgs/msg/MarkerArray"
+        }
+    assert len(frames) == 450
+    for t_ns, tr in frames[::50]:
+        k = round(t_ns / 1e7)
+        assert (tr.transform.translation.x, tr.transform.translation.y) == (
+            series["x"][k], series["y"][k]
+        )  # fmt: skip
+    assert (tmp_path / "ana" / "figures" / "fig9_scene.png").stat().st_size > 10_000
 
 
 @pytest.mark.parametrize("controller", ["fxtnn", "baseline", "open_loop"])

@@ -1,6 +1,7 @@
 """Lint of docker/Dockerfile and docker/compose.yaml (no Docker engine on these machines)."""
 
 import ast
+import json
 import os
 import re
 import shlex
@@ -149,3 +150,16 @@ def test_each_compose_up_records_a_fresh_bag(compose):
     # $$ is compose's escape for a literal $: the shell in the container expands the date
     assert out.startswith("/bags/run_$$(date") and out.endswith(")"), out
     assert "./bags:/bags" in compose["services"]["recorder"]["volumes"]
+
+
+def test_the_live_view_is_an_optional_service_on_the_loopback(compose):
+    fox = compose["services"]["foxglove"]
+    assert fox["profiles"] == ["foxglove"]
+    words = shlex.split(fox["command"])
+    assert words[:4] == ["ros2", "run", "auv_ftc_ros", "foxglove"]
+    assert words[3] in console_scripts("auv_ftc_ros")
+    assert fox["ports"] == ["127.0.0.1:8765:8765"] and "port:=8765" in words
+    runs = " ".join(rest for op, rest in instructions() if op == "RUN")
+    assert "foxglove-sdk==0.30.3" in runs
+    layout = json.loads((ROOT / "src/auv_ftc_ros/foxglove/auv_ftc.json").read_text())
+    assert (ROOT / "docs/foxglove_layout.json").read_text() == json.dumps(layout, indent=2) + "\n"

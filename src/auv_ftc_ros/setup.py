@@ -16,11 +16,13 @@ setup(
         ("share/" + package_name + "/config", glob("config/*.yaml")),
         ("share/" + package_name + "/launch", glob("launch/*.py")),
         ("share/" + package_name + "/campaigns", glob("campaigns/*.yaml")),
+        ("share/" + package_name + "/foxglove", glob("foxglove/*.json")),
     ],
     install_requires=["setuptools", "numpy", "pyyaml", "matplotlib"],
     extras_require={
         "test": ["pytest", "hypothesis", "scipy"],
         "dask": ["dask[distributed]==2026.8.0"],  # auv-ftc campaign --scheduler
+        "foxglove": ["foxglove-sdk==0.30.3"],  # the foxglove node, auv-ftc sil --foxglove
     },
     zip_safe=False,
     maintainer="auv-ftc developers",
@@ -33,6 +35,7 @@ setup(
             "reference = auv_ftc_ros.nodes.reference:main",
             "actuator_channel = auv_ftc_ros.nodes.actuator_channel:main",
             "controller = auv_ftc_ros.nodes.controller:main",
+            "foxglove = auv_ftc_ros.nodes.foxglove:main",
         ]
     },
 )

@@ -24,6 +24,7 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -200,6 +201,8 @@ def bench_sil(args: argparse.Namespace) -> int:
     from auv_ftc_ros.progress import Progress
 
     scenario = _scenario(args, 200.0 if args.mode == "lockstep" else 30.0)
+    if args.foxglove:
+        return _bench_sil_foxglove(args, scenario)
     progress = Progress(f"bench sil {args.mode}", scenario.duration, after_s=0.0)
     _stage(f"bench sil: starting the graph (five processes) for {scenario.duration:g} s simulated")
     with tempfile.TemporaryDirectory(prefix="auv-ftc-bench-") as tmp:
@@ -236,6 +239,85 @@ def bench_sil(args: argparse.Namespace) -> int:
             f"max |difference| {worst if worst is not None else 'n/a (length differs)'}"
         )
     return 0 if res.code == 0 else res.code
+
+
+def _bench_sil_foxglove(args: argparse.Namespace, scenario: Any) -> int:
+    """Lock-step RTF without and with the live view and one client showing the shipped layout."""
+    import threading
+
+    from auv_ftc_ros.launcher import run_sil
+
+    rates, received = [], 0
+    for with_view in (False, True):
+        how = "with --foxglove and one client" if with_view else "without the live view"
+        _stage(f"bench sil: {scenario.duration:g} s simulated, {how}")
+        with tempfile.TemporaryDirectory(prefix="auv-ftc-bench-") as tmp:
+            stop, counts = threading.Event(), [0]
+            if with_view:
+                reader = threading.Thread(target=_layout_client, args=(Path(tmp), stop, counts))
+                reader.start()
+            res = run_sil(scenario, Path(tmp), args.mode,
+                          foxglove=("127.0.0.1", 0) if with_view else None)  # fmt: skip
+            stop.set()
+            if with_view:
+                reader.join(timeout=30)
+                received = counts[0]
+        if res.metrics is None or not res.metrics.get("real_time_factor"):
+            print(f"bench sil: no data ({res.message})", file=sys.stderr)
+            return 1
+        rates.append(float(res.metrics["real_time_factor"]))
+    print(f"bench sil {args.mode} {scenario.name}: real-time factor {rates[0]:.2f} without the "
+          f"live view, {rates[1]:.2f} with --foxglove and one client ({received} messages "
+          f"received): {100 * (rates[1] / rates[0] - 1):+.1f} %")  # fmt: skip
+    return 0
+
+
+# what the shipped layout (src/auv_ftc_ros/foxglove/auv_ftc.json) shows: a user's client
+LAYOUT_TOPICS = frozenset({
+    "/tf", "/auv/scene/markers", "/auv/odometry", "/auv/reference", "/auv/controller/internals",
+    "/auv/actuator/tau", "/auv/control/mu", "/auv/actuator/quantized", "/auv/fault_truth",
+    "/diagnostics",
+})  # fmt: skip
+
+
+def _layout_client(out: Path, stop: Any, counts: list[int]) -> None:
+    """A Foxglove client (the ``websockets`` package) that subscribes to what the shipped
+    layout shows and reads all of it.
+    """
+    import json
+    import re
+
+    from websockets.sync.client import connect
+    from websockets.typing import Subprotocol
+
+    log, url = out / "logs" / "recorder.log", None
+    while url is None and not stop.is_set():
+        text = log.read_text(errors="replace") if log.exists() else ""
+        found = re.search(r"foxglove: (ws://\S+)", text)
+        url = found.group(1) if found else None
+        time.sleep(0.05)
+    if url is None:
+        return
+    with connect(url, subprotocols=[Subprotocol("foxglove.sdk.v1")], max_size=None) as ws:
+        sub = 0
+        while not stop.is_set():
+            try:
+                m = ws.recv(timeout=0.5)
+            except TimeoutError:
+                continue
+            except Exception:  # the server went away at the end of the run
+                return
+            if isinstance(m, bytes):
+                counts[0] += 1
+                continue
+            msg = json.loads(m)
+            if msg.get("op") == "advertise":
+                subs = []
+                for ch in msg["channels"]:
+                    if ch["topic"] in LAYOUT_TOPICS:
+                        sub += 1
+                        subs.append({"id": sub, "channelId": ch["id"]})
+                ws.send(json.dumps({"op": "subscribe", "subscriptions": subs}))
 
 
 def bench_recorder(args: argparse.Namespace) -> int:

@@ -100,7 +100,9 @@ def _cmd_sim(args: argparse.Namespace) -> int:
 def _cmd_analyze(args: argparse.Namespace) -> int:
     from auv_ftc_ros.analysis.bag_run import analyze_bag, link_traffic
     from auv_ftc_ros.analysis.figures import write_figures, write_link_traffic
+    from auv_ftc_ros.analysis.scene_figure import write_scene_figure
     from auv_ftc_ros.offline import save_series, summary_line, write_json
+    from auv_msgs_py import contract as c
 
     out = Path(args.out)
     runs = []  # (bag run, its series, its metrics): a bag without samples is refused
@@ -130,6 +132,8 @@ def _cmd_analyze(args: argparse.Namespace) -> int:
     traffic = link_traffic(contents, series, main.namespace)
     if traffic:
         write_link_traffic(traffic, out / "figures" / "fig8_link_traffic.png", main.timeline)
+    markers = c.resolve(c.SCENE_MARKERS.name, main.namespace)
+    write_scene_figure(contents, markers, out / "figures" / "fig9_scene.png")
     for r, s, m, _ in runs:
         print(f"{r.path}: {summary_line(m)}")
         if r.truncated:
@@ -142,10 +146,11 @@ def _cmd_analyze(args: argparse.Namespace) -> int:
 
 def _cmd_sil(args: argparse.Namespace) -> int:
     from auv_ftc_ros.analysis.figures import write_figures
-    from auv_ftc_ros.launcher import EXIT_CONFIG, EXIT_OK, pick_domain_id, run_sil
+    from auv_ftc_ros.launcher import EXIT_CONFIG, EXIT_OK, parse_endpoint, pick_domain_id, run_sil
     from auv_ftc_ros.offline import run_comparison, summary_line
 
     scenario, compared = _configured(args)  # a bad parameter is refused before any process starts
+    foxglove = parse_endpoint(args.foxglove) if args.foxglove else None
     commands = {}
     for item in args.exec:
         name, sep, cmd = item.partition("=")
@@ -160,7 +165,7 @@ def _cmd_sil(args: argparse.Namespace) -> int:
     progress = Progress(f"sil {args.mode}", scenario.duration)
     res = run_sil(
         scenario, Path(args.out), args.mode, progress=progress, commands=commands,
-        domain_id=domain, namespace=args.namespace,
+        domain_id=domain, namespace=args.namespace, foxglove=foxglove,
     )  # fmt: skip
     progress.done()
     if res.metrics is not None:
@@ -301,6 +306,13 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="NAME",
         help="run the graph under /NAME (nodes, topics, clock), e.g. to share a domain",
     )
+    sil.add_argument(
+        "--foxglove",
+        nargs="?",
+        const="127.0.0.1:8765",
+        metavar="[HOST:]PORT",
+        help="serve the live view to Foxglove / Lichtblick (alone: 127.0.0.1:8765; port 0: any)",
+    )
     sil.set_defaults(func=_cmd_sil)
 
     camp = sub.add_parser("campaign", help="many runs: drawn starts, parameters, faults")
@@ -356,6 +368,10 @@ def build_parser() -> argparse.ArgumentParser:
     )
     _add_run_options(bsil)
     bsil.add_argument("--mode", choices=("lockstep", "realtime"), default="lockstep")
+    bsil.add_argument(
+        "--foxglove", action="store_true",
+        help="the real-time factor without and with the live view and one connected client",
+    )  # fmt: skip
     bsil.set_defaults(func=_cmd_bench)
     brec = bench_sub.add_parser("recorder", help="recorder throughput: messages/s without loss")
     brec.add_argument(

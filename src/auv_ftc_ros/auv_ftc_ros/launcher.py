@@ -152,6 +152,8 @@ class Graph:
         namespace: the graph's namespace (``''``: the root, today's names).
         commands: executables replacing nodes (``--exec NODE=COMMAND``).
         mu_sources: the channel's ``security.mu_sources``, which the recorder pins ``mu`` to.
+        foxglove: ``(host, port)`` of the live view's server (hosted by the recorder), or
+            ``None``.
 
     """
 
@@ -163,8 +165,10 @@ class Graph:
         namespace: str = "",
         commands: dict[str, list[str]] | None = None,
         mu_sources: Sequence[str] = ("controller",),
+        foxglove: tuple[str, int] | None = None,
     ) -> None:
         self.out, self.params_file, self.env = out, params_file, env
+        self.foxglove = foxglove
         self.mu_sources = list(mu_sources)
         self.namespace = c.normalize_namespace(namespace)
         self.commands = commands or {}
@@ -193,10 +197,16 @@ class Graph:
         """
         (self.out / "logs").mkdir(parents=True, exist_ok=True)
         bag = self.out / "bag"
+        view = []  # the live view runs in the recorder, which reads every topic anyway
+        if self.foxglove is not None:
+            host, port = self.foxglove
+            view = ["-p", "foxglove.enabled:=true", "-p", f"foxglove.host:={host}",
+                    "-p", f"foxglove.port:={port}"]  # fmt: skip
         self.recorder = self._popen(
             c.RECORDER,
             [sys.executable, "-m", RECORDER_MODULE, *self.ros_args(c.RECORDER),
-             "-p", f"output:={bag}", "-p", f"security.mu_sources:={json.dumps(self.mu_sources)}"],
+             "-p", f"output:={bag}", "-p", f"security.mu_sources:={json.dumps(self.mu_sources)}",
+             *view],
         )  # fmt: skip
         for name, module in NODE_MODULES.items():
             exe = self.commands.get(name) or [sys.executable, "-m", module]
@@ -210,6 +220,25 @@ class Graph:
         pids: dict[str, Any] = {n: p.pid for n, p in self.watched.items()}
         pids["domain_id"] = int(self.env["ROS_DOMAIN_ID"])
         (self.out / "pids.json").write_text(json.dumps(pids))
+
+    def foxglove_url(self, timeout: float = 20.0) -> str:
+        """``ws://HOST:PORT`` once the foxglove node's server listens (from its log).
+
+        Raises:
+            LaunchError: the server did not start within ``timeout``.
+
+        """
+        log = self.out / "logs" / f"{c.RECORDER}.log"
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            found = re.search(r"foxglove: (ws://\S+)", log.read_text(errors="replace"))
+            if found:
+                return found.group(1)
+            if self.recorder is None or self.recorder.poll() is not None:
+                break
+            time.sleep(0.1)
+        raise LaunchError(f"the foxglove server did not start{death_note(self, c.RECORDER)}",
+                          EXIT_NO_GRAPH)  # fmt: skip
 
     @property
     def watched(self) -> dict[str, subprocess.Popen[bytes]]:
@@ -537,6 +566,38 @@ def collect(
     return SilResult(code, message, metrics, series)
 
 
+def parse_endpoint(text: str) -> tuple[str, int]:
+    """``[HOST:]PORT`` (``--foxglove``) to ``(host, port)``; the host defaults to 127.0.0.1.
+
+    Raises:
+        ScenarioError: for a malformed value.
+
+    """
+    host, sep, port = text.rpartition(":")
+    host = host if sep else "127.0.0.1"
+    try:
+        number = int(port)
+    except ValueError:
+        raise ScenarioError(f"--foxglove expects [HOST:]PORT, got {text!r}") from None
+    if not 0 <= number <= 65535 or not host:
+        raise ScenarioError(f"--foxglove expects [HOST:]PORT with PORT in 0..65535, got {text!r}")
+    return host, number
+
+
+def check_free_port(host: str, port: int) -> None:
+    """Refuse a busy port (or an address this machine does not have) before anything starts."""
+    import socket
+
+    if port == 0:
+        return
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as sock:
+        try:
+            sock.bind((host, port))
+        except OSError as exc:
+            raise ScenarioError(f"--foxglove {host}:{port}: cannot listen there ({exc.strerror})"
+                                ) from None  # fmt: skip
+
+
 def run_info(scenario: Scenario, mode: str, namespace: str) -> dict[str, Any]:
     """The run facts the bag carries (``run_info``), for ``auv-ftc analyze``."""
     cp = scenario.params("controller")
@@ -564,6 +625,7 @@ def run_sil(
     commands: dict[str, list[str]] | None = None,
     domain_id: int | None = None,
     namespace: str = "",
+    foxglove: tuple[str, int] | None = None,
 ) -> SilResult:
     """Run ``scenario`` over the node graph and write the run's files into ``out``.
 
@@ -584,13 +646,16 @@ def run_sil(
         raise ScenarioError(str(exc)) from None
     if (out / "bag").exists():
         raise ScenarioError(f"{out / 'bag'} exists already; choose a new --out")
+    if foxglove is not None:
+        check_free_port(*foxglove)
     node_scn, inject = prepare(scenario, mode)
     out.mkdir(parents=True, exist_ok=True)
     params_file = out / "params.yaml"
     params_file.write_text(node_scn.to_yaml(namespace))
     domain = pick_domain_id() if domain_id is None else domain_id
     sources = node_scn.params("actuator_channel").get("security.mu_sources")
-    graph = Graph(out, params_file, child_environment(domain), namespace, commands, sources)
+    graph = Graph(out, params_file, child_environment(domain), namespace, commands, sources,
+                  foxglove)  # fmt: skip
     graph.start()
     rec = Recording()
     sup = None
@@ -606,6 +671,8 @@ def run_sil(
         sup = Supervisor(rec, domain, namespace)
         sup.wait_for_graph(graph_timeout, graph, stop)
         sup.wait_for_recorder(graph_timeout, stop)
+        if foxglove is not None:
+            print(f"foxglove: {graph.foxglove_url()}", file=sys.stderr, flush=True)
         sup.publish_run(RUN_INFO, run_info(scenario, mode, namespace))
         if inject:
             sup.set_parameters("actuator_channel", inject)

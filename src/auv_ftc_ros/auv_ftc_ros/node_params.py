@@ -9,6 +9,7 @@ the core's dataclasses wherever the core has one.
 from __future__ import annotations
 
 from collections.abc import Callable
+from dataclasses import replace
 
 from auv_ftc_ros.core.adaptation import INTEGRATORS
 from auv_ftc_ros.core.controllers.baseline import BaselineGains
@@ -32,6 +33,7 @@ from auv_ftc_ros.core.trajectories import (
     StraightLine,
     WaypointPath,
 )
+from auv_ftc_ros.recording.scene import BAG_SCENE_RATE_HZ, DEFAULT_SCENE_RATE_HZ
 from auv_msgs_py.contract import CHANNELS, DEFAULT_BODY_FRAME, DEFAULT_WORLD_FRAME, RECORDED
 from auv_msgs_py.params import SCENARIO_SPECS, ParamSpec, specs_from_dataclass
 from auv_plant_sim.config import plant_specs
@@ -306,6 +308,62 @@ def recorder_specs() -> list[ParamSpec]:
             read_only=True,
         ),
         MU_SOURCES,
+        *foxglove_specs("foxglove."),
+        ParamSpec(
+            "scene.rate",
+            BAG_SCENE_RATE_HZ,
+            "3D scene frames (/tf, auv/scene/markers) per simulated second written into the "
+            "bag when it closes; 0: none",
+            read_only=True,
+            lo=0.0,
+            hi=100.0,
+        ),
+    ]
+
+
+def foxglove_specs(prefix: str = "") -> list[ParamSpec]:
+    """The live view's parameters: the foxglove node's, and the recorder's under ``foxglove.``
+    (``auv-ftc sil --foxglove`` serves the view from the recorder, which reads every topic
+    anyway).
+    """
+    specs = [
+        ParamSpec(
+            "host",
+            "127.0.0.1",
+            "address the WebSocket server binds (another address exposes the graph: your choice)",
+            read_only=True,
+        ),
+        ParamSpec("port", 8765, "TCP port; 0 picks a free one", read_only=True, lo=0, hi=65535),
+        ParamSpec(
+            "scene.rate",
+            DEFAULT_SCENE_RATE_HZ,
+            "3D scene frames per wall second",
+            read_only=True,
+            lo=0.1,
+            hi=120.0,
+        ),
+        ParamSpec(
+            "relay.rate",
+            100.0,
+            "reads of the watched topics per wall second (a per-sample topic: its newest sample)",
+            read_only=True,
+            lo=1.0,
+            hi=1000.0,
+        ),
+        ParamSpec(
+            "backlog",
+            1024,
+            "messages queued per client before its oldest are dropped",
+            read_only=True,
+            lo=16,
+            hi=1_000_000,
+        ),
+    ]
+    if not prefix:
+        return specs
+    return [
+        ParamSpec(f"{prefix}enabled", False, "serve the live view from this node", read_only=True),
+        *(replace(s, name=prefix + s.name) for s in specs),
     ]
 
 

@@ -247,3 +247,34 @@ def pack_labelled(label: bytes, values: Any) -> bytes:
     w.pad(8)
     w.buf += struct.pack(f"<{n}d", *values)
     return bytes(w.buf)
+
+
+def unpack_labelled(data: bytes) -> dict[str, float]:
+    """A labelled vector's ``{field: value}`` (the inverse of :func:`pack_labelled`; any
+    producer's little-endian CDR, one dimension).
+    """
+    if not _little_endian(data):
+        from std_msgs.msg import Float64MultiArray
+
+        from auv_msgs_py.convert import labelled_values
+
+        return labelled_values(deserialize_message(data, Float64MultiArray))
+    r = _Reader(data)
+    if r.u32() != 1:
+        raise ValueError("a labelled vector has exactly one layout dimension")
+    n_label = r.u32()
+    label = data[4 + r.pos : 4 + r.pos + n_label - 1].decode()
+    r.pos += n_label
+    r.u32(), r.u32(), r.u32()  # size, stride, data_offset
+    n = r.u32()
+    r.align(8)
+    values = struct.unpack_from(f"<{n}d", data, 4 + r.pos)
+    return dict(zip(label.split(","), values, strict=True))
+
+
+def header_stamp(data: bytes) -> int:
+    """The stamp (ns) of a message that starts with a ``std_msgs/Header`` (little endian), read
+    without decoding the rest.
+    """
+    sec, nanosec = _STAMP.unpack_from(data, 4)
+    return int(sec * NS_PER_S + nanosec)

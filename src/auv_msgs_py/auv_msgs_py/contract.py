@@ -22,6 +22,7 @@ from dataclasses import dataclass
 CHANNELS = ("u", "r")  # the actuated channels: surge force tau_u, yaw moment tau_r
 NODES = ("plant", "reference", "actuator_channel", "controller")
 RECORDER = "recorder"
+FOXGLOVE = "foxglove"  # the live view's server (optional: auv-ftc sil --foxglove)
 SUPERVISOR = "sil_supervisor"  # the launcher's own node
 
 
@@ -115,6 +116,19 @@ DIAGNOSTICS = Topic(
     "diagnostics", "diagnostic_msgs/msg/DiagnosticArray", DATA_QOS, "all", (),
     "status of every node: run state, fail-safe events, link statistics, loop latency",
 )  # fmt: skip
+
+# The 3D scene (standard types, recording/scene.py): written into every bag by the recorder
+# (and by sim --bag), sent to Foxglove clients by the foxglove node; not published on DDS
+# (tf2_msgs has no Python wheel). Relative names: /tf in the default graph, /NAME/tf otherwise.
+SCENE_TF = Topic(
+    "tf", "tf2_msgs/msg/TFMessage", DATA_QOS, "recorder", (),
+    "odom -> base_link at the scene rate (REP-105)",
+)  # fmt: skip
+SCENE_MARKERS = Topic(
+    "auv/scene/markers", "visualization_msgs/msg/MarkerArray", DATA_QOS, "recorder", (),
+    "hull (coloured by fault state), heading, reference point, trails, tau against mu arrows",
+)  # fmt: skip
+SCENE_TOPICS = (SCENE_TF, SCENE_MARKERS)
 
 TOPICS = (CLOCK, ODOMETRY, DISTURBANCE, REFERENCE, MU, INTERNALS, TAU, QUANTIZED, DEAD_ZONE,
           FAULT_TRUTH, DIAGNOSTICS)  # fmt: skip

@@ -96,7 +96,7 @@ def _rcl() -> _Rcl:
     return _RCL
 
 
-class _Tap:
+class Tap:
     """Takes serialized samples with their publisher GID from a subscription no executor spins."""
 
     def __init__(self, subscription: Any) -> None:
@@ -176,7 +176,7 @@ class PinnedSubscription:
         self.on_foreign = on_foreign
         self.set_sources(sources)
         self.doorbell = make_subscription(node, topic, self._rung)
-        self.tap = _Tap(make_subscription(tap_host, topic, lambda _msg: None))
+        self.tap = Tap(make_subscription(tap_host, topic, lambda _msg: None))
         self.resolved = self.doorbell.topic_name
         self.foreign: dict[bytes, ForeignPublisher] = {}
         self._owed = 0  # doorbells rung minus samples taken from the tap

@@ -23,6 +23,7 @@ from rclpy.qos import DurabilityPolicy, ReliabilityPolicy
 
 from auv_ftc_ros.node_params import recorder_specs
 from auv_ftc_ros.recording.bag import BagWriter
+from auv_ftc_ros.recording.scene import SCENE_INPUTS, SceneTracker, write_scene
 from auv_msgs_py import contract as c
 from auv_msgs_py.node_tools import (
     LEVEL_OK,
@@ -52,6 +53,16 @@ class RecorderNode(Node):
         self.pub_diag = diagnostics_publisher(self)
         self._subs: dict[str, Any] = {}
         self.guard = SourceGuard(self, self.pub_diag)
+        self.view = None
+        self._live: set[str] = set()
+        self._newest: dict[str, bytes] = {}
+        if vals["foxglove.enabled"]:  # auv-ftc sil --foxglove: no extra DDS reader per topic
+            from auv_ftc_ros.nodes.foxglove import LiveView
+
+            self.view = LiveView(self, vals["foxglove.host"], vals["foxglove.port"],
+                                 vals["foxglove.scene.rate"], vals["foxglove.backlog"])  # fmt: skip
+        rate = vals["scene.rate"]
+        self.scene = SceneTracker(round(1e9 / rate)) if rate > 0.0 else None
         pinned = {t.name for t in c.PER_SAMPLE}
         for name in vals["topics"]:
             topic = by_name[name]
@@ -67,6 +78,9 @@ class RecorderNode(Node):
                 )  # fmt: skip
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(1.0, self._report, clock=steady)
+        if self.view is not None:
+            self.create_timer(0.05, self._watch, clock=steady)
+            self.create_timer(1.0 / vals["foxglove.relay.rate"], self._relay_newest, clock=steady)
         # "ready" once every per-sample topic of the graph has a matched publisher, so a run
         # started after it loses nothing to late matching
         self._per_sample = {t.name for t in c.PER_SAMPLE} & set(vals["topics"])
@@ -91,12 +105,37 @@ class RecorderNode(Node):
         now = self._wall.now
         name = c.resolve(topic.name, self.get_namespace())  # as ros2 bag record names it
 
+        scene = self.scene if topic in SCENE_INPUTS else None
+        live, view, newest = self._live, self.view, self._newest
+        per_sample = topic in c.PER_SAMPLE
+
         def cb(data: bytes) -> None:
             if name not in bag.counts:
                 bag.add_topic(name, topic.type_name, self._offered_qos(topic))
-            bag.write(name, now().nanoseconds, data)
+            t = now().nanoseconds
+            bag.write(name, t, data)
+            if scene is not None:
+                scene.feed(topic.name, data, t)
+            if view is not None and name in live:
+                if per_sample:
+                    newest[name] = data  # relayed by the view's timer: a viewer needs no more
+                else:
+                    view.relay(name, data, t)
 
         return cb
+
+    def _relay_newest(self) -> None:
+        t, view = self._wall.now().nanoseconds, self.view
+        for name in list(self._newest):
+            data = self._newest.pop(name)
+            if view is not None:
+                view.relay(name, data, t)
+
+    def _watch(self) -> None:
+        """The topics some live-view client watches (the set the callbacks test, kept in place)."""
+        wanted = self.view.watched() if self.view is not None else set()
+        self._live.intersection_update(wanted)
+        self._live.update(wanted)
 
     def _foreign_callback(self, topic: c.Topic) -> Any:
         name = c.resolve(topic.name, self.get_namespace()) + c.FOREIGN
@@ -122,9 +161,13 @@ class RecorderNode(Node):
     def destroy_node(self) -> None:
         """Close the bag (metadata.yaml, summary) before the node goes."""
         if not self.bag.closed:
+            if self.scene is not None:  # the scene of the whole run, from what was recorded
+                write_scene(self.bag, self.scene.close(), self.get_namespace())
             counts = dict(self.bag.counts)
             self.bag.close({f"recorded{t.replace('/', '.')}": str(n) for t, n in counts.items()})
             self.get_logger().info(f"bag closed: {sum(counts.values())} messages, {counts}")
+        if self.view is not None:  # after the bag: a client that does not read may slow it
+            self.view.stop()
         super().destroy_node()
 
 

@@ -10,6 +10,12 @@ from pathlib import Path
 from auv_ftc_ros.analysis.bag_run import RUN_END, RUN_INFO, run_diagnostic
 from auv_ftc_ros.offline import OfflineRun
 from auv_ftc_ros.recording.bag import BagWriter
+from auv_ftc_ros.recording.scene import (
+    BAG_SCENE_RATE_HZ,
+    scene_every,
+    state_from_series,
+    write_scene,
+)
 from auv_ftc_ros.scenario import build_trajectory
 from auv_msgs_py import cdr
 from auv_msgs_py import contract as c
@@ -65,6 +71,8 @@ def write_offline_bag(run: OfflineRun, path: Path) -> None:
         for f in c.INTERNALS_FIELDS[1:]:
             row.append(float(s[f][k]) if f in s else nan)
         bag.write(name[c.INTERNALS], ns, cdr.pack_labelled(c.INTERNALS_LABEL, row))
+    every = scene_every(float(m["control_period_s"]), BAG_SCENE_RATE_HZ)
+    write_scene(bag, [state_from_series(s, k) for k in range(0, len(s["t"]), every)])
     end_ns = round(run.result.simulated_s * 1e9)
     bag.write(
         diagnostics,
