@@ -33,8 +33,14 @@ from auv_ftc_ros.core.trajectories import (
     StraightLine,
     WaypointPath,
 )
-from auv_ftc_ros.recording.scene import BAG_SCENE_RATE_HZ, DEFAULT_SCENE_RATE_HZ
-from auv_msgs_py.contract import CHANNELS, DEFAULT_BODY_FRAME, DEFAULT_WORLD_FRAME, RECORDED
+from auv_msgs_py.contract import (
+    BAG_SCENE_RATE_HZ,
+    CHANNELS,
+    DEFAULT_BODY_FRAME,
+    DEFAULT_SCENE_RATE_HZ,
+    DEFAULT_WORLD_FRAME,
+    RECORDED,
+)
 from auv_msgs_py.params import SCENARIO_SPECS, ParamSpec, specs_from_dataclass
 from auv_plant_sim.config import plant_specs
 

@@ -129,6 +129,10 @@ SCENE_MARKERS = Topic(
     "hull (coloured by fault state), heading, reference point, trails, tau against mu arrows",
 )  # fmt: skip
 SCENE_TOPICS = (SCENE_TF, SCENE_MARKERS)
+DEFAULT_SCENE_RATE_HZ = 30.0  # a live view, of wall time
+# in a bag, of simulated time: 10 frames per simulated second costs about 1 ms each when the
+# bag is closed (a 200 s run: 2 s), and replays smoothly
+BAG_SCENE_RATE_HZ = 10.0
 
 TOPICS = (CLOCK, ODOMETRY, DISTURBANCE, REFERENCE, MU, INTERNALS, TAU, QUANTIZED, DEAD_ZONE,
           FAULT_TRUTH, DIAGNOSTICS)  # fmt: skip

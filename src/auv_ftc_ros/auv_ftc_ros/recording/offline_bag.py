@@ -11,7 +11,6 @@ from auv_ftc_ros.analysis.bag_run import RUN_END, RUN_INFO, run_diagnostic
 from auv_ftc_ros.offline import OfflineRun
 from auv_ftc_ros.recording.bag import BagWriter
 from auv_ftc_ros.recording.scene import (
-    BAG_SCENE_RATE_HZ,
     scene_every,
     state_from_series,
     write_scene,
@@ -19,6 +18,7 @@ from auv_ftc_ros.recording.scene import (
 from auv_ftc_ros.scenario import build_trajectory
 from auv_msgs_py import cdr
 from auv_msgs_py import contract as c
+from auv_msgs_py.contract import BAG_SCENE_RATE_HZ
 
 
 def write_offline_bag(run: OfflineRun, path: Path) -> None:

@@ -24,15 +24,20 @@ from dataclasses import dataclass, field
 from functools import cache
 from typing import Any
 
-from auv_msgs_py.contract import DEFAULT_BODY_FRAME, DEFAULT_WORLD_FRAME, SCENE_MARKERS, SCENE_TF
+import numpy as np
+
+from auv_msgs_py import cdr
+from auv_msgs_py import contract as c
+from auv_msgs_py.contract import (
+    DEFAULT_BODY_FRAME,
+    DEFAULT_WORLD_FRAME,
+    SCENE_MARKERS,
+    SCENE_TF,
+)
 
 FORCE_SCALE_M_PER_N = 1.0 / 200.0
 MOMENT_SCALE_M_PER_NM = 1.0 / 100.0
 TRAIL_SEGMENT_S = 2.0
-DEFAULT_SCENE_RATE_HZ = 30.0  # a live view, of wall time
-# in a bag, of simulated time: 10 frames per simulated second costs about 1 ms each when the
-# bag is closed (a 200 s run: 2 s), and replays smoothly
-BAG_SCENE_RATE_HZ = 10.0
 HEALTHY, FAULT, FAILSAFE = (0.1, 0.7, 0.2, 1.0), (1.0, 0.55, 0.0, 1.0), (0.85, 0.1, 0.1, 1.0)
 
 
@@ -58,7 +63,6 @@ def _default(type_name: str, **values: Any) -> Any:
 @cache
 def _zero_fields(type_name: str) -> dict[str, Any]:
     """Zero / empty values of a type's fields (built once; shared, only ever serialized)."""
-    import numpy as np
     from rosbags.interfaces import Nodetype
 
     out: dict[str, Any] = {}
@@ -189,7 +193,7 @@ def _pose(x: float, y: float, yaw: float) -> Any:
     return _default("geometry_msgs/msg/Pose", position=_point(x, y), orientation=_quat(yaw))
 
 
-def scene_every(control_period: float, rate_hz: float = DEFAULT_SCENE_RATE_HZ) -> int:
+def scene_every(control_period: float, rate_hz: float) -> int:
     """Samples between scene frames in a bag (simulated time: the bag replays at that rate)."""
     return max(1, round(1.0 / (rate_hz * control_period)))
 
@@ -209,14 +213,8 @@ def state_from_series(series: Mapping[str, Any], k: int) -> SceneState:
     )  # fmt: skip
 
 
-def _inputs() -> tuple[Any, ...]:
-    from auv_msgs_py import contract as c
-
-    return (c.ODOMETRY, c.REFERENCE, c.TAU, c.MU, c.FAULT_TRUTH)
-
-
 # the per-sample topics a scene frame is made of
-SCENE_INPUTS = _inputs()
+SCENE_INPUTS = (c.ODOMETRY, c.REFERENCE, c.TAU, c.MU, c.FAULT_TRUTH)
 
 
 class SceneTracker:
@@ -240,9 +238,6 @@ class SceneTracker:
         """One raw message of contract topic ``topic`` (relative name), received at ``log_ns``
         (the bag's log time of the scene frame when the message is the sample's odometry).
         """
-        from auv_msgs_py import cdr
-        from auv_msgs_py import contract as c
-
         if topic == c.FAULT_TRUTH.name:
             v = cdr.unpack_labelled(data)
             ns = round(v["stamp_s"] * 1e9)
@@ -295,8 +290,6 @@ class SceneTracker:
 
 
 def _state(ns: int, part: dict[str, Any]) -> SceneState:
-    from auv_msgs_py import contract as c
-
     x, y, psi = part["pose"]
     x_d, y_d = part.get("ref", (x, y))
     fault = part.get("fault", {})
@@ -314,8 +307,6 @@ def write_scene(bag: Any, states: list[SceneState], namespace: str = "",
     """Write the scene frames of ``states`` into a :class:`~auv_ftc_ros.recording.bag.BagWriter`
     (topics resolved in ``namespace``); returns the number of frames.
     """
-    from auv_msgs_py import contract as c
-
     builder = SceneBuilder(world_frame, body_frame)
     names = {t.name: c.resolve(t.name, namespace) for t in (SCENE_TF, SCENE_MARKERS)}
     for t in (SCENE_TF, SCENE_MARKERS):
