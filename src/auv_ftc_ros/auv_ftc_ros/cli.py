@@ -107,6 +107,7 @@ def _cmd_analyze(args: argparse.Namespace) -> int:
     out = Path(args.out)
     runs = []  # (bag run, its series, its metrics): a bag without samples is refused
     for path in [args.bag, *args.compare]:
+        print(f"auv-ftc analyze: reading {path}", file=sys.stderr, flush=True)
         try:
             run = analyze_bag(path)
         except (FileNotFoundError, ValueError) as exc:
@@ -122,6 +123,7 @@ def _cmd_analyze(args: argparse.Namespace) -> int:
     save_series(out / "timeseries.npz", series)
     write_json(out / "fault_timeline.json", main.timeline)
     fault = metrics.get("fault_time_s")
+    print(f"auv-ftc analyze: figures into {out / 'figures'}", file=sys.stderr, flush=True)
     write_figures(
         [(f"{r.label} ({Path(r.path).name})", s) for r, s, _, _ in runs],
         out / "figures",
