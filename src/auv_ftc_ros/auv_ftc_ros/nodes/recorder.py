@@ -11,6 +11,12 @@ The per-sample topics are pinned to their contract publisher (``auv/control/mu``
 ``security.mu_sources``, the channel's list): a sample of any other publisher is kept as
 evidence, under the hidden sibling topic ``TOPIC/_foreign`` (:data:`auv_msgs_py.contract.FOREIGN`),
 so the bag's own topics hold exactly what the graph used and ``auv-ftc analyze`` counts the rest.
+
+When it closes the bag it adds the run's 3D scene (``/tf``, ``auv/scene/markers``,
+:mod:`auv_ftc_ros.recording.scene`) at ``scene.rate`` frames per simulated second, from the
+samples it recorded. With ``foxglove.enabled`` (``auv-ftc sil --foxglove``) it also serves the
+live view (:class:`auv_ftc_ros.nodes.foxglove.LiveView`) from the messages it reads anyway: of a
+per-sample topic a client watches, the newest sample ``foxglove.relay.rate`` times a second.
 """
 
 from __future__ import annotations
