@@ -122,6 +122,9 @@ def test_ctrl_c_shuts_the_graph_down_cleanly(tmp_path):
             not Path(f"/proc/{pids[name]}").exists()
             or "zombie" in Path(f"/proc/{pids[name]}/status").read_text().lower()
         ), f"{name} still running"
+    for log in (tmp_path / "logs").glob("*.log"):  # a clean teardown leaves no error behind
+        text = log.read_text()
+        assert "Traceback" not in text and "context is invalid" not in text, log.name
     m = json.loads((tmp_path / "metrics.json").read_text())
     assert m["exit_code"] == 130 and m["simulated_s"] > 1.0 and m["bag_truncated"] is False
     assert m["deadline_misses"] == 0  # the plant's last report, though it never said "finished"

@@ -21,11 +21,12 @@ from rcl_interfaces.msg import (
     SetParametersResult,
 )
 from rclpy.exceptions import InvalidParameterTypeException
-from rclpy.executors import ExternalShutdownException
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.signals import SignalHandlerOptions
 
 from auv_msgs_py.contract import DIAGNOSTICS, QosSpec, Topic
 from auv_msgs_py.params import ParamSpec, check_value
@@ -199,25 +200,32 @@ TEARDOWN_REPORT_S = 4.0  # s after Ctrl-C, well before the launcher's SIGKILL (l
 
 
 def run(factory: Callable[[], Node], args: Sequence[str] | None = None) -> int:
-    """Jazzy ``main()``: init, spin until Ctrl-C or external shutdown, destroy, try_shutdown.
+    """Jazzy ``main()``: init, spin until SIGINT / SIGTERM or external shutdown, destroy the node
+    (its context still valid: a callback in flight finishes first), try_shutdown.
 
     The EventsExecutor is used unless ``AUV_FTC_EXECUTOR=single``. A node whose construction
     fails (bad parameters) prints the reason and exits with code 1.
     """
-    rclpy.init(args=list(args) if args is not None else None)
+    # Our own SIGINT / SIGTERM handling, not rclpy's: rclpy's handler shuts the context down at
+    # once, under a callback that may be publishing ("publisher's context is invalid" and a
+    # traceback in the log). Ours lets the callback finish, then the loop ends and the node is
+    # destroyed on a valid context.
+    stop: list[int] = []
+    rclpy.init(args=list(args) if args is not None else None,
+               signal_handler_options=SignalHandlerOptions.NO)  # fmt: skip
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, lambda signum, _frame: stop.append(signum))
     node = None
     code = 0
     try:
         node = factory()
-        if os.environ.get("AUV_FTC_EXECUTOR", "events") == "events":
-            # about twice the lock-step rate of the SingleThreadedExecutor (docs/interfaces.md);
-            # its spin() without a timeout busy-loops, so spin_once with one
-            executor = EventsExecutor()
-            executor.add_node(node)
-            while rclpy.ok():
-                executor.spin_once(timeout_sec=0.1)
-        else:
-            rclpy.spin(node)
+        # the EventsExecutor: about twice the lock-step rate of the SingleThreadedExecutor
+        # (docs/interfaces.md); spin_once with a timeout, as its spin() busy-loops
+        events = os.environ.get("AUV_FTC_EXECUTOR", "events") == "events"
+        executor = EventsExecutor() if events else SingleThreadedExecutor()
+        executor.add_node(node)
+        while rclpy.ok() and not stop:
+            executor.spin_once(timeout_sec=0.1)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except (ValueError, TypeError) as exc:

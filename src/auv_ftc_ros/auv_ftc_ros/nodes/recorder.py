@@ -171,7 +171,10 @@ class RecorderNode(Node):
                 write_scene(self.bag, self.scene.close(), self.get_namespace())
             counts = dict(self.bag.counts)
             self.bag.close({f"recorded{t.replace('/', '.')}": str(n) for t, n in counts.items()})
-            self.get_logger().info(f"bag closed: {sum(counts.values())} messages, {counts}")
+            # print, not the logger: after Ctrl-C the context is shut down, and a log call's
+            # /rosout publish would leave "publisher's context is invalid" in every log
+            print(f"[INFO] [recorder]: bag closed: {sum(counts.values())} messages, {counts}",
+                  flush=True)  # fmt: skip
         if self.view is not None:  # after the bag: a client that does not read may slow it
             self.view.stop()
         super().destroy_node()
