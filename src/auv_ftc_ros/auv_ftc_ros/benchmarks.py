@@ -272,12 +272,21 @@ def _bench_sil_foxglove(args: argparse.Namespace, scenario: Any) -> int:
     return 0
 
 
-# what the shipped layout (src/auv_ftc_ros/foxglove/auv_ftc.json) shows: a user's client
-LAYOUT_TOPICS = frozenset({
-    "/tf", "/auv/scene/markers", "/auv/odometry", "/auv/reference", "/auv/controller/internals",
-    "/auv/actuator/tau", "/auv/control/mu", "/auv/actuator/quantized", "/auv/fault_truth",
-    "/diagnostics",
-})  # fmt: skip
+def _layout_topics() -> set[str]:
+    """The topics the shipped layout (``foxglove/auv_ftc.json``) shows: a user's client."""
+    import json
+
+    from auv_ftc_ros.scenario import share_dirs
+
+    layout = json.loads((share_dirs("foxglove")[0] / "auv_ftc.json").read_text())
+    topics: set[str] = set()
+    if any(panel.startswith("3D!") for panel in layout["configById"]):
+        topics.add("/tf")  # a 3D panel subscribes to the transforms by itself
+    for cfg in layout["configById"].values():
+        topics |= {p["value"].split(".")[0] for p in cfg.get("paths", [])}
+        topics |= set(cfg.get("topics", {}))
+        topics |= {cfg[k] for k in ("topicPath", "topicToRender") if k in cfg}
+    return topics
 
 
 def _layout_client(out: Path, stop: Any, counts: list[int]) -> None:
@@ -285,16 +294,15 @@ def _layout_client(out: Path, stop: Any, counts: list[int]) -> None:
     layout shows and reads all of it.
     """
     import json
-    import re
 
     from websockets.sync.client import connect
     from websockets.typing import Subprotocol
 
-    log, url = out / "logs" / "recorder.log", None
+    from auv_ftc_ros.launcher import foxglove_url_in
+
+    shown, log, url = _layout_topics(), out / "logs" / "recorder.log", None
     while url is None and not stop.is_set():
-        text = log.read_text(errors="replace") if log.exists() else ""
-        found = re.search(r"foxglove: (ws://\S+)", text)
-        url = found.group(1) if found else None
+        url = foxglove_url_in(log)
         time.sleep(0.05)
     if url is None:
         return
@@ -314,7 +322,7 @@ def _layout_client(out: Path, stop: Any, counts: list[int]) -> None:
             if msg.get("op") == "advertise":
                 subs = []
                 for ch in msg["channels"]:
-                    if ch["topic"] in LAYOUT_TOPICS:
+                    if ch["topic"] in shown:
                         sub += 1
                         subs.append({"id": sub, "channelId": ch["id"]})
                 ws.send(json.dumps({"op": "subscribe", "subscriptions": subs}))

@@ -222,7 +222,7 @@ class Graph:
         (self.out / "pids.json").write_text(json.dumps(pids))
 
     def foxglove_url(self, timeout: float = 20.0) -> str:
-        """``ws://HOST:PORT`` once the foxglove node's server listens (from its log).
+        """``ws://HOST:PORT`` once the live view (in the recorder) listens, from its log.
 
         Raises:
             LaunchError: the server did not start within ``timeout``.
@@ -231,9 +231,9 @@ class Graph:
         log = self.out / "logs" / f"{c.RECORDER}.log"
         deadline = time.monotonic() + timeout
         while time.monotonic() < deadline:
-            found = re.search(r"foxglove: (ws://\S+)", log.read_text(errors="replace"))
-            if found:
-                return found.group(1)
+            url = foxglove_url_in(log)
+            if url:
+                return url
             if self.recorder is None or self.recorder.poll() is not None:
                 break
             time.sleep(0.1)
@@ -435,6 +435,15 @@ class Supervisor:
         self.executor.shutdown()
         self.node.destroy_node()
         self.rclpy.try_shutdown(context=self.context)
+
+
+_LISTENING = re.compile(r"foxglove: (ws://\S+)")  # what LiveView logs once it listens
+
+
+def foxglove_url_in(log: Path) -> str | None:
+    """The live view's URL from the log of the node that serves it, once it listens."""
+    found = _LISTENING.search(log.read_text(errors="replace")) if log.exists() else None
+    return found.group(1) if found else None
 
 
 _LOG_ERROR = re.compile(r"\[(FATAL|ERROR)\]|Error\b|Exception\b|error:")

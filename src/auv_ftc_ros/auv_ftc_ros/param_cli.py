@@ -43,15 +43,15 @@ def _to_parameter(name: str, text: str, current_type: int) -> Any:
     from rcl_interfaces.msg import Parameter as ParameterMsg
     from rclpy.parameter import Parameter
 
+    from auv_msgs_py.node_tools import as_declared_type
+
     try:
         value = yaml.safe_load(text)
     except yaml.YAMLError:
         value = text
-    if current_type == 3 and isinstance(value, int) and not isinstance(value, bool):
-        value = float(value)
-    if current_type == 8 and isinstance(value, list):
-        value = [float(v) if isinstance(v, int) and not isinstance(v, bool) else v for v in value]
-    msg: ParameterMsg = Parameter(name, value=value).to_parameter_msg()
+    msg: ParameterMsg = Parameter(
+        name, value=as_declared_type(value, current_type)
+    ).to_parameter_msg()
     return msg
 
 

@@ -210,19 +210,24 @@ class Scenario:
         return float(self.shared("scenario.hand_offset"))
 
 
-def config_dirs() -> list[Path]:
-    """Where packaged scenarios live, in lookup order.
+def share_dirs(sub: str) -> list[Path]:
+    """Where the package's data folder ``sub`` (``config``, ``foxglove``) lives, in lookup order.
 
-    ``share/auv_ftc_ros/config`` of the install prefix (colcon and pip installs put ``data_files``
+    ``share/auv_ftc_ros/SUB`` of the install prefix (colcon and pip installs put ``data_files``
     there), then the source tree next to the package (editable installs, a checkout).
     """
     here = Path(__file__).resolve().parent
     candidates = [
-        here.parents[3] / "share" / "auv_ftc_ros" / "config",  # <prefix>/lib/pythonX/site-packages
-        Path(sys.prefix) / "share" / "auv_ftc_ros" / "config",
-        here.parent / "config",  # src/auv_ftc_ros/config in a checkout
+        here.parents[3] / "share" / "auv_ftc_ros" / sub,  # <prefix>/lib/pythonX/site-packages
+        Path(sys.prefix) / "share" / "auv_ftc_ros" / sub,
+        here.parent / sub,  # src/auv_ftc_ros/SUB in a checkout
     ]
     return [d for d in candidates if d.is_dir()]
+
+
+def config_dirs() -> list[Path]:
+    """Where packaged scenarios live, in lookup order (:func:`share_dirs`)."""
+    return share_dirs("config")
 
 
 def list_scenarios() -> list[str]:

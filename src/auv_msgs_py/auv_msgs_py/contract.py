@@ -118,7 +118,7 @@ DIAGNOSTICS = Topic(
 )  # fmt: skip
 
 # The 3D scene (standard types, recording/scene.py): written into every bag by the recorder
-# (and by sim --bag), sent to Foxglove clients by the foxglove node; not published on DDS
+# (and by sim --bag), sent to Foxglove clients by the live view; not published on DDS
 # (tf2_msgs has no Python wheel). Relative names: /tf in the default graph, /NAME/tf otherwise.
 SCENE_TF = Topic(
     "tf", "tf2_msgs/msg/TFMessage", DATA_QOS, "recorder", (),

@@ -18,6 +18,7 @@ from rcl_interfaces.msg import (
     FloatingPointRange,
     IntegerRange,
     ParameterDescriptor,
+    ParameterType,
     SetParametersResult,
 )
 from rclpy.exceptions import InvalidParameterTypeException
@@ -129,16 +130,33 @@ def values(
     node: Node, specs: Sequence[ParamSpec], changes: Sequence[Parameter] = ()
 ) -> dict[str, Any]:
     """Current parameter values, with ``changes`` applied on top (for validating a change)."""
-    out = {s.name: _plain(node.get_parameter(s.name).value) for s in specs}
+    out = {s.name: plain_value(node.get_parameter(s.name).value) for s in specs}
     for p in changes:
         if p.name in out:
-            out[p.name] = _plain(p.value)
+            out[p.name] = plain_value(p.value)
     return out
 
 
-def _plain(value: Any) -> Any:
+def plain_value(value: Any) -> Any:
     """ROS arrays (``array.array``) as lists, so the builders see what a params file gives."""
     return list(value) if isinstance(value, array.array) else value
+
+
+def as_declared_type(value: Any, type_id: int) -> Any:
+    """A YAML or JSON ``value`` for a parameter of ROS type ``type_id``: an integer for a double
+    (or in a double array) becomes a float, as both formats write ``1`` for ``1.0``; anything
+    else is passed as it is, for the node to accept or refuse with its reason (``ros2 param``
+    would refuse the integer as a type change).
+    """
+
+    def number(v: Any) -> Any:
+        return float(v) if isinstance(v, int) and not isinstance(v, bool) else v
+
+    if type_id == ParameterType.PARAMETER_DOUBLE:
+        return number(value)
+    if type_id == ParameterType.PARAMETER_DOUBLE_ARRAY and isinstance(value, list):
+        return [number(v) for v in value]
+    return value
 
 
 def validator(
@@ -158,7 +176,7 @@ def validator(
         try:
             for p in params:
                 if p.name in known:
-                    check_value(known[p.name], _plain(p.value), where)
+                    check_value(known[p.name], plain_value(p.value), where)
             check(values(node, specs, params))
         except (ValueError, TypeError) as exc:  # ScenarioError included
             return SetParametersResult(successful=False, reason=str(exc))

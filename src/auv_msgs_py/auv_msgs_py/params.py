@@ -15,7 +15,7 @@ from collections.abc import Iterable, Iterator, Sequence
 from dataclasses import dataclass, field, fields
 from typing import Any
 
-from auv_msgs_py.timebase import to_ns
+from auv_msgs_py.timebase import whole_steps
 
 
 class ScenarioError(ValueError):
@@ -132,7 +132,7 @@ def check_value(spec: ParamSpec, value: Any, where: str) -> Any:
 
     """
     # scenario.* names are shared by every node: "plant.scenario.duration" would mislead
-    shared = spec.name.startswith("scenario.") or not where
+    shared = spec.name.startswith("scenario.")
     name, default = spec.name if shared else f"{where}.{spec.name}", spec.default
     if isinstance(default, bool):
         if not isinstance(value, bool):
@@ -240,8 +240,8 @@ def check_timing(duration: float, control_period: float, dt: float) -> int:
             f"scenario.duration = {duration!r} s is shorter than one control period "
             f"(scenario.control_period = {control_period!r} s)"
         )
-    n = round(control_period / dt)
-    if n < 1 or to_ns(control_period) != n * to_ns(dt):
+    n = whole_steps(control_period, dt)
+    if not n:
         raise ScenarioError(
             f"scenario.control_period = {control_period!r} s must be a whole multiple of "
             f"plant.dt = {dt!r} s (the plant integrates whole RK4 steps per control period)"

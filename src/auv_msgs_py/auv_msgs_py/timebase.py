@@ -15,6 +15,14 @@ def to_ns(seconds: float) -> int:
     return round(seconds * NS_PER_S)
 
 
+def whole_steps(period: float, step: float) -> int:
+    """How many ``step``s make ``period``, exactly in integer nanoseconds; 0 when that is not a
+    positive whole number (the plant integrates whole RK4 steps per control period).
+    """
+    n = round(period / step)
+    return n if n >= 1 and to_ns(period) == n * to_ns(step) else 0
+
+
 def seconds(ns: int) -> float:
     """Seconds of an integer-nanosecond time."""
     return ns / NS_PER_S

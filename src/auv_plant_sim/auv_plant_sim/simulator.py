@@ -18,7 +18,7 @@ from numpy.typing import NDArray
 
 from auv_msgs_py.errors import SimulationDiverged
 from auv_msgs_py.state import STATE_NAMES
-from auv_msgs_py.timebase import period_ns, seconds, to_ns
+from auv_msgs_py.timebase import period_ns, seconds, to_ns, whole_steps
 from auv_plant_sim.disturbances import Disturbance, NoDisturbance
 from auv_plant_sim.model import PlantParams
 
@@ -197,8 +197,8 @@ class PlantSimulator:
         """Number of RK4 steps per control period; the period must be a multiple of ``dt``."""
         if period == self._last_period:
             return self._last_n
-        n = round(period / self.dt)
-        if n < 1 or to_ns(period) != n * self.dt_ns:
+        n = whole_steps(period, self.dt)
+        if not n:
             raise ValueError(
                 f"control period {period} s must be a positive integer multiple of dt {self.dt} s"
             )

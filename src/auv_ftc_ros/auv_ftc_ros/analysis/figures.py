@@ -40,7 +40,6 @@ CONTROLLER_COLORS = {"fxtnn": "tab:blue", "baseline": "tab:orange", "los_pid": "
 
 
 Timeline = Sequence[Mapping[str, Any]]
-_OTHER_COLORS = ("tab:red", "tab:brown", "tab:pink", "tab:gray", "tab:olive", "tab:cyan")
 # drawn last and dashed: on top of the traces, which still show through it
 REFERENCE_STYLE: dict[str, Any] = {
     "color": "black", "lw": 0.9, "ls": (0, (4, 2)), "alpha": 0.85, "zorder": 5
@@ -48,11 +47,13 @@ REFERENCE_STYLE: dict[str, Any] = {
 
 
 def color_for(label: str, index: int = 0) -> str:
-    """The controller's colour (the label starts with its name: ``baseline``, ``fxtnn/...``)."""
+    """The controller's colour (the label starts with its name: ``baseline``, ``fxtnn/...``);
+    matplotlib's cycle by ``index`` for anything else.
+    """
     for name, color in CONTROLLER_COLORS.items():
         if label.startswith(name):
             return color
-    return _OTHER_COLORS[index % len(_OTHER_COLORS)]
+    return f"C{index % 10}"
 
 
 def divergence_note(label: str, metrics: Mapping[str, Any]) -> str | None:

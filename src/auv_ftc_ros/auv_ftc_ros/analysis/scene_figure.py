@@ -32,12 +32,13 @@ def write_scene_figure(contents: BagContents, topic: str, path: Path,
     """Draw the scene of ``topic`` (resolved markers topic) into ``path``; ``None`` when the
     bag has no scene.
     """
-    from auv_ftc_ros.recording.scene import TRAIL_SEGMENT_S, _typestore
+    from auv_ftc_ros.recording.bag import jazzy_typestore
+    from auv_ftc_ros.recording.scene import TRAIL_SEGMENT_S
 
     raw = contents.messages(topic)
     if not raw:
         return None
-    ts = _typestore()
+    ts = jazzy_typestore()
     cache: dict[int, Any] = {}
 
     def frame(k: int) -> Any:

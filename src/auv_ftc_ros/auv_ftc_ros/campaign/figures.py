@@ -14,7 +14,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 import yaml
 
-from auv_ftc_ros.analysis.figures import CONTROLLER_COLORS
+from auv_ftc_ros.analysis.figures import color_for
 from auv_ftc_ros.campaign.engine import rerun_series
 from auv_ftc_ros.campaign.spec import CampaignSpec
 from auv_ftc_ros.core.metrics import tracking_error
@@ -58,7 +58,7 @@ def settle_vs_distance(
     """
     fig, ax = plt.subplots(figsize=(7.5, 4.8))
     for i, (label, rows) in enumerate(runs.items()):
-        color = CONTROLLER_COLORS.get(label.split("/")[0], f"C{i}")
+        color = color_for(label, i)
         d = np.array([r.get("start_offset.distance", math.nan) for r in rows], dtype=float)
         ok = np.array([bool(r.get("converged")) and r.get(key) is not None for r in rows])
         st = np.array([r.get(key) if r.get(key) is not None else math.nan for r in rows], float)

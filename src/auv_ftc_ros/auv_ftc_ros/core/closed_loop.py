@@ -22,7 +22,7 @@ import numpy as np
 
 from auv_ftc_ros.core.actuator_chain import ActuatorChain, failsafe_output
 from auv_ftc_ros.core.controllers.base import Controller, ControlOutput, FloatArray
-from auv_ftc_ros.core.link import LinkModel
+from auv_ftc_ros.core.link import LinkModel, ideal_record
 from auv_ftc_ros.core.trajectories import Trajectory
 from auv_msgs_py.contract import INTERNALS_PAIRS, SERIES_SIGNALS
 from auv_msgs_py.errors import SimulationDiverged
@@ -126,7 +126,7 @@ def simulate(
                 out = controller.compute(t, st, ref)
                 if link is None:
                     act = chain.apply(t, out.mu)
-                    lk: tuple[float, ...] = (0.0, k + 1.0, k + 1.0, 0.0, 0.0, 0.0)  # all delivered
+                    lk: tuple[float, ...] = ideal_record(k)
                 else:
                     rx = link.transfer(k, out.mu)
                     act = failsafe_output(failsafe_tau) if rx.failsafe else chain.apply(t, rx.mu)

@@ -112,6 +112,13 @@ def max_delay_samples(spec: LinkSpec, control_period: float) -> int:
     )
 
 
+def ideal_record(k: int) -> tuple[float, float, float, float, float, float]:
+    """The run record's link fields (``LINK_FIELDS``) after sample ``k`` on an ideal wire,
+    where the loops skip the model: age 0, every command sent and delivered, nothing else.
+    """
+    return (0.0, k + 1.0, k + 1.0, 0.0, 0.0, 0.0)
+
+
 class LinkOutput(NamedTuple):
     """The receive side's decision at one sample."""
 

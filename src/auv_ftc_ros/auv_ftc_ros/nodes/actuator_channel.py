@@ -143,7 +143,7 @@ class ActuatorChannelNode(Node):
             self.stats["nonfinite_mu"] += 1
             self._publish_safe(ns, f"refused: non-finite mu [{mu[0]}, {mu[1]}]", LEVEL_ERROR)
             return
-        rx = self.link.transfer(round(ns / self.ts_ns), mu)
+        rx = self.link.transfer(self._sample(ns), mu)
         if rx.failsafe:
             out = failsafe_output(self.safe_tau)
         else:
@@ -164,6 +164,10 @@ class ActuatorChannelNode(Node):
         self.pub_dz.publish(pack_wrench(ns, out.dead_zone, self.frame))
         self._publish_truth(ns, out, rx.failsafe, rx.age * self.ts)
 
+    def _sample(self, ns: int) -> int:
+        """The control sample of stamp ``ns`` (the link model counts in samples)."""
+        return round(ns / self.ts_ns)
+
     def _publish_truth(self, ns: int, out: ActuatorOutput, safe: bool, age_s: float) -> None:
         fu, fr = out.faults
         truth = (seconds(ns), fu.gamma, fr.gamma, fu.chi, fr.chi, float(fu.locked),
@@ -176,7 +180,7 @@ class ActuatorChannelNode(Node):
         self.stats["failsafe_samples"] += 1
         self._last_tau = pack_wrench(ns, self.safe_tau, self.frame)
         self.pub_tau.publish(self._last_tau)
-        age = max(0, round(ns / self.ts_ns) - self.link.last_stamp) * self.ts
+        age = max(0, self._sample(ns) - self.link.last_stamp) * self.ts
         self._publish_truth(ns, failsafe_output(self.safe_tau), True, age)
         if not self.failsafe or level == LEVEL_ERROR:
             self.get_logger().warning(f"fail-safe at t={seconds(ns):.3f} s: {why}")

@@ -55,9 +55,7 @@ class ControllerNode(Node):
         self.pub_mu = publisher(self, c.MU)
         self.pub_int = publisher(self, c.INTERNALS)
         self.pub_diag = diagnostics_publisher(self)
-        self.guard = SourceGuard(
-            self, self.pub_diag
-        )  # odometry from plant, reference from reference
+        self.guard = SourceGuard(self, self.pub_diag)  # odometry: plant, reference: reference
         self.guard.subscribe(c.ODOMETRY, self._on_odom)
         self.guard.subscribe(c.REFERENCE, self._on_ref)
         self._refs: dict[int, RefSample] = {}

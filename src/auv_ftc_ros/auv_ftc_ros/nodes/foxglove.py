@@ -23,15 +23,24 @@ import threading
 from typing import Any
 
 from foxglove.websocket import Capability, ServerListener
+from rcl_interfaces.msg import ParameterType
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.parameter import Parameter as RosParameter
+from rclpy.parameter import parameter_value_to_python
 
 import foxglove
 from auv_ftc_ros.node_params import foxglove_specs
 from auv_ftc_ros.recording.scene import SCENE_INPUTS, SceneBuilder, SceneTracker, ros2msg_schema
 from auv_msgs_py import contract as c
-from auv_msgs_py.node_tools import declare, msg_class, qos_profile, run
+from auv_msgs_py.node_tools import (
+    as_declared_type,
+    declare,
+    msg_class,
+    plain_value,
+    qos_profile,
+    run,
+)
 from auv_msgs_py.pinned import Tap, tap_node
 
 SERVICE_TIMEOUT_S = 5.0
@@ -232,9 +241,9 @@ class _Listener(ServerListener):
         for node, names in wanted.items():
             res = self.view.call(node, "get_parameters", GetParameters.Request(names=names))
             for param, value in zip(names, res.values, strict=True):
-                native = RosParameter.from_parameter_msg(_msg(param, value)).value
+                native = parameter_value_to_python(value)
                 if native is not None:
-                    out.append(Parameter(f"/{node}.{param}", value=_plain(native)))
+                    out.append(Parameter(f"/{node}.{param}", value=plain_value(native)))
         return out
 
     def on_set_parameters(self, client: Any, parameters: list[Any],
@@ -251,10 +260,13 @@ class _Listener(ServerListener):
                 continue
             names.append(p.name)
             current = self.view.call(node, "get_parameters", GetParameters.Request(names=[param]))
-            try:
-                ros = RosParameter(param, _ros_type(current.values[0].type), _coerce(
-                    p.get_value(), current.values[0].type))  # fmt: skip
-            except (TypeError, ValueError) as exc:
+            type_id = current.values[0].type
+            if type_id == ParameterType.PARAMETER_NOT_SET:
+                self.view.server.publish_status(f"{p.name}: unknown parameter", StatusLevel.Error)
+                continue
+            try:  # a value of another type goes on to the node, which refuses it with its reason
+                ros = RosParameter(param, value=as_declared_type(p.get_value(), type_id))
+            except (TypeError, ValueError) as exc:  # no ROS type holds it (a dict, mixed lists)
                 self.view.server.publish_status(f"{p.name}: {exc}", StatusLevel.Error)
                 continue
             request = SetParameters.Request(parameters=[ros.to_parameter_msg()])
@@ -265,38 +277,6 @@ class _Listener(ServerListener):
                                                 StatusLevel.Error)  # fmt: skip
                 self.view.node.get_logger().warning(f"{p.name} refused: {result.reason}")
         return self.on_get_parameters(client, names, request_id)
-
-
-def _msg(name: str, value: Any) -> Any:
-    from rcl_interfaces.msg import Parameter as ParameterMsg
-
-    return ParameterMsg(name=name, value=value)
-
-
-def _plain(value: Any) -> Any:
-    return list(value) if not isinstance(value, (str, bytes, bool, int, float)) else value
-
-
-def _ros_type(type_id: int) -> Any:
-    return RosParameter.Type(type_id)
-
-
-def _coerce(value: Any, type_id: int) -> Any:
-    """A JSON value as the ROS type the parameter already has (ROS types are strict)."""
-    kind = RosParameter.Type(type_id)
-    if kind == RosParameter.Type.NOT_SET:
-        raise ValueError("unknown parameter")
-    if kind == RosParameter.Type.DOUBLE and isinstance(value, (int, float)):
-        return float(value)
-    if kind == RosParameter.Type.DOUBLE_ARRAY and isinstance(value, list):
-        return [float(v) for v in value]
-    if kind == RosParameter.Type.INTEGER and isinstance(value, int) and not isinstance(value, bool):
-        return value
-    if kind == RosParameter.Type.BOOL and isinstance(value, bool):
-        return value
-    if kind in (RosParameter.Type.STRING, RosParameter.Type.STRING_ARRAY):
-        return value
-    raise TypeError(f"a {kind.name.lower()} parameter cannot take {value!r}")
 
 
 def main(args: list[str] | None = None) -> int:

@@ -9,12 +9,21 @@ from __future__ import annotations
 
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
+from functools import cache
 from pathlib import Path
 from typing import Any
 
 import yaml
 
 from auv_msgs_py.contract import DATA_QOS, QosSpec
+
+
+@cache
+def jazzy_typestore() -> Any:
+    """Rosbags' ROS 2 Jazzy type store (message definitions, CDR), built once per process."""
+    from rosbags.typesys import Stores, get_typestore
+
+    return get_typestore(Stores.ROS2_JAZZY)
 
 
 class BagWriter:
@@ -27,11 +36,10 @@ class BagWriter:
 
     def __init__(self, path: Path | str) -> None:
         from rosbags.rosbag2 import StoragePlugin, Writer
-        from rosbags.typesys import Stores, get_typestore
 
         self.path = Path(path)
         self._writer = Writer(self.path, version=9, storage_plugin=StoragePlugin.MCAP)
-        self._typestore = get_typestore(Stores.ROS2_JAZZY)
+        self._typestore = jazzy_typestore()
         self._writer.open()
         self._conns: dict[str, Any] = {}
         self.counts: dict[str, int] = {}

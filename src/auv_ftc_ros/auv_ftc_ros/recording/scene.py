@@ -26,6 +26,7 @@ from typing import Any
 
 import numpy as np
 
+from auv_ftc_ros.recording.bag import jazzy_typestore
 from auv_msgs_py import cdr
 from auv_msgs_py import contract as c
 from auv_msgs_py.contract import (
@@ -41,23 +42,16 @@ TRAIL_SEGMENT_S = 2.0
 HEALTHY, FAULT, FAILSAFE = (0.1, 0.7, 0.2, 1.0), (1.0, 0.55, 0.0, 1.0), (0.85, 0.1, 0.1, 1.0)
 
 
-@cache
-def _typestore() -> Any:
-    from rosbags.typesys import Stores, get_typestore
-
-    return get_typestore(Stores.ROS2_JAZZY)
-
-
 def ros2msg_schema(type_name: str) -> str:
     """The ``ros2msg`` schema text of a type (its definition and its dependencies'), as
     Foxglove and MCAP expect it.
     """
-    return str(_typestore().generate_msgdef(type_name, ros_version=2)[0])
+    return str(jazzy_typestore().generate_msgdef(type_name, ros_version=2)[0])
 
 
 def _default(type_name: str, **values: Any) -> Any:
     """A message of ``type_name`` with every field zero / empty, ``values`` on top."""
-    return _typestore().types[type_name](**{**_zero_fields(type_name), **values})
+    return jazzy_typestore().types[type_name](**{**_zero_fields(type_name), **values})
 
 
 @cache
@@ -66,7 +60,7 @@ def _zero_fields(type_name: str) -> dict[str, Any]:
     from rosbags.interfaces import Nodetype
 
     out: dict[str, Any] = {}
-    for name, (kind, detail) in _typestore().fielddefs[type_name][1]:
+    for name, (kind, detail) in jazzy_typestore().fielddefs[type_name][1]:
         if kind == Nodetype.BASE:
             base = detail[0]
             out[name] = "" if base == "string" else False if base == "bool" else 0
@@ -125,7 +119,7 @@ class SceneBuilder:
 
     def frame(self, s: SceneState) -> dict[str, bytes]:
         """``{tf topic: TFMessage CDR, markers topic: MarkerArray CDR}`` for one stamp."""
-        ts = _typestore()
+        ts = jazzy_typestore()
         stamp = _time(s.t_ns)
         header = _default("std_msgs/msg/Header", stamp=stamp, frame_id=self.world_frame)
         tf = _default(
@@ -198,18 +192,23 @@ def scene_every(control_period: float, rate_hz: float) -> int:
     return max(1, round(1.0 / (rate_hz * control_period)))
 
 
+def fault_active(gamma_u: float, gamma_r: float, chi_u: float, chi_r: float) -> bool:
+    """A fault acts (eq. (10)): lost effectiveness or a bias on either channel."""
+    return gamma_u < 1.0 or gamma_r < 1.0 or chi_u != 0.0 or chi_r != 0.0
+
+
 def state_from_series(series: Mapping[str, Any], k: int) -> SceneState:
-    """Sample ``k`` of a run record (``timeseries.npz`` keys) as a scene state."""
-    active = float(series["gamma_u"][k]) < 1.0 or float(series["gamma_r"][k]) < 1.0 or (
-        float(series["chi_u"][k]) != 0.0 or float(series["chi_r"][k]) != 0.0
-    )  # fmt: skip
+    """Sample ``k`` of a run record (``timeseries.npz`` keys) as a scene state (the record has
+    no fail-safe flag: an offline run's link fail-safe shows as its applied ``tau``).
+    """
+    active = fault_active(*(float(series[f][k]) for f in ("gamma_u", "gamma_r", "chi_u", "chi_r")))
     return SceneState(
         t_ns=round(float(series["t"][k]) * 1e9),
         x=float(series["x"][k]), y=float(series["y"][k]), psi=float(series["psi"][k]),
         x_d=float(series["x_d"][k]), y_d=float(series["y_d"][k]),
         tau=(float(series["tau_u"][k]), float(series["tau_r"][k])),
         mu=(float(series["mu_u"][k]), float(series["mu_r"][k])),
-        fault_active=active, failsafe=bool(series.get("safe", [0] * (k + 1))[k]),
+        fault_active=active,
     )  # fmt: skip
 
 
@@ -293,9 +292,8 @@ def _state(ns: int, part: dict[str, Any]) -> SceneState:
     x, y, psi = part["pose"]
     x_d, y_d = part.get("ref", (x, y))
     fault = part.get("fault", {})
-    active = fault.get("gamma_u", 1.0) < 1.0 or fault.get("gamma_r", 1.0) < 1.0 or bool(
-        fault.get("chi_u", 0.0) or fault.get("chi_r", 0.0)
-    )  # fmt: skip
+    active = fault_active(fault.get("gamma_u", 1.0), fault.get("gamma_r", 1.0),
+                          fault.get("chi_u", 0.0), fault.get("chi_r", 0.0))  # fmt: skip
     tau, mu = part.get(c.TAU.name, (0.0, 0.0)), part.get(c.MU.name, (0.0, 0.0))
     return SceneState(ns, x, y, psi, x_d, y_d, tau, mu, active, bool(fault.get("safe", 0.0)),
                       part.get("log_ns", -1))  # fmt: skip

@@ -25,6 +25,7 @@ from auv_ftc_ros.core.link import (
     max_delay_samples,
 )
 
+ZERO, FAILSAFE = LINK_POLICIES.index("zero"), LINK_POLICIES.index("failsafe")
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
 BoolArray = NDArray[np.bool_]
@@ -81,7 +82,6 @@ class BatchLink:
         self.lost = np.zeros(n, dtype=np.int64)
         self.late = np.zeros(n, dtype=np.int64)
         self.duplicated = np.zeros(n, dtype=np.int64)
-        self._runs = np.arange(n)
 
     @property
     def stats(self) -> tuple[IntArray, IntArray, IntArray, IntArray, IntArray]:
@@ -136,8 +136,8 @@ class BatchLink:
         self.last_mu = np.where(fresh[:, None], self.ring_mu[:, slot], self.last_mu)
         self.ring_arrival[have, slot] = -1
         self.missing = np.where(fresh, 0, self.missing + 1)
-        zero = (self.policy == 1) & ~fresh
+        zero = (self.policy == ZERO) & ~fresh
         out_u = np.where(zero, 0.0, self.last_mu[:, 0])
         out_r = np.where(zero, 0.0, self.last_mu[:, 1])
-        failsafe = (self.policy == 2) & ~fresh & (self.missing >= self.failsafe_samples)
+        failsafe = (self.policy == FAILSAFE) & ~fresh & (self.missing >= self.failsafe_samples)
         return BatchLinkOutput((out_u, out_r), failsafe, k - self.last_stamp)

@@ -27,6 +27,7 @@ from auv_ftc_ros.core.batch.link import BatchLink
 from auv_ftc_ros.core.batch.reference import BatchReference
 from auv_ftc_ros.core.closed_loop import controller_context
 from auv_ftc_ros.core.controllers.base import ControlOutput
+from auv_ftc_ros.core.link import ideal_record
 from auv_ftc_ros.core.metrics import MetricsAccumulator
 from auv_msgs_py.contract import INTERNALS_PAIRS, LINK_FIELDS, SERIES_SIGNALS
 
@@ -158,7 +159,7 @@ def simulate_batch(
             mu = (np.where(alive, out.mu[0], 0.0), np.where(alive, out.mu[1], 0.0))
             if link is None:
                 act = chain.apply(t, mu, alive)
-                lk: tuple[Any, ...] = (0.0, k + 1.0, k + 1.0, 0.0, 0.0, 0.0)
+                lk: tuple[Any, ...] = ideal_record(k)
             else:
                 rx = link.transfer(k, mu)
                 act = _failsafe(chain.apply(t, rx.mu, alive & ~rx.failsafe), rx.failsafe, safe)
