@@ -8,6 +8,7 @@ cross-talk. Discovery stays on this host.
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import itertools
 import os
 import random
@@ -60,6 +61,37 @@ def long_sil_run(out: Path, *args: str, env: dict[str, str]) -> Iterator[subproc
             proc.communicate()
 
 
+def wait_simulated(env: dict[str, str], seconds: float, timeout: float = 300.0) -> float:
+    """Until the graph on ``env``'s domain has advanced ``seconds`` of simulated time (read from
+    ``/clock``, whatever the machine's speed); the simulated time reached.
+    """
+    import time
+
+    import rclpy
+
+    from auv_msgs_py import contract as c
+    from auv_msgs_py.cdr import unpack_clock
+    from auv_msgs_py.node_tools import init_context, subscription
+
+    ctx = rclpy.Context()
+    init_context(ctx, int(env["ROS_DOMAIN_ID"]))
+    stamps: list[float] = []
+    try:
+        node = rclpy.create_node("sim_time_waiter", context=ctx)
+        subscription(node, c.CLOCK, lambda data: stamps.append(unpack_clock(data) / 1e9))
+        ex = rclpy.executors.SingleThreadedExecutor(context=ctx)
+        ex.add_node(node)
+        deadline = time.monotonic() + timeout
+        while not stamps or stamps[-1] - stamps[0] < seconds:
+            assert time.monotonic() < deadline, f"simulated time stalled at {stamps[-1:]}"
+            ex.spin_once(timeout_sec=0.1)
+        ex.shutdown()
+        node.destroy_node()
+    finally:
+        rclpy.try_shutdown(context=ctx)
+    return stamps[-1]
+
+
 def fresh_domain() -> int:
     """A domain id for one multi-process test, distinct from the session's and each other's."""
     return 100 + (_SESSION_DOMAIN - 100 + next(_next)) % 130
@@ -75,17 +107,46 @@ def run_scenario(scenario: Scenario, *sets: str, **kw: object) -> OfflineRun:
     return run_offline(configure(scenario, overrides=sets, **kw))  # type: ignore[arg-type]
 
 
-@pytest.fixture(scope="session")
-def sil_run(tmp_path_factory):
-    """One short lock-step SIL run of the paper scenario (3 s), shared by the tests that read it."""
-    import subprocess
-    import sys
+@dataclasses.dataclass
+class SharedRun:
+    """The shared SIL run: its directory, and what went wrong ('' when nothing did)."""
 
+    out: Path
+    problem: str
+
+
+def run_problem(res: subprocess.CompletedProcess[str], out: Path) -> str:
+    """'' for a run that exited 0 with its record, else the launcher's message and the tail of
+    every node log, so the one failing test says why.
+    """
+    missing = [f for f in ("metrics.json", "timeseries.npz") if not (out / f).exists()]
+    if res.returncode == 0 and not missing:
+        return ""
+    lines = [f"auv-ftc sil exited {res.returncode}; missing {missing}", res.stderr.strip()]
+    for log in sorted((out / "logs").glob("*.log")):
+        tail = log.read_text(errors="replace").splitlines()[-8:]
+        lines += [f"--- {log.name} (last {len(tail)} lines)", *tail]
+    return "\n".join(lines)
+
+
+@pytest.fixture(scope="session")
+def shared_sil_run(tmp_path_factory) -> SharedRun:
+    """One short lock-step SIL run of the paper scenario (3 s), shared by the tests that read it."""
     out = tmp_path_factory.mktemp("sil_run")
     env = dict(os.environ, ROS_DOMAIN_ID=str(fresh_domain()))
     res = subprocess.run(
         [sys.executable, "-m", "auv_ftc_ros.cli", "sil", "--duration", "3", "--out", str(out)],
-        env=env, capture_output=True, text=True, timeout=180,
+        env=env, capture_output=True, text=True, timeout=300,
     )  # fmt: skip
-    assert res.returncode == 0, res.stderr
-    return out
+    return SharedRun(out, run_problem(res, out))
+
+
+@pytest.fixture
+def sil_run(shared_sil_run: SharedRun) -> Path:
+    """The shared run's directory; a test that reads it is skipped, naming the failure, when the
+    run went wrong (``test_sil.py::test_the_shared_sil_run_is_complete`` fails then, with why).
+    """
+    if shared_sil_run.problem:
+        pytest.skip("the shared SIL run failed (test_the_shared_sil_run_is_complete says why): "
+                    + shared_sil_run.problem.splitlines()[0])  # fmt: skip
+    return shared_sil_run.out

@@ -5,7 +5,6 @@ import os
 import signal
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
@@ -13,7 +12,7 @@ import pytest
 import yaml
 
 from auv_msgs_py import contract
-from conftest import fresh_domain, long_sil_run
+from conftest import fresh_domain, long_sil_run, wait_simulated
 
 ROS2_BAG_INFO_FIELDS = {
     "version",
@@ -221,7 +220,7 @@ def test_recorder_keeps_up_with_a_1khz_loop_and_closes_on_sigint(tmp_path):
 def test_sigkill_leaves_a_readable_truncated_bag(tmp_path):
     env = dict(os.environ, ROS_DOMAIN_ID=str(fresh_domain()))
     with long_sil_run(tmp_path / "run", "--no-figures", env=env) as proc:
-        time.sleep(4.0)  # a few 1 MiB chunks
+        wait_simulated(env, 4.0)  # a few 1 MiB chunks
         pid = json.loads((tmp_path / "run" / "pids.json").read_text())["recorder"]
         os.kill(pid, signal.SIGKILL)
         _, err = proc.communicate(timeout=120)

@@ -89,7 +89,7 @@ def reference(tmp_path_factory) -> Path:
          "grid entries cannot mix"),
         ({"converge_window": [8.0, 20.0]}, "ends after the runs"),
         ({"set": ["controller.k22=[0.4, 0.6]"]}, r"condition \(51\)"),
-        ({"controller": "pid"}, "controller must be one of"),
+        ({"controller": "pid"}, "unknown controller 'pid'; installed: fxtnn"),
         ({"converge_tol_for": {"pid": 0.5}}, "converge_tol_for maps controllers"),
         ({"converge_tol_for": {"los_pid": -1.0}}, "los_pid must be > 0"),
     ],

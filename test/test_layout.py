@@ -16,7 +16,7 @@ PACKAGES = ("auv_msgs_py", "auv_plant_sim", "auv_ftc_ros")
 
 # docs/architecture.md, bottom to top; a module may import its own layer and the ones below
 BOTTOM = {"auv_msgs_py." + m for m in ("contract", "frames", "timebase", "state", "errors",
-                                       "params")}  # fmt: skip
+                                       "params", "source_gate")}  # fmt: skip
 ADAPTERS = {"auv_msgs_py." + m for m in ("node_tools", "cdr", "convert", "pinned")}
 NODES = {"auv_plant_sim.plant_node"}
 ROS = {"rclpy", "builtin_interfaces", "diagnostic_msgs", "geometry_msgs", "nav_msgs",

@@ -13,11 +13,18 @@ import numpy as np
 from auv_ftc_ros.offline import configure, run_offline
 from auv_ftc_ros.recording.bag import read_bag
 from auv_ftc_ros.scenario import Scenario
-from conftest import fresh_domain, long_sil_run
+from conftest import fresh_domain, long_sil_run, wait_simulated
 
 
 def env_for(domain: int) -> dict[str, str]:
     return dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+
+
+def test_the_shared_sil_run_is_complete(shared_sil_run):
+    """The run the bag and equivalence tests read: exit 0 with metrics.json and timeseries.npz
+    (else this test fails with the launcher's message and the tail of every node log).
+    """
+    assert not shared_sil_run.problem, shared_sil_run.problem
 
 
 def test_lockstep_reproduces_the_offline_time_series(sil_run, paper):
@@ -45,8 +52,9 @@ def test_lockstep_reproduces_the_offline_time_series(sil_run, paper):
 
 
 def test_fault_injected_live_with_param_set(tmp_path):
-    """Set a fault on the running graph; the run is long enough for any machine speed, and is
-    stopped with Ctrl-C once the sets are done (the time series come from the bag either way).
+    """Set a fault on the running graph, acting from now on (``fault.u.start`` 0); the run is
+    long enough for any machine speed, and is stopped with Ctrl-C once a simulated second has
+    passed with the fault (the time series come from the bag either way).
     """
     env = env_for(fresh_domain())
     healthy = (
@@ -60,6 +68,7 @@ def test_fault_injected_live_with_param_set(tmp_path):
         for name, value in (
             ("fault.u.loe", "0.5"),
             ("fault.u.bias", "20.0"),
+            ("fault.u.start", "0.0"),  # the scenario's 40 s may be ahead or behind: now
             ("fault.u.enabled", "true"),
         ):
             r = subprocess.run(
@@ -76,7 +85,7 @@ def test_fault_injected_live_with_param_set(tmp_path):
         assert typo.returncode == 2, typo.stderr
         assert "unknown parameter `fault.u.lo` on /actuator_channel" in typo.stderr
         assert "did you mean fault.u.loe" in typo.stderr
-        time.sleep(1.5)  # samples with the fault
+        wait_simulated(env, 1.0)  # samples with the fault
         assert proc.poll() is None, "the run ended before the fault was set"
         proc.send_signal(signal.SIGINT)
         _, err = proc.communicate(timeout=180)
@@ -111,8 +120,9 @@ def test_killing_the_controller_fails_safe_and_names_it(tmp_path):
 
 
 def test_ctrl_c_shuts_the_graph_down_cleanly(tmp_path):
-    with long_sil_run(tmp_path, "--no-figures", env=env_for(fresh_domain())) as proc:
-        time.sleep(2.0)
+    env = env_for(fresh_domain())
+    with long_sil_run(tmp_path, "--no-figures", env=env) as proc:
+        wait_simulated(env, 1.5)
         proc.send_signal(signal.SIGINT)
         _, err = proc.communicate(timeout=120)
     assert proc.returncode == 130, err
@@ -132,8 +142,9 @@ def test_ctrl_c_shuts_the_graph_down_cleanly(tmp_path):
 
 
 def test_a_killed_recorder_leaves_clean_logs_and_a_complete_record(tmp_path):
-    with long_sil_run(tmp_path, "--no-figures", env=env_for(fresh_domain())) as proc:
-        time.sleep(2.0)
+    env = env_for(fresh_domain())
+    with long_sil_run(tmp_path, "--no-figures", env=env) as proc:
+        wait_simulated(env, 1.5)
         os.kill(json.loads((tmp_path / "pids.json").read_text())["recorder"], signal.SIGKILL)
         _, err = proc.communicate(timeout=120)
     assert proc.returncode == 3, err

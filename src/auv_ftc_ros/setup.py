@@ -36,6 +36,13 @@ setup(
             "actuator_channel = auv_ftc_ros.nodes.actuator_channel:main",
             "controller = auv_ftc_ros.nodes.controller:main",
             "foxglove = auv_ftc_ros.nodes.foxglove:main",
-        ]
+        ],
+        # the built-in controllers, registered as any plug-in is (docs/your-controller.md)
+        "auv_ftc.controllers": [
+            "fxtnn = auv_ftc_ros.builtin_controllers:FXTNN",
+            "baseline = auv_ftc_ros.builtin_controllers:BASELINE",
+            "los_pid = auv_ftc_ros.builtin_controllers:LOS_PID",
+            "open_loop = auv_ftc_ros.builtin_controllers:OPEN_LOOP",
+        ],
     },
 )

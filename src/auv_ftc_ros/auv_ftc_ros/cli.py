@@ -15,7 +15,7 @@ from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-from auv_ftc_ros.node_params import CONTROLLERS
+from auv_ftc_ros.plugins import find_plugin
 from auv_ftc_ros.progress import Progress
 from auv_ftc_ros.scenario import Scenario, list_scenarios
 from auv_msgs_py.params import ScenarioError
@@ -28,7 +28,12 @@ def _add_run_options(p: argparse.ArgumentParser) -> None:
         help=f"packaged name ({', '.join(list_scenarios())}) or path to a params-file YAML",
     )
     p.add_argument("--duration", type=float, help="override scenario.duration (s)")
-    p.add_argument("--controller", choices=CONTROLLERS, help="override controller.type")
+    p.add_argument(
+        "--controller",
+        metavar="NAME",
+        help="override controller.type: a built-in (fxtnn, baseline, los_pid, open_loop) or an "
+        "installed plug-in (auv-ftc params controller lists them; docs/your-controller.md)",
+    )
     p.add_argument("--variant", choices=("practical", "paper"), help="fxtnn variant")
     _add_set(p, "override a parameter, e.g. actuator_channel.fault.u.loe=0.5 (repeatable, YAML)")
 
@@ -170,7 +175,7 @@ def _cmd_sil(args: argparse.Namespace) -> int:
         domain_id=domain, namespace=args.namespace, foxglove=foxglove,
     )  # fmt: skip
     progress.done()
-    if res.metrics is not None:
+    if res.metrics is not None and res.series is not None:
         print(summary_line(res.metrics))
     runs, metrics = [], []
     if res.series is not None and res.metrics is not None:
@@ -204,9 +209,11 @@ def _compare_list(value: str | None) -> list[str]:
     names = [n.strip() for n in value.split(",") if n.strip()]
     if not names:
         raise ScenarioError("--compare: empty list; give CTRL[,CTRL...] or nothing (the baseline)")
-    unknown = [n for n in names if n not in CONTROLLERS]
-    if unknown:
-        raise ScenarioError(f"--compare: unknown controller(s) {unknown}; one of {CONTROLLERS}")
+    for name in names:
+        try:
+            find_plugin(name)
+        except ScenarioError as exc:
+            raise ScenarioError(f"--compare: {exc}") from None
     return names
 
 

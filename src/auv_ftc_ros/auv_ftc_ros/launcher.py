@@ -36,7 +36,7 @@ from typing import Any
 
 import numpy as np
 
-from auv_ftc_ros.analysis.bag_run import RUN_END, RUN_INFO, analyze_bag, run_diagnostic
+from auv_ftc_ros.analysis.bag_run import RUN_END, RUN_INFO, BagRun, analyze_bag, run_diagnostic
 from auv_ftc_ros.offline import save_series, write_json
 from auv_ftc_ros.scenario import (
     FAULT_SPEC_FIELDS,
@@ -55,8 +55,10 @@ NODE_MODULES = {
     "controller": "auv_ftc_ros.nodes.controller",
 }
 RECORDER_MODULE = "auv_ftc_ros.nodes.recorder"
+PINNED_NODES = ("plant", "actuator_channel", "controller")  # the reference subscribes nothing
 STALL_S = 30.0  # wall seconds without simulated progress before the run is declared stalled
 EXIT_OK, EXIT_CONFIG, EXIT_NODE_DIED, EXIT_NO_GRAPH, EXIT_INTERNAL = 0, 2, 3, 4, 5
+EXIT_BAD_RECORD = 6  # it ran to the end, but the record is not what the controller did
 EXIT_INTERRUPTED = 130
 DISCOVERY_RANGE = "LOCALHOST"  # no participant of a graph leaves this host
 
@@ -241,6 +243,11 @@ class Graph:
                           EXIT_NO_GRAPH)  # fmt: skip
 
     @property
+    def pinned(self) -> list[str]:
+        """The graph's own nodes that pin their subscriptions (an ``--exec`` node may not)."""
+        return [n for n in (*PINNED_NODES, c.RECORDER) if n not in self.commands]
+
+    @property
     def watched(self) -> dict[str, subprocess.Popen[bytes]]:
         """Every process of the run by name, the recorder included."""
         recorder = {c.RECORDER: self.recorder} if self.recorder is not None else {}
@@ -270,6 +277,8 @@ class Recording:
     plant_summary: dict[str, str] = field(default_factory=dict)
     sim_time: float = 0.0
     recorder_ready: bool = False
+    resolved: set[str] = field(default_factory=set)  # nodes whose pinned sources are named
+    resolving: dict[str, dict[str, str]] = field(default_factory=dict)  # node -> what it lacks
 
     def event(self, kind: str, **info: Any) -> None:
         """Log an event with the wall-clock time of its receipt (launcher only)."""
@@ -330,6 +339,11 @@ class Supervisor:
                 self.rec.plant_summary = {"message": f"{st.name}: {st.message}", **values}
             if st.name == self._name[c.RECORDER] and st.message == "ready":
                 self.rec.recorder_ready = True
+            if st.message == c.SOURCES_RESOLVED:
+                self.rec.resolved.add(st.name)
+                self.rec.resolving.pop(st.name, None)
+            elif st.message == c.RESOLVING_SOURCES:
+                self.rec.resolving[st.name] = values
             if st.name == channel and st.message.startswith("fail-safe"):
                 self.rec.event("failsafe", node=st.name, message=st.message, **values)
             if st.message.startswith("foreign publisher"):  # any node's pinned reader
@@ -379,16 +393,31 @@ class Supervisor:
             EXIT_NO_GRAPH,
         )
 
-    def wait_for_recorder(self, timeout: float, stop: dict[str, Any]) -> None:
-        """Until the recorder has matched a publisher on every per-sample topic, then half a
-        second for the writers' side of the matching.
+    def wait_for_nodes(self, timeout: float, pinned: Sequence[str], stop: dict[str, Any]) -> None:
+        """Until the recorder has matched a publisher on every per-sample topic and every node
+        in ``pinned`` knows its sources' node names (``sources resolved``: a first sample is then
+        never held, see :class:`auv_msgs_py.node_tools.SourceGuard`), then half a second for the
+        writers' side of the matching.
         """
         deadline = time.monotonic() + timeout
-        while not self.rec.recorder_ready:
+        names = {self._name[n]: n for n in pinned}
+        while True:
+            waiting = [n for n in names if n not in self.rec.resolved]
+            if self.rec.recorder_ready and not waiting:
+                break
             if stop["signal"] is not None:
                 raise KeyboardInterrupt
             if time.monotonic() > deadline:
-                raise LaunchError("the recorder did not match every topic in time", EXIT_NO_GRAPH)
+                lacks = [
+                    f"{n} lacks " + ", ".join(f"{t}: {w}" for t, w in self.rec.resolving[n].items())
+                    if self.rec.resolving.get(n) else f"{n} did not report its sources"
+                    for n in waiting
+                ]  # fmt: skip
+                if not self.rec.recorder_ready:
+                    lacks.insert(0, "the recorder did not match every topic")
+                raise LaunchError(
+                    f"graph not ready after {timeout:.0f} s: " + "; ".join(lacks), EXIT_NO_GRAPH
+                )
             self.spin(0.1)
         self.spin(0.5)
 
@@ -545,34 +574,81 @@ def collect(
     message: str,
     exits: dict[str, int | None] | None = None,
     wall_time_s: float = 0.0,
+    events: Sequence[dict[str, Any]] = (),
 ) -> SilResult:
     """The run's metrics and time series from its bag (written into ``out``). What the bag
     cannot hold when the recorder died first (the launcher's ``run_end``: exit codes, wall
     time) comes from the launcher itself.
+
+    A run that ended "well" (``code`` 0) but whose record could not be built, or in which the
+    actuator channel answered samples with its fail-safe although the controller sent no
+    command for them, gets :data:`EXIT_BAD_RECORD` and the reason in ``message``; its
+    ``metrics.json`` then holds what the bag could count.
     """
     metrics, series = None, None
+    notes = [message] if message else []
     try:
         run = analyze_bag(out / "bag")
         metrics, series = run.metrics, run.series
-        if metrics is not None and "exit_code" not in metrics:
+        if metrics is None:
+            metrics = {**run.info, **run.counts, "record_complete": False}
+        if "exit_code" not in metrics:
             metrics["exit_code"], metrics["node_exit_codes"] = code, exits or {}
             if not metrics.get("wall_time_s") and wall_time_s > 0.0:
                 metrics["wall_time_s"] = wall_time_s
-                metrics["real_time_factor"] = metrics["simulated_s"] / wall_time_s
-        if metrics and metrics.get("samples_recorded_complete", 0) < metrics.get(
-            "samples_published", 0
-        ):
-            lost = metrics["samples_published"] - metrics["samples_recorded_complete"]
-            message = (message + "; " if message else "") + f"the bag misses {lost} samples"
+                if "simulated_s" in metrics:
+                    metrics["real_time_factor"] = metrics["simulated_s"] / wall_time_s
+        lost = metrics.get("samples_published", 0) - metrics.get("samples_recorded_complete", 0)
+        if series is not None and lost > 0:
+            notes.append(f"the bag misses {lost} samples")
         if run.truncated:
-            message = (message + "; " if message else "") + f"bag truncated: {run.note}"
+            notes.append(f"bag truncated: {run.note}")
+        problem = record_problem(run, events)
+        if problem and code == EXIT_OK:
+            code = EXIT_BAD_RECORD
+            notes.append(problem)
     except (FileNotFoundError, ValueError) as exc:
-        message = (message + "; " if message else "") + f"no usable bag: {exc}"
+        notes.append(f"no usable bag: {exc}")
         code = code or EXIT_NODE_DIED
-    if metrics is not None and series is not None:
+    if metrics is not None:
+        if code != metrics.get("exit_code"):
+            metrics["exit_code"] = code
         write_json(out / "metrics.json", metrics)
+    if series is not None:
         save_series(out / "timeseries.npz", series)
-    return SilResult(code, message, metrics, series)
+    return SilResult(code, "; ".join(notes), metrics, series)
+
+
+def record_problem(run: BagRun, events: Sequence[dict[str, Any]]) -> str:
+    """Why a finished run's record is not what the configured controller did ('' when it is):
+    no complete sample, or samples answered by the fail-safe without a command; with the
+    foreign publishers the nodes dropped, which explain both.
+    """
+    counts = run.counts
+    answered = counts.get("failsafe_without_command", 0)
+    diverged = run.metrics is not None and run.metrics.get("diverged_at_s") is not None
+    if (run.series is not None and not answered) or diverged:
+        return ""
+    mu = c.resolve(c.MU.name, run.namespace)
+    commands = counts["recorded_messages"].get(mu, 0)
+    if commands == 0 and counts["recorded_messages"].get(mu + c.FOREIGN, 0):
+        head = f"no command reached the plant: every {mu} sample was foreign to the graph"
+    elif commands == 0:
+        head = "the controller computed no command"
+    else:
+        head = f"the fail-safe answered {answered} samples for which the controller sent no command"
+    causes = []
+    for e in events:
+        if e.get("kind") == "foreign_publisher":
+            node = str(e.get("reported_by", "?")).rsplit("/", 1)[-1]
+            causes.append(f"{node} dropped the samples of {e.get('node')} on {e.get('topic')} "
+                          f"as foreign (see logs/{node}.log)")  # fmt: skip
+    if not causes:
+        causes = ["no node reported a foreign publisher (see logs/controller.log and "
+                  "logs/actuator_channel.log)"]  # fmt: skip
+    if run.series is None:
+        head += " (no sample has every topic: no timeseries.npz)"
+    return f"{head}: " + "; ".join(causes)
 
 
 def parse_endpoint(text: str) -> tuple[str, int]:
@@ -679,7 +755,7 @@ def run_sil(
     try:
         sup = Supervisor(rec, domain, namespace)
         sup.wait_for_graph(graph_timeout, graph, stop)
-        sup.wait_for_recorder(graph_timeout, stop)
+        sup.wait_for_nodes(graph_timeout, graph.pinned, stop)
         if foxglove is not None:
             print(f"foxglove: {graph.foxglove_url()}", file=sys.stderr, flush=True)
         sup.publish_run(RUN_INFO, run_info(scenario, mode, namespace))
@@ -714,4 +790,4 @@ def run_sil(
     rec.event("stopped", exit_codes={**exits, c.RECORDER: rec_exit})
     write_json(out / "events.json", rec.events)
     (out / "scenario.yaml").write_text(scenario.to_yaml())
-    return collect(out, code, message, exits, wall)
+    return collect(out, code, message, exits, wall, rec.events)

@@ -11,17 +11,9 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import replace
 
-from auv_ftc_ros.core.adaptation import INTEGRATORS
-from auv_ftc_ros.core.controllers.baseline import BaselineGains
 from auv_ftc_ros.core.controllers.fxtnn import (
-    GAIN_SCALINGS,
-    NN_INPUTS,
     VARIANTS,
-    FxtnnGains,
-    options_for,
 )
-from auv_ftc_ros.core.controllers.los_pid import LosPidGains
-from auv_ftc_ros.core.controllers.open_loop import OpenLoopController
 from auv_ftc_ros.core.dead_zone import DeadZone
 from auv_ftc_ros.core.faults import FAULT_PROFILES, FaultSpec
 from auv_ftc_ros.core.link import LINK_POLICIES, BurstSpec, LinkSpec
@@ -41,10 +33,8 @@ from auv_msgs_py.contract import (
     DEFAULT_WORLD_FRAME,
     RECORDED,
 )
-from auv_msgs_py.params import SCENARIO_SPECS, ParamSpec, specs_from_dataclass
+from auv_msgs_py.params import RESOLVE_TIMEOUT, SCENARIO_SPECS, ParamSpec, specs_from_dataclass
 from auv_plant_sim.config import plant_specs
-
-CONTROLLERS = ("fxtnn", "baseline", "los_pid", "open_loop")
 
 
 def _pair(value: float) -> list[float]:
@@ -150,6 +140,7 @@ def link_specs() -> list[ParamSpec]:
             "link.qos", "reliable", _LINK_DESCRIPTIONS["qos"], read_only=True, choices=LINK_QOS
         ),
         MU_SOURCES,
+        RESOLVE_TIMEOUT,
     ]
 
 
@@ -194,85 +185,23 @@ def channel_specs() -> list[ParamSpec]:
     return specs
 
 
-_GAIN_DESCRIPTIONS = {
-    "k11": "k11 diagonal (22)",
-    "k12": "k12 diagonal (22); condition (50): > 0.25",
-    "k21": "k21 diagonal (26)",
-    "k22": "k22 diagonal (26); condition (51): > 0.5",
-    "aleph": "tanh width aleph (26), (29)",
-    "l": "hand-position offset l (m), eq. (8)",
-    "iota": "smoothing constant iota (22), (25), (26)",
-    "gamma": "NN adaptation gain Gamma (27)",
-    "sigma1": "sigma1 leak (27)",
-    "sigma2": "sigma2 cubic leak (27)",
-    "phi": "Phi diagonal (29)",
-    "theta1": "vartheta1 leak (29)",
-    "theta2": "vartheta2 cubic leak (29)",
-    "h": "H diagonal (28)",
-    "xi1": "Xi1 leak (28)",
-    "xi2": "Xi2 cubic leak (28)",
-    "nodes": "RBF nodes per channel (structural)",
-}
-_OPTION_DESCRIPTIONS = {
-    "gain_scaling": "none | output | estimate (docs/controller.md, section 4)",
-    "m11_nominal": "nominal m11 for the gain scaling (kg)",
-    "m33_nominal": "nominal m33 for the gain scaling (kg m^2)",
-    "mu_max": "bound on |mu| per channel; 0 = unbounded",
-    "integrator": "euler | implicit, for (27)-(29)",
-    "nn_input": "raw_velocity | ref_velocity | velocity",
-    "nn_width": "RBF width b of (7b)",
-    "alpha_bound": "bound on the feedback velocity of (22) (m/s); 0 = unbounded",
-    "xi_init": "initial xi (or theta)",
-    "yaw_damping": "kappa (s) of the yaw-rate damping beyond the dead band (docs/controller.md, "
-    "sec. 8); 0 = off, as printed",
-    "yaw_damping_deadband": "its dead band r0 around the reference's turn rate (rad/s)",
-}
-_OPTION_CHOICES = {"gain_scaling": GAIN_SCALINGS, "integrator": INTEGRATORS, "nn_input": NN_INPUTS}
-_BASELINE_DESCRIPTIONS = {
-    "k1": "K1 diagonal: position feedback of alpha",
-    "k2": "K2 diagonal: velocity-error feedback of mu",
-    "gamma": "NN adaptation gain Gamma",
-    "sigma": "sigma-modification leak",
-    "l": "hand-position offset l (m), eq. (8)",
-    "nodes": "RBF nodes per channel (structural)",
-    "nn_width": "RBF width",
-    "m11_nominal": "nominal m11 of the inverse gain (kg)",
-    "m33_nominal": "nominal m33 of the inverse gain (kg m^2)",
-    "mu_max": "bound on |mu| per channel (N, N m)",
-    "alpha_bound": "bound on the feedback velocity of alpha (m/s)",
-    "yaw_damping": "kappa (s) of the yaw-rate damping beyond the dead band; 0 = off",
-    "yaw_damping_deadband": "its dead band r0 around the reference's turn rate (rad/s)",
-}
-_LOS_PID_DESCRIPTIONS = {
-    "l": "controlled point ahead of the centre (m), eq. (8)",
-    "lookahead_time": "LOS lookahead Delta as a time: U_ref times this (s)",
-    "lookahead_min": "smallest LOS lookahead (m)",
-    "along_gain": "along-track speed correction k_x (1/s)",
-    "u_min_share": "the surge command stays above this share of the reference speed",
-    "u_max": "surge speed command limit (m/s)",
-    "heading_gain": "yaw-rate command per rad of heading error (1/s)",
-    "yaw_rate_max": "yaw-rate command limit at low speed (rad/s)",
-    "turn_margin": "share of mu_max a steady turn may take, in (0, 1]",
-    "yaw_kp": "yaw-rate loop proportional gain (1/s)",
-    "yaw_ki": "yaw-rate loop integral gain (1/s^2)",
-    "surge_kp": "surge-speed loop proportional gain (1/s)",
-    "surge_ki": "surge-speed loop integral gain (1/s^2)",
-    "mu_max": "bound on |mu| per channel (N, N m)",
-    "m11": "nominal m11 (kg)",
-    "m22": "nominal m22 (kg)",
-    "m33": "nominal m33 (kg m^2)",
-    "d11": "nominal d11 (kg/s)",
-    "d22": "nominal d22 (kg/s)",
-    "d33": "nominal d33 (kg m^2/s)",
-}
-
-
 def controller_specs(variant: str = "practical") -> list[ParamSpec]:
-    """Every controller parameter; the option defaults are the preset of ``variant``."""
-    ol = OpenLoopController()
+    """Every controller parameter: the common ones, then each installed controller's
+    (:mod:`auv_ftc_ros.plugins`: the built-ins and every plug-in); fxtnn's option defaults are
+    the preset of ``variant``.
+    """
+    from auv_ftc_ros.plugins import controller_names, plugin_specs
+
+    names = controller_names()
     specs = [
         *SCENARIO_SPECS,
-        ParamSpec("type", "fxtnn", " | ".join(CONTROLLERS), choices=CONTROLLERS, read_only=True),
+        ParamSpec(
+            "type",
+            "fxtnn",
+            "the controller, one of the installed: " + " | ".join(names),
+            choices=names,
+            read_only=True,
+        ),
         ParamSpec(
             "variant",
             "practical",
@@ -289,17 +218,10 @@ def controller_specs(variant: str = "practical") -> list[ParamSpec]:
             read_only=True,
         ),
         ParamSpec("body_frame", DEFAULT_BODY_FRAME, "frame id of mu", read_only=True),
-        ParamSpec("open_loop.tau_u", ol.tau_u, "open-loop surge force (N)"),
-        ParamSpec("open_loop.tau_r", ol.tau_r, "open-loop yaw moment (N m)"),
+        RESOLVE_TIMEOUT,
     ]
-    specs += specs_from_dataclass(FxtnnGains(), "", _GAIN_DESCRIPTIONS, read_only=("nodes",))
-    specs += specs_from_dataclass(
-        options_for(variant), "options.", _OPTION_DESCRIPTIONS, choices=_OPTION_CHOICES
-    )
-    specs += specs_from_dataclass(
-        BaselineGains(), "baseline.", _BASELINE_DESCRIPTIONS, read_only=("nodes",)
-    )
-    specs += specs_from_dataclass(LosPidGains(), "los_pid.", _LOS_PID_DESCRIPTIONS)
+    for name in names:
+        specs += plugin_specs(name, variant)
     return specs
 
 
@@ -314,6 +236,7 @@ def recorder_specs() -> list[ParamSpec]:
             read_only=True,
         ),
         MU_SOURCES,
+        RESOLVE_TIMEOUT,
         *foxglove_specs("foxglove."),
         ParamSpec(
             "scene.rate",

@@ -23,21 +23,15 @@ import yaml
 
 from auv_ftc_ros.core.actuator_chain import ActuatorChain, ActuatorChannel
 from auv_ftc_ros.core.controllers.base import Controller
-from auv_ftc_ros.core.controllers.baseline import BaselineController, BaselineGains
-from auv_ftc_ros.core.controllers.fxtnn import (
-    VARIANTS,
-    FxtnnController,
-    FxtnnGains,
-    FxtnnOptions,
-)
-from auv_ftc_ros.core.controllers.los_pid import LosPidController, LosPidGains
-from auv_ftc_ros.core.controllers.open_loop import OpenLoopController
+from auv_ftc_ros.core.controllers.fxtnn import VARIANTS
+from auv_ftc_ros.core.controllers.plugin import ControllerContext
 from auv_ftc_ros.core.dead_zone import DeadZone
 from auv_ftc_ros.core.faults import ChannelFault, FaultSpec
 from auv_ftc_ros.core.link import BurstSpec, LinkSpec
 from auv_ftc_ros.core.quantizer import make_quantizer
 from auv_ftc_ros.core.trajectories import Circle, Lemniscate, StraightLine, Trajectory, WaypointPath
-from auv_ftc_ros.node_params import CONTROLLERS, NODE_SPECS, controller_specs
+from auv_ftc_ros.node_params import NODE_SPECS, controller_specs
+from auv_ftc_ros.plugins import build_plugin
 from auv_msgs_py import contract as c
 from auv_msgs_py.contract import CHANNELS, NODES
 from auv_msgs_py.params import (
@@ -329,44 +323,24 @@ def fault_time(p: Params) -> float | None:
     return min(starts) if starts else None
 
 
-def _dataclass_from(p: Params, cls: type, prefix: str = "") -> Any:
-    """An instance of config dataclass ``cls`` with every field read from ``prefix + name``."""
-    values = {}
-    for f in fields(cls):
-        value = p.get(prefix + f.name)
-        values[f.name] = tuple(value) if isinstance(value, list) else value
-    return cls(**values)
-
-
 def build_controller(p: Params, control_period: float, ref_speed: float = 0.0) -> Controller:
-    """Controller from ``controller`` parameters: ``type`` and its gains and options.
+    """Controller from ``controller`` parameters: ``type`` (any installed controller,
+    :mod:`auv_ftc_ros.plugins`) and its gains and options.
 
     ``ref_speed`` (m/s, normalises the NN input) is the parameter of that name when it is > 0,
     else the argument (the offline runner passes the reference's top speed). The keys of the
     other controller types are accepted (and ignored), so one scenario file can carry the gains
     of every controller it is compared with.
     """
-    kind = p.get("type")
-    ref_speed = p.get("ref_speed") or ref_speed
-    if not ref_speed > 0.0 and kind in ("fxtnn", "baseline"):
-        raise ScenarioError("controller: ref_speed (the reference's top speed, m/s) must be > 0")
+    kind = str(p.get("type"))
+    context = ControllerContext(
+        control_period=control_period,
+        hand_offset=float(p.get("scenario.hand_offset")),
+        ref_speed=float(p.get("ref_speed") or ref_speed),
+    )
     with refusing("controller"):
-        if kind == "fxtnn":
-            return FxtnnController(
-                _dataclass_from(p, FxtnnGains),
-                _dataclass_from(p, FxtnnOptions, "options."),
-                control_period,
-                ref_speed,
-            )
-        if kind == "baseline":
-            return BaselineController(
-                _dataclass_from(p, BaselineGains, "baseline."), control_period, ref_speed
-            )
-        if kind == "los_pid":
-            return LosPidController(_dataclass_from(p, LosPidGains, "los_pid."), control_period)
-        if kind == "open_loop":
-            return OpenLoopController(p.get("open_loop.tau_u"), p.get("open_loop.tau_r"))
-    raise ScenarioError(f"controller: unknown type {kind!r}; expected one of {CONTROLLERS}")
+        controller: Controller = build_plugin(kind, p, context)
+    return controller
 
 
 def check_known(scenario: Scenario) -> None:

@@ -148,6 +148,9 @@ RECORDED = (*TOPICS, PARAMETER_EVENTS, ROSOUT)
 
 FOREIGN = "/_foreign"  # bag topic suffix for samples of publishers a pinned reader dropped
 COMMAND_TOPICS = (MU, TAU)  # their foreign samples are metrics.json's foreign_commands
+# what a node with pinned subscriptions says on diagnostics before its first sample
+# (auv_msgs_py.node_tools.SourceGuard); the launcher starts the plant once every node said the first
+SOURCES_RESOLVED, RESOLVING_SOURCES = "sources resolved", "resolving sources"
 START_SERVICE = "plant/start"  # std_srvs/Trigger, the plant's: start once the graph is connected
 
 # labelled-vector layouts (Float64MultiArray, dim[0].label = comma-separated names)

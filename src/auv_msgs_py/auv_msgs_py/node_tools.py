@@ -29,8 +29,15 @@ from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 
-from auv_msgs_py.contract import DIAGNOSTICS, QosSpec, Topic
+from auv_msgs_py.contract import (
+    DIAGNOSTICS,
+    RESOLVING_SOURCES,
+    SOURCES_RESOLVED,
+    QosSpec,
+    Topic,
+)
 from auv_msgs_py.params import ParamSpec, check_value
+from auv_msgs_py.source_gate import DEFAULT_RESOLVE_TIMEOUT_S
 from auv_msgs_py.timebase import stamp_parts
 
 
@@ -263,18 +270,40 @@ def run(factory: Callable[[], Node], args: Sequence[str] | None = None) -> int:
     return code
 
 
+GUARD_POLL_S = 0.05  # how often held samples' publishers are looked up again
+
+
 class SourceGuard:
-    """A node's pinned subscriptions (:mod:`auv_msgs_py.pinned`) and what they dropped: each
-    newly seen foreign publisher is an ERROR in the log and on ``diagnostics`` (message
-    ``foreign publisher on TOPIC: NODE``, values ``topic``, ``node``, ``gid``, ``first_wall_time``),
-    and the node's reports carry ``foreign_samples``.
+    """A node's pinned subscriptions (:mod:`auv_msgs_py.pinned`) and what they did.
+
+    - Each newly seen foreign publisher is an ERROR in the log and on ``diagnostics`` (message
+      ``foreign publisher on TOPIC: NODE``, values ``topic``, ``node``, ``gid``,
+      ``first_wall_time``).
+    - Samples of publishers whose node name the graph does not know yet are held and looked up
+      again every :data:`GUARD_POLL_S` (steady clock: in lock-step the simulated clock waits).
+    - Until its first sample is delivered, the guard says every second on ``diagnostics``
+      whether every pinned topic's publishers are named (``sources resolved``, or ``resolving
+      sources`` with what each topic lacks): the launcher starts the plant only after every
+      node said ``sources resolved``, so the first samples are never held. After that it reports
+      its statistics (``foreign_samples``, ``held_samples``, ``longest_hold_s``) when they change.
     """
 
-    def __init__(self, node: Node, diag: Any) -> None:
+    def __init__(
+        self, node: Node, diag: Any, resolve_timeout: float = DEFAULT_RESOLVE_TIMEOUT_S
+    ) -> None:
+        from rclpy.clock import Clock, ClockType
+
         self.node = node
         self.diag = diag
+        self.resolve_timeout = resolve_timeout
         self.subs: dict[str, Any] = {}
         self._tap_host: Node | None = None
+        self.started = False  # a pinned sample was delivered: the run is under way
+        self._reported: dict[str, Any] = {}
+        self._steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self._announce_at = 0
+        self._resolved = False
+        node.create_timer(GUARD_POLL_S, self._tick, clock=self._steady)
 
     def subscribe(
         self,
@@ -292,7 +321,7 @@ class SourceGuard:
             self._tap_host = tap_node(self.node)
         pin = PinnedSubscription(self.node, self._tap_host, topic, callback,
                                  sources or (topic.publisher,), self._report, subscription,
-                                 foreign_sample)  # fmt: skip
+                                 foreign_sample, self.resolve_timeout)  # fmt: skip
         self.subs[topic.name] = pin
         return pin
 
@@ -300,6 +329,38 @@ class SourceGuard:
     def dropped(self) -> int:
         """Samples dropped from foreign publishers, all topics."""
         return sum(p.dropped for p in self.subs.values())
+
+    def stats(self) -> dict[str, Any]:
+        """``foreign_samples``, ``held_samples`` and ``longest_hold_s`` over every topic."""
+        gates = [p.gate.stats for p in self.subs.values()]
+        return {
+            "foreign_samples": sum(g.dropped for g in gates),
+            "held_samples": sum(g.held for g in gates),
+            "longest_hold_s": max((g.longest_hold_s for g in gates), default=0.0),
+        }
+
+    def waiting_for(self) -> dict[str, str]:
+        """What each pinned topic still lacks before a run can start (empty: nothing)."""
+        lacks = {name: pin.gate.waiting_for() for name, pin in self.subs.items()}
+        return {name: what for name, what in lacks.items() if what}
+
+    def _tick(self) -> None:
+        for pin in self.subs.values():
+            pin.gate.poll()
+        if not self.started:
+            self.started = any(p.gate.stats.delivered for p in self.subs.values())
+        if self.started:
+            if self.stats() != self._reported:
+                self._reported = self.stats()
+                self.diag.publish(diagnostic(self.node, LEVEL_OK, SOURCES_RESOLVED, self._reported))
+            return
+        lacks = self.waiting_for()
+        now = self._steady.now().nanoseconds
+        if now >= self._announce_at or (not lacks) != self._resolved:
+            self._resolved = not lacks
+            self._announce_at = now + 1_000_000_000  # repeated: the launcher may listen late
+            message = RESOLVING_SOURCES if lacks else SOURCES_RESOLVED
+            self.diag.publish(diagnostic(self.node, LEVEL_OK, message, lacks or self.stats()))
 
     def _report(self, pub: Any) -> None:
         what = f"foreign publisher on {pub.topic}: {pub.node}"

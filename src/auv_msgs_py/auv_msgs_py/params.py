@@ -15,6 +15,7 @@ from collections.abc import Iterable, Iterator, Sequence
 from dataclasses import dataclass, field, fields
 from typing import Any
 
+from auv_msgs_py.source_gate import DEFAULT_RESOLVE_TIMEOUT_S
 from auv_msgs_py.timebase import whole_steps
 
 
@@ -111,6 +112,48 @@ def specs_from_dataclass(
             )
         )
     return out
+
+
+def specs_from_fields(cls: type, prefix: str) -> list[ParamSpec]:
+    """Specs for the fields of a dataclass whose fields carry their own description, unit,
+    range, choices and mutability as metadata (``auv_ftc_ros.api.gain``); defaults from the
+    fields (tuples become lists of floats, as ROS parameters hold them).
+    """
+    out = []
+    for f in fields(cls):
+        if f.name.startswith("_") or not f.init:
+            continue
+        meta = f.metadata
+        default = f.default
+        if isinstance(default, tuple):
+            default = [float(v) for v in default]
+        text = str(meta.get("description") or f.name.replace("_", " "))
+        unit = meta.get("unit")
+        out.append(
+            ParamSpec(
+                prefix + f.name,
+                default,
+                f"{text} ({unit})" if unit else text,
+                read_only=bool(meta.get("read_only", False)),
+                lo=meta.get("lo"),
+                hi=meta.get("hi"),
+                choices=tuple(meta.get("choices", ())),
+            )
+        )
+    return out
+
+
+def dataclass_from(p: Params, cls: type, prefix: str = "") -> Any:
+    """An instance of config dataclass ``cls`` with every field read from ``prefix + name``
+    (lists become tuples, as the dataclasses hold pairs).
+    """
+    values = {}
+    for f in fields(cls):
+        if f.name.startswith("_") or not f.init:
+            continue
+        value = p.get(prefix + f.name)
+        values[f.name] = tuple(value) if isinstance(value, list) else value
+    return cls(**values)
 
 
 def spec_table(specs: Iterable[ParamSpec]) -> dict[str, ParamSpec]:
@@ -269,4 +312,15 @@ SCENARIO_SPECS = (
         lo=0.0,
         hi=100.0,
     ),
+)
+
+# every node with pinned subscriptions (auv_msgs_py.pinned) declares it
+RESOLVE_TIMEOUT = ParamSpec(
+    "security.resolve_timeout",
+    DEFAULT_RESOLVE_TIMEOUT_S,
+    "seconds a publisher's node name may stay unknown to this node's graph (slow discovery) "
+    "before its held samples are dropped as foreign (docs/security.md)",
+    read_only=True,
+    lo=0.0,
+    hi=600.0,
 )

@@ -12,12 +12,14 @@ EventsExecutor cannot call a message-info callback at all (``SystemError``). So 
 - a tap, a second subscription on a helper node that no executor spins, from which the samples
   are taken with ``rcl_take_serialized_message`` (through ``ctypes``), GID included.
 
-Each tapped sample's GID is looked up in the graph (``get_publishers_info_by_topic``, whose
-``endpoint_gid`` is the same DDS GUID): a sample of a trusted node (by name, in the node's
-namespace) goes to the callback as raw CDR, exactly as a raw subscription would deliver it;
-any other is dropped, counted, and reported once per publisher (node name, GID, first time).
-A GID the graph does not know yet is looked up again at once (a publisher that just joined);
-if it is still unknown it counts as foreign: nothing unauthorised is applied (fail closed).
+Each tapped sample's GID goes to a :class:`auv_msgs_py.source_gate.SourceGate`, which looks
+it up in the graph (``get_publishers_info_by_topic``, whose ``endpoint_gid`` is the same DDS
+GUID): a sample of a trusted node (by name, in the node's namespace) goes to the callback as raw
+CDR, exactly as a raw subscription would deliver it; a sample of any other node is dropped,
+counted, and reported once per publisher (node name, GID, first time); a sample whose
+publisher's node name the graph does not know yet is held until it does (or dropped after
+``security.resolve_timeout``): nothing unverified is applied (fail closed), and nothing of a
+friend is lost to a slow discovery.
 """
 
 from __future__ import annotations
@@ -31,6 +33,7 @@ from typing import Any
 from rclpy.node import Node
 
 from auv_msgs_py.contract import Topic
+from auv_msgs_py.source_gate import DEFAULT_RESOLVE_TIMEOUT_S, Endpoint, SourceGate
 
 RCL_RET_OK = 0
 RCL_RET_SUBSCRIPTION_TAKE_FAILED = 401
@@ -128,7 +131,7 @@ class ForeignPublisher:
     """A publisher whose samples a pinned subscription drops."""
 
     topic: str  # resolved topic name
-    node: str  # its node's full name, or "unknown (not in the graph)"
+    node: str  # its node's full name, or why it has none ("unresolved (... after 5 s)")
     gid: str  # hex
     first_wall_time: float
     samples: int = 0
@@ -156,6 +159,7 @@ class PinnedSubscription:
         make_subscription: ``(node, topic, callback) -> subscription`` (the node's own QoS
             helper), used for both readers so they match the same publishers.
         foreign_sample: gets each dropped sample and its publisher (the recorder keeps them).
+        resolve_timeout: seconds a publisher may stay unnamed before its samples are dropped.
 
     """
 
@@ -169,45 +173,36 @@ class PinnedSubscription:
         on_foreign: Callable[[ForeignPublisher], None],
         make_subscription: Callable[[Node, Topic, Callable[..., None]], Any],
         foreign_sample: Callable[[bytes, ForeignPublisher], None] | None = None,
+        resolve_timeout: float = DEFAULT_RESOLVE_TIMEOUT_S,
     ) -> None:
         self.node = node
         self.foreign_sample = foreign_sample
-        self.callback = callback
         self.on_foreign = on_foreign
-        self.set_sources(sources)
         self.doorbell = make_subscription(node, topic, self._rung)
         self.tap = Tap(make_subscription(tap_host, topic, lambda _msg: None))
         self.resolved = self.doorbell.topic_name
+        self.gate = SourceGate(self.publishers, node.get_namespace(), sources, callback,
+                               self._drop, resolve_timeout)  # fmt: skip
         self.foreign: dict[bytes, ForeignPublisher] = {}
         self._owed = 0  # doorbells rung minus samples taken from the tap
-        self.dropped = 0
         self.waits = 0  # doorbells that found the tap without the sample yet
         self.missed = 0  # samples the tap never had (best effort): not delivered
 
     def set_sources(self, sources: Sequence[str]) -> None:
         """Trust these node names from now on (known GIDs are looked up again)."""
-        self.sources = frozenset(sources)
-        self._gids: dict[bytes, bool] = {}  # gid -> trusted
-        self._retry: dict[bytes, float] = {}  # unresolved gid -> when to look it up again
+        self.gate.set_sources(sources)
 
-    def _lookup(self) -> None:
-        ns = self.node.get_namespace()
-        for info in self.node.get_publishers_info_by_topic(self.resolved):
-            trusted = info.node_namespace == ns and info.node_name in self.sources
-            self._gids[bytes(info.endpoint_gid)[:GID_SIZE]] = trusted
+    @property
+    def dropped(self) -> int:
+        """Samples dropped as foreign."""
+        return self.gate.stats.dropped
 
-    def _trusted(self, gid: bytes) -> bool:
-        known = self._gids.get(gid)
-        if known is not None:
-            return known
-        now = time.monotonic()
-        if now < self._retry.get(gid, 0.0):
-            return False  # not in the graph a moment ago: do not query it for every sample
-        self._lookup()
-        if gid in self._gids:
-            return self._gids[gid]
-        self._retry[gid] = now + 1.0
-        return False
+    def publishers(self) -> list[Endpoint]:
+        """The topic's publishers as this node's graph knows them now."""
+        return [
+            Endpoint(bytes(i.endpoint_gid)[:GID_SIZE], i.node_namespace, i.node_name)
+            for i in self.node.get_publishers_info_by_topic(self.resolved)
+        ]
 
     def _rung(self, _data: bytes) -> None:
         self._owed += 1
@@ -226,22 +221,12 @@ class PinnedSubscription:
                 time.sleep(0.0001)  # let the other processes of a busy machine run
                 continue
             self._owed -= 1
-            data, gid = got
-            if self._trusted(gid):
-                self.callback(data)
-            else:
-                self._drop(data, gid)
+            self.gate.offer(*got)
 
-    def _drop(self, data: bytes, gid: bytes) -> None:
-        self.dropped += 1
+    def _drop(self, data: bytes, gid: bytes, node: str) -> None:
         pub = self.foreign.get(gid)
         if pub is None:
-            name = "unknown (not in the graph)"
-            for info in self.node.get_publishers_info_by_topic(self.resolved):
-                if bytes(info.endpoint_gid)[:GID_SIZE] == gid:
-                    ns = info.node_namespace.rstrip("/")
-                    name = f"{ns}/{info.node_name}"
-            pub = ForeignPublisher(self.resolved, name, gid.hex(), time.time())
+            pub = ForeignPublisher(self.resolved, node, gid.hex(), time.time())
             self.foreign[gid] = pub
             self.on_foreign(pub)
         pub.samples += 1

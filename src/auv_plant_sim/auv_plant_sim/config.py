@@ -9,7 +9,7 @@ dataclasses.
 from __future__ import annotations
 
 from auv_msgs_py.contract import DEFAULT_BODY_FRAME, DEFAULT_WORLD_FRAME
-from auv_msgs_py.params import SCENARIO_SPECS, Params, ParamSpec, refusing
+from auv_msgs_py.params import RESOLVE_TIMEOUT, SCENARIO_SPECS, Params, ParamSpec, refusing
 from auv_plant_sim.disturbances import (
     DISTURBANCE_TYPES,
     GaussMarkovCurrent,
@@ -28,6 +28,7 @@ def plant_specs() -> list[ParamSpec]:
     return [
         *SCENARIO_SPECS,
         ParamSpec("mode", "lockstep", "lockstep | realtime", choices=MODES, read_only=True),
+        RESOLVE_TIMEOUT,
         ParamSpec(
             "autostart",
             False,

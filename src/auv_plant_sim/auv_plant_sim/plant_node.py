@@ -61,7 +61,8 @@ class PlantNode(Node):
         self.pub_odom = publisher(self, c.ODOMETRY)
         self.pub_dist = publisher(self, c.DISTURBANCE)
         self.pub_diag = diagnostics_publisher(self)
-        self.guard = SourceGuard(self, self.pub_diag)  # tau from actuator_channel only
+        # tau from actuator_channel only
+        self.guard = SourceGuard(self, self.pub_diag, vals["security.resolve_timeout"])
         self.guard.subscribe(c.TAU, self._on_tau)
         self.create_service(Trigger, c.START_SERVICE, self._on_start)
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
@@ -198,7 +199,7 @@ class PlantNode(Node):
 
     def _summary(self) -> dict[str, Any]:
         out: dict[str, Any] = {"t": self.plant.t, "samples": self.k, **self.stats,
-                               "foreign_samples": self.guard.dropped}  # fmt: skip
+                               **self.guard.stats()}  # fmt: skip
         if self.latencies_ms:
             lat = sorted(self.latencies_ms)
             out["latency_median_ms"] = statistics.median(lat)

@@ -56,6 +56,7 @@ class BagRun:
     truncated: bool = False
     note: str = ""
     contents: BagContents | None = None
+    counts: dict[str, Any] = field(default_factory=dict)  # record_counts: also without series
 
     @property
     def namespace(self) -> str:
@@ -162,6 +163,50 @@ def link_traffic(
     return out
 
 
+def record_counts(
+    contents: BagContents,
+    namespace: str,
+    plant_report: dict[str, str],
+    security: dict[str, dict[str, str]],
+) -> dict[str, Any]:
+    """What a bag says about its run whether or not it has a complete sample: messages per
+    topic, samples the plant published, foreign samples, what the pinned readers held, and the
+    samples the actuator channel answered with its fail-safe although no command of the
+    controller had that stamp (``failsafe_without_command``).
+    """
+    out: dict[str, Any] = {"bag_truncated": contents.truncated}
+    # samples of publishers the graph's pinned readers dropped, kept by the recorder
+    out["foreign_commands"] = sum(
+        len(contents.raw.get(c.resolve(t.name, namespace) + c.FOREIGN, []))
+        for t in c.COMMAND_TOPICS
+    )
+    out["foreign_samples"] = {
+        t.removesuffix(c.FOREIGN): len(v) for t, v in contents.raw.items()
+        if t.endswith(c.FOREIGN) and v
+    }  # fmt: skip
+    out["recorded_messages"] = {t: len(v) for t, v in contents.raw.items() if v}
+    if "samples" in plant_report:
+        out["samples_published"] = int(plant_report["samples"])
+    out["held_samples"] = sum(int(v.get("held_samples", 0)) for v in security.values())
+    out["longest_hold_s"] = max((float(v.get("longest_hold_s", 0.0)) for v in security.values()),
+                                default=0.0)  # fmt: skip
+    mu = contents.raw.get(c.resolve(c.MU.name, namespace), [])
+    truth = contents.raw.get(c.resolve(c.FAULT_TRUTH.name, namespace), [])
+    out["failsafe_without_command"] = 0
+    if len(truth) > len(mu):  # a healthy run has a command for every answered sample
+        from std_msgs.msg import Float64MultiArray
+
+        from auv_msgs_py.convert import labelled_values
+
+        commanded = {unpack_wrench(data)[0] for data in mu}
+        unanswered = 0
+        for data in truth:
+            vals = labelled_values(deserialize_message(data, Float64MultiArray))
+            unanswered += round(vals["stamp_s"] * 1e9) not in commanded and vals["safe"] > 0.0
+        out["failsafe_without_command"] = unanswered
+    return out
+
+
 def analyze_bag(path: Path | str) -> BagRun:
     """Recompute the run's series and metrics from its bag."""
     contents = read_bag(path)
@@ -176,10 +221,14 @@ def analyze_bag(path: Path | str) -> BagRun:
     end: dict[str, Any] = {}
     diverged: tuple[float, str] | None = None
     last_report: dict[str, str] = {}
+    security: dict[str, dict[str, str]] = {}  # node -> its pinned readers' last statistics
+    recorder = c.resolve(c.RECORDER, namespace)
     for ns, st in _statuses(contents, topic):
+        vals = {kv.key: kv.value for kv in st.values}
+        if st.name in (*ours, recorder) and "held_samples" in vals:
+            security[st.name] = vals
         if st.name not in ours:
             continue  # the recorder, or another graph's node on a shared topic
-        vals = {kv.key: kv.value for kv in st.values}
         if st.name == supervisor and st.message == RUN_END:
             end.update({k: json.loads(v) for k, v in vals.items()})
         elif st.message.startswith("diverged") and diverged is None:
@@ -190,6 +239,8 @@ def analyze_bag(path: Path | str) -> BagRun:
         elif st.name == plant and st.message == "running":
             last_report = vals  # a run stopped early (Ctrl-C) has no "finished": at most 1 s old
     series = series_from_raw(contents.raw, float(info["l"]), namespace)
+    plant_report = end.get("plant", last_report)
+    counts = record_counts(contents, namespace, plant_report, security)
     metrics = None
     if series is not None:
         metrics = assemble_metrics(
@@ -211,27 +262,13 @@ def analyze_bag(path: Path | str) -> BagRun:
         for key in ("exit_code", "node_exit_codes", "ros_domain_id"):
             if key in end:
                 metrics[key] = end[key]
-        plant = end.get("plant", last_report)
         for key in ("latency_median_ms", "latency_p99_ms", "latency_max_ms", "deadline_misses"):
-            if key in plant:
-                metrics[key] = float(plant[key])
-        metrics["bag_truncated"] = contents.truncated
-        # samples of publishers the graph's pinned readers dropped, kept by the recorder
-        metrics["foreign_commands"] = sum(
-            len(contents.raw.get(c.resolve(t.name, namespace) + c.FOREIGN, []))
-            for t in c.COMMAND_TOPICS
-        )
-        metrics["foreign_samples"] = {
-            t.removesuffix(c.FOREIGN): len(v) for t, v in contents.raw.items()
-            if t.endswith(c.FOREIGN) and v
-        }  # fmt: skip
-        # nothing lost: every sample the plant published has all its messages in the bag
-        metrics["recorded_messages"] = {t: len(v) for t, v in contents.raw.items() if v}
-        published = plant.get("samples")
-        if published is not None:
-            metrics["samples_published"] = int(published)
+            if key in plant_report:
+                metrics[key] = float(plant_report[key])
+        metrics.update(counts)
+        if "samples_published" in counts:
             metrics["samples_recorded_complete"] = len(series["t"])
     return BagRun(
         Path(path), info, end, series, metrics, fault_timeline(contents, series, namespace),
-        contents.truncated, contents.note, contents,
+        contents.truncated, contents.note, contents, counts,
     )  # fmt: skip

@@ -24,8 +24,8 @@ from typing import Any
 import numpy as np
 import yaml
 
-from auv_ftc_ros.node_params import CONTROLLERS
 from auv_ftc_ros.offline import build_all, configure
+from auv_ftc_ros.plugins import controller_names, find_plugin
 from auv_ftc_ros.scenario import Scenario, build_trajectory
 from auv_msgs_py.contract import NODES
 from auv_msgs_py.params import ScenarioError
@@ -184,8 +184,8 @@ class CampaignSpec:
         if unknown:
             raise ScenarioError(f"unknown campaign key(s) {unknown}; known: {', '.join(SPEC_KEYS)}")
         controller = doc.get("controller")
-        if controller is not None and controller not in CONTROLLERS:
-            raise ScenarioError(f"controller must be one of {CONTROLLERS}, got {controller!r}")
+        if controller is not None:
+            find_plugin(str(controller))  # unknown or broken: refused with the reason
         variant = doc.get("variant")
         if variant is not None and variant not in ("practical", "paper"):
             raise ScenarioError(f"variant must be practical or paper, got {variant!r}")
@@ -204,9 +204,10 @@ class CampaignSpec:
             raise ScenarioError("set must be a list of NODE.NAME=VALUE strings")
         tol = _number(doc, "converge_tol", 0.2, lo=0.0, strict=True)
         tol_for = doc.get("converge_tol_for") or {}
-        if not isinstance(tol_for, Mapping) or not set(tol_for) <= set(CONTROLLERS):
+        if not isinstance(tol_for, Mapping) or not set(tol_for) <= set(controller_names()):
             raise ScenarioError(
-                f"converge_tol_for maps controllers ({', '.join(CONTROLLERS)}) to tolerances (m)"
+                f"converge_tol_for maps controllers ({', '.join(controller_names())}) to "
+                "tolerances (m)"
             )
         for name in tol_for:
             _number(tol_for, name, None, lo=0.0, strict=True)

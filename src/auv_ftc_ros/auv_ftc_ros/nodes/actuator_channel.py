@@ -75,7 +75,7 @@ class ActuatorChannelNode(Node):
         self.pub_dz = publisher(self, c.DEAD_ZONE)
         self.pub_fault = publisher(self, c.FAULT_TRUTH)
         self.pub_diag = diagnostics_publisher(self)
-        self.guard = SourceGuard(self, self.pub_diag)
+        self.guard = SourceGuard(self, self.pub_diag, vals["security.resolve_timeout"])
         # reliable (default): DDS retransmits, so only the link model loses commands, reproducibly;
         # best effort: what the network drops is dropped too (docs/interfaces.md)
         reliable = vals["link.qos"] == "reliable"
@@ -203,7 +203,7 @@ class ActuatorChannelNode(Node):
         msg = "fail-safe" if self.failsafe else "ok"
         link = {f"link_{k}": v for k, v in self.link.stats._asdict().items()}
         entries = {**self.stats, **link, "foreign_commands": self.mu_pin.dropped,
-                   "foreign_samples": self.guard.dropped}  # fmt: skip
+                   **self.guard.stats()}  # fmt: skip
         self.pub_diag.publish(diagnostic(self, level, msg, entries, max(self._answered_ns, 0)))
 
 

@@ -55,7 +55,8 @@ class ControllerNode(Node):
         self.pub_mu = publisher(self, c.MU)
         self.pub_int = publisher(self, c.INTERNALS)
         self.pub_diag = diagnostics_publisher(self)
-        self.guard = SourceGuard(self, self.pub_diag)  # odometry: plant, reference: reference
+        # odometry from the plant only, the reference from the reference
+        self.guard = SourceGuard(self, self.pub_diag, vals["security.resolve_timeout"])
         self.guard.subscribe(c.ODOMETRY, self._on_odom)
         self.guard.subscribe(c.REFERENCE, self._on_ref)
         self._refs: dict[int, RefSample] = {}

@@ -58,7 +58,7 @@ class RecorderNode(Node):
         self._wall = Clock(clock_type=ClockType.SYSTEM_TIME)
         self.pub_diag = diagnostics_publisher(self)
         self._subs: dict[str, Any] = {}
-        self.guard = SourceGuard(self, self.pub_diag)
+        self.guard = SourceGuard(self, self.pub_diag, vals["security.resolve_timeout"])
         self.view = None
         self._live: set[str] = set()
         self._newest: dict[str, bytes] = {}

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import fields
-from typing import Any, NamedTuple
+from typing import Any, NamedTuple, Protocol
 
 import numpy as np
 from numpy.typing import NDArray
@@ -391,7 +391,19 @@ class BatchOpenLoop:
         return ""
 
 
-BatchController = BatchFxtnn | BatchBaseline | BatchLosPid | BatchOpenLoop
+class BatchController(Protocol):
+    """What the batch loop asks of the runs' controllers."""
+
+    def reset(self) -> None:
+        """Every run's initial state."""
+
+    def compute(
+        self, t: float, state: Sequence[FloatArray], ref: BatchRefSample, active: BoolArray
+    ) -> BatchOutput:
+        """Commands of every run; states of the ``active`` ones advanced."""
+
+    def reason(self, i: int, out: BatchOutput) -> str:
+        """Why run ``i``'s command is not finite."""
 
 
 def batch_controller(ctls: Sequence[Any]) -> BatchController:
@@ -405,6 +417,10 @@ def batch_controller(ctls: Sequence[Any]) -> BatchController:
     if len(kinds) != 1:
         raise ValueError("the runs of a batch share the controller type")
     kind = kinds.pop()
+    batch_form = getattr(kind, "batch_form", None)  # a law written once (core/controllers/plugin)
+    if batch_form is not None:
+        form: BatchController = batch_form(ctls)
+        return form
     table: dict[type, Any] = {
         FxtnnController: BatchFxtnn,
         BaselineController: BatchBaseline,

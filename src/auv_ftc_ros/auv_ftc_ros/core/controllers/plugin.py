@@ -1,0 +1,249 @@
+"""Controllers written against the public API (:mod:`auv_ftc_ros.api`, which re-exports what
+a user needs from here): the plug-in description, the context a law gets, and the two engines'
+adapters that run a law written once against :class:`auv_ftc_ros.core.ops.Ops` on one run
+(:class:`PluginController`, floats) or on a batch of runs (:class:`PluginBatch`, arrays).
+"""
+
+from __future__ import annotations
+
+import copy
+import dataclasses
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any, NamedTuple, Protocol
+
+import numpy as np
+
+from auv_ftc_ros.core.batch.controllers import BatchOutput
+from auv_ftc_ros.core.controllers.base import ControlOutput
+from auv_ftc_ros.core.ops import SCALAR, Ops, array_ops
+from auv_ftc_ros.core.trajectories import RefSample
+from auv_msgs_py.errors import SimulationDiverged
+
+if TYPE_CHECKING:
+    from auv_msgs_py.params import Params, ParamSpec
+
+
+def gain(
+    default: Any,
+    description: str,
+    *,
+    unit: str = "",
+    lo: float | None = None,
+    hi: float | None = None,
+    choices: tuple[str, ...] = (),
+    read_only: bool = False,
+) -> Any:
+    """A field of a gains dataclass with what its parameter says about it: description, unit,
+    closed range ``[lo, hi]`` (of every element of a pair), choices of a string, and whether it
+    is fixed once the node runs. The parameter table (``--set``, scenario files, ``ros2 param``,
+    ``auv-ftc params``) is derived from these; a value outside them is refused with the reason.
+    A pair is a tuple of two floats (``(2.0, 2.0)``: one per channel).
+    """
+    meta = {"description": description, "unit": unit, "lo": lo, "hi": hi, "choices": choices,
+            "read_only": read_only}  # fmt: skip
+    return field(default=default, metadata=meta)
+
+
+class State(NamedTuple):
+    """The measured state: floats for one run, ``(n,)`` arrays for a batch."""
+
+    x: Any
+    y: Any
+    psi: Any
+    u: Any
+    v: Any
+    r: Any
+
+
+@dataclass(frozen=True)
+class NominalModel:
+    """The nominal hull of eqs. (1)-(3), Section IV's values (as known from sea trials: the
+    simulated vehicle may differ, e.g. in a campaign over masses).
+    """
+
+    m11: float = 200.0  # kg
+    m22: float = 250.0  # kg
+    m33: float = 80.0  # kg m^2
+    d11: float = 70.0  # kg/s
+    d22: float = 100.0  # kg/s
+    d33: float = 50.0  # kg m^2/s
+
+
+@dataclass(frozen=True)
+class ControllerContext:
+    """What a law knows of the run besides its gains (floats; ``hand_offset`` and
+    ``ref_speed`` are ``(n,)`` arrays in a batch).
+    """
+
+    control_period: float  # Ts (s)
+    hand_offset: Any  # l of the scored point p + l (cos psi, sin psi) (m), eq. (8)
+    ref_speed: Any  # the reference's top speed (m/s), to normalise with
+    nominal: NominalModel = NominalModel()
+
+
+class Law(Protocol):
+    """A control law written once against ``ops`` (see the module docstring)."""
+
+    def __init__(self, gains: Any, context: ControllerContext, ops: Ops) -> None: ...
+
+    def reset(self) -> None:
+        """Back to the initial state."""
+
+    def compute(self, t: float, state: State, ref: RefSample) -> ControlOutput:
+        """The command for this sample; then advance the law's state to the next one."""
+
+    def retune(self, gains: Any) -> None:
+        """Adopt changed gains, keeping the state."""
+
+
+@dataclass(frozen=True)
+class ControllerPlugin:
+    """A controller as auv-ftc finds it by name (entry point group ``auv_ftc.controllers``).
+
+    Attributes:
+        name: what ``--controller`` and ``controller.type`` say (a lower-case identifier).
+        gains: the gains dataclass (fields made with :func:`gain`); its defaults are the
+            parameters' defaults.
+        law: the law class (:class:`Law`).
+        description: one line for ``auv-ftc params`` and the docs.
+        prefix: the parameters' prefix (default ``NAME.``: ``--set controller.NAME.kp=2.0``).
+        scalar_only: the law cannot run on arrays (it branches on values): campaigns use the
+            scalar engine for it. Found out automatically too (a probe batch at start).
+        param_specs, build: hooks for a controller with parameter names and a builder of its own
+            (the built-ins keep their historical parameter names, and their hand-written batch
+            twins, found by the class they build and held equal by tests); a plug-in needs
+            neither.
+
+    """
+
+    name: str
+    gains: type
+    law: type | None = None
+    description: str = ""
+    prefix: str | None = None
+    scalar_only: bool = False
+    param_specs: Callable[[str], list[ParamSpec]] | None = None  # takes the fxtnn variant
+    build: Callable[[Params, ControllerContext], Any] | None = None
+
+    @property
+    def param_prefix(self) -> str:
+        """Where its gains live among the controller's parameters."""
+        return f"{self.name}." if self.prefix is None else self.prefix
+
+
+def gain_fields(gains: type) -> list[dataclasses.Field[Any]]:
+    """The public fields of a gains dataclass."""
+    return [f for f in dataclasses.fields(gains) if f.init and not f.name.startswith("_")]
+
+
+class PluginController:
+    """A law on one run (floats): the :class:`auv_ftc_ros.core.controllers.base.Controller` the
+    single-run loop, ``auv-ftc sim`` and the controller node call.
+    """
+
+    def __init__(self, plugin: ControllerPlugin, gains: Any, context: ControllerContext) -> None:
+        if plugin.law is None:
+            raise ValueError(f"controller {plugin.name} has no law")
+        self.plugin, self.name = plugin, plugin.name
+        self.gains, self.context = gains, context
+        self.law = plugin.law(gains, context, SCALAR)
+        self._compute = self.law.compute
+
+    def reset(self) -> None:
+        """The law's initial state."""
+        self.law.reset()
+
+    def compute(self, t: float, state: Sequence[float], ref: RefSample) -> ControlOutput:
+        """The law's command; a non-finite one is a divergence (named after the law)."""
+        out = self._compute(t, State(*state), ref)
+        mu_u, mu_r = float(out.mu[0]), float(out.mu[1])
+        if not (math.isfinite(mu_u) and math.isfinite(mu_r)):
+            raise SimulationDiverged(t, f"{self.name} output mu is non-finite")
+        return ControlOutput((mu_u, mu_r), out.internals)
+
+    def retune(self, other: PluginController) -> None:
+        """Adopt ``other``'s gains, keeping the law's state."""
+        self.gains = other.gains
+        self.law.retune(other.gains)
+
+    @staticmethod
+    def batch_form(ctls: Sequence[PluginController]) -> PluginBatch:
+        """The same law on arrays over the runs of ``ctls``."""
+        return PluginBatch(ctls)
+
+
+def stacked(items: Sequence[Any]) -> Any:
+    """One dataclass instance of ``items``' class whose every field holds an ``(n,)`` array of
+    their values (a pair: a pair of arrays); the dataclass's own checks are not run again.
+    """
+    out = copy.copy(items[0])
+    for f in dataclasses.fields(out):
+        first = getattr(items[0], f.name)
+        if isinstance(first, tuple):
+            value: Any = tuple(np.array([getattr(i, f.name)[j] for i in items], dtype=float)
+                               for j in range(len(first)))  # fmt: skip
+        elif isinstance(first, bool | str):
+            values = {getattr(i, f.name) for i in items}
+            if len(values) != 1:
+                raise ValueError(f"the runs of a batch share {f.name} (it is not a number)")
+            value = first
+        else:
+            value = np.array([getattr(i, f.name) for i in items], dtype=float)
+        object.__setattr__(out, f.name, value)
+    return out
+
+
+class PluginBatch:
+    """A law on a batch of runs (arrays): the batch engine's controller for ``ctls``, one law
+    instance whose gains and context fields are ``(n,)`` arrays.
+
+    Raises:
+        ValueError: laws of different plug-ins, control periods that differ, or a law that
+            cannot run on arrays (it branches on a value: the campaign then runs it with the
+            scalar engine).
+
+    """
+
+    def __init__(self, ctls: Sequence[PluginController]) -> None:
+        plugin = ctls[0].plugin
+        if any(c.plugin is not plugin for c in ctls):
+            raise ValueError("the runs of a batch share the controller type")
+        periods = {c.context.control_period for c in ctls}
+        if len(periods) != 1:
+            raise ValueError("the runs of a batch share the control period")
+        if plugin.scalar_only or plugin.law is None:
+            raise ValueError(f"{plugin.name} is scalar_only: it runs one run at a time")
+        self.n, self.name = len(ctls), plugin.name
+        context = dataclasses.replace(
+            ctls[0].context,
+            hand_offset=np.array([c.context.hand_offset for c in ctls], dtype=float),
+            ref_speed=np.array([c.context.ref_speed for c in ctls], dtype=float),
+        )
+        self.law = plugin.law(stacked([c.gains for c in ctls]), context, array_ops(self.n))
+
+    def reset(self) -> None:
+        """Every run's initial state."""
+        self.law.reset()
+
+    def compute(self, t: float, state: Sequence[Any], ref: Any, active: Any) -> Any:
+        """The law for every run; runs whose command is not finite are marked ``bad``."""
+        n = self.n
+        try:
+            out = self.law.compute(t, State(*state), ref)
+        except (TypeError, ValueError) as exc:  # "truth value of an array is ambiguous" ...
+            raise ValueError(f"{self.name} cannot run on arrays: {exc}") from None
+        mu = (np.broadcast_to(np.asarray(out.mu[0], dtype=float), (n,)),
+              np.broadcast_to(np.asarray(out.mu[1], dtype=float), (n,)))  # fmt: skip
+        internals = {
+            name: (np.broadcast_to(np.asarray(a, dtype=float), (n,)),
+                   np.broadcast_to(np.asarray(b, dtype=float), (n,)))
+            for name, (a, b) in out.internals.items()
+        }  # fmt: skip
+        bad = ~(np.isfinite(mu[0]) & np.isfinite(mu[1]))
+        return BatchOutput(mu, internals, bad)
+
+    def reason(self, i: int, out: Any) -> str:
+        """The single-run adapter's words."""
+        return f"{self.name} output mu is non-finite"
