@@ -30,8 +30,8 @@ test: setup
 	$(PY) -m pytest
 
 lint: setup
-	$(VENV)/bin/ruff check src test docs
-	$(VENV)/bin/ruff format --check src test docs
+	$(VENV)/bin/ruff check src test docs examples
+	$(VENV)/bin/ruff format --check src test docs examples
 	$(VENV)/bin/mypy
 
 bench: setup

@@ -185,3 +185,66 @@ def test_a_batch_of_runs_equals_auv_ftc_sim_run_by_run(controller):
         assert list(series) == list(off.result.series)
         for key in ("x", "y", "x1", "y1"):
             assert np.max(np.abs(series[key] - off.result.series[key])) <= 1e-6, (i, key)
+
+
+# every option of every built-in controller (issue: the twins held equal for all of them); the
+# practical variant's preset is the base, each case changes one thing
+_O = "controller.options."
+OPTION_CASES = {
+    "practical": ("fxtnn", ()),
+    "paper": ("fxtnn", ("controller.variant=paper",)),  # diverges at once, in both engines
+    "paper_bounded": ("fxtnn", ("controller.variant=paper", f"{_O}mu_max=[2000.0, 1500.0]",
+                                f"{_O}alpha_bound=3.9")),
+    "gain_scaling_none": ("fxtnn", (f"{_O}gain_scaling=none",)),
+    "gain_scaling_output": ("fxtnn", (f"{_O}gain_scaling=output",)),
+    "gain_scaling_estimate": ("fxtnn", (f"{_O}gain_scaling=estimate",)),
+    "nn_input_raw_velocity": ("fxtnn", (f"{_O}nn_input=raw_velocity",)),
+    "nn_input_ref_velocity": ("fxtnn", (f"{_O}nn_input=ref_velocity",)),
+    "nn_input_velocity": ("fxtnn", (f"{_O}nn_input=velocity",)),
+    "integrator_euler": ("fxtnn", (f"{_O}integrator=euler",)),
+    "integrator_implicit": ("fxtnn", (f"{_O}integrator=implicit",)),
+    "yaw_damping_off": ("fxtnn", (f"{_O}yaw_damping=0.0",)),
+    "yaw_damping_on": ("fxtnn", (f"{_O}yaw_damping=0.5", f"{_O}yaw_damping_deadband=0.2")),
+    "alpha_bound_off": ("fxtnn", (f"{_O}alpha_bound=0.0",)),
+    "baseline": ("baseline", ()),
+    "baseline_no_yaw_damping": ("baseline", ("controller.baseline.yaw_damping=0.0",)),
+    "los_pid": ("los_pid", ()),
+    "open_loop": ("open_loop", ("controller.open_loop.tau_u=50.0",
+                                "controller.open_loop.tau_r=-5.0")),
+}  # fmt: skip
+
+
+@pytest.mark.parametrize("case", sorted(OPTION_CASES))
+def test_every_option_of_every_controller_on_the_batch_engine(case):
+    """Batch against single run for each option: metrics <= 1e-9 relative, trajectories <= 1e-6
+    m, divergences at the same time with the same reason (three random starts, 4 s).
+    """
+    controller, sets = OPTION_CASES[case]
+    scns = _scenarios("paper", 3, *sets, controller=controller, duration=4.0)
+    batch = simulate_scenarios(scns, record=True)
+    for i, scn in enumerate(scns):
+        off = run_offline(scn)
+        got = run_metrics(batch, i)
+        why = off.metrics["divergence_reason"] or ""
+        if "RK4 overflowed" in why:
+            # the one known difference: a plant that overflows inside a period raises in the
+            # single run (math.cos(inf)), stamped at the period's start; numpy gives NaN, found
+            # at its end (docs/campaigns.md). Same period, same sample count.
+            period = why.split("control period starting at ")[1].split(" s")[0]
+            assert f"control period starting at {period} s" in got["divergence_reason"]
+            assert got["diverged_at_s"] - off.metrics["diverged_at_s"] == pytest.approx(0.01)
+        for key, want in off.metrics.items():
+            if key in ("wall_time_s", "real_time_factor"):
+                continue
+            if "RK4 overflowed" in why and key in ("diverged_at_s", "divergence_reason"):
+                continue
+            if isinstance(want, float):
+                assert got[key] == pytest.approx(want, rel=1e-9, abs=1e-300), (i, key)
+            elif isinstance(want, list):
+                assert got[key] == pytest.approx(want, rel=1e-9), (i, key)
+            else:
+                assert got[key] == want, (i, key)
+        series = batch.result.series[i]
+        assert list(series) == list(off.result.series)
+        for key in ("x", "y", "x1", "y1"):
+            assert np.max(np.abs(series[key] - off.result.series[key]), initial=0.0) <= 1e-6

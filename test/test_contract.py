@@ -126,5 +126,18 @@ def test_run_record_keys():
     keys = contract.series_keys(["s1", "w_norm"])
     assert keys[: len(contract.SERIES_SIGNALS)] == list(contract.SERIES_SIGNALS)
     assert keys[len(contract.SERIES_SIGNALS) :] == ["s1_1", "s1_2", "w_norm_1", "w_norm_2"]
-    with pytest.raises(ValueError, match="not in the contract"):
-        contract.series_keys(["gain"])
+    # a plug-in's own pairs follow the built-ins' ones, by name
+    keys = contract.series_keys(["zeta", "s1", "gain"])
+    assert keys[len(contract.SERIES_SIGNALS) :] == ["s1_1", "s1_2", "gain_1", "gain_2", "zeta_1",
+                                                    "zeta_2"]  # fmt: skip
+    for bad in ("not a name", "stamp_s"):
+        with pytest.raises(ValueError, match="identifier that no recorded signal has"):
+            contract.series_keys([bad])
+
+
+def test_internals_messages_keep_the_built_in_layout_and_carry_any_other():
+    label, row = contract.internals_message(1.5, {"s1": (1.0, 2.0)})
+    assert label == contract.INTERNALS_LABEL and row[:3] == [1.5, 1.0, 2.0]
+    assert len(row) == len(contract.INTERNALS_FIELDS) and all(v != v for v in row[3:])  # NaN
+    label, row = contract.internals_message(2.0, {"s1": (1.0, 2.0), "kappa": (3.0, 4.0)})
+    assert label == b"stamp_s,s1_1,s1_2,kappa_1,kappa_2" and row == [2.0, 1.0, 2.0, 3.0, 4.0]

@@ -18,14 +18,17 @@ def _ruff() -> list[str]:
 
 def test_ruff_check():
     res = subprocess.run(
-        [*_ruff(), "check", "src", "test", "docs"], cwd=ROOT, capture_output=True, text=True
+        [*_ruff(), "check", "src", "test", "docs", "examples"],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
     )
     assert res.returncode == 0, res.stdout + res.stderr
 
 
 def test_ruff_format():
     res = subprocess.run(
-        [*_ruff(), "format", "--check", "src", "test", "docs"],
+        [*_ruff(), "format", "--check", "src", "test", "docs", "examples"],
         cwd=ROOT,
         capture_output=True,
         text=True,

@@ -86,7 +86,7 @@ def test_fault_injected_live_with_param_set(tmp_path):
         assert "unknown parameter `fault.u.lo` on /actuator_channel" in typo.stderr
         assert "did you mean fault.u.loe" in typo.stderr
         wait_simulated(env, 1.0)  # samples with the fault
-        assert proc.poll() is None, "the run ended before the fault was set"
+        assert proc.poll() is None, f"the run ended before the fault was set: {proc.communicate()}"
         proc.send_signal(signal.SIGINT)
         _, err = proc.communicate(timeout=180)
     assert proc.returncode == 130, err
@@ -144,7 +144,7 @@ def test_ctrl_c_shuts_the_graph_down_cleanly(tmp_path):
 def test_a_killed_recorder_leaves_clean_logs_and_a_complete_record(tmp_path):
     env = env_for(fresh_domain())
     with long_sil_run(tmp_path, "--no-figures", env=env) as proc:
-        wait_simulated(env, 1.5)
+        wait_simulated(env, 4.0)  # complete chunks in the bag, the first with run_info
         os.kill(json.loads((tmp_path / "pids.json").read_text())["recorder"], signal.SIGKILL)
         _, err = proc.communicate(timeout=120)
     assert proc.returncode == 3, err

@@ -279,6 +279,7 @@ class Recording:
     recorder_ready: bool = False
     resolved: set[str] = field(default_factory=set)  # nodes whose pinned sources are named
     resolving: dict[str, dict[str, str]] = field(default_factory=dict)  # node -> what it lacks
+    violation: str = ""  # the first contract violation a node reported
 
     def event(self, kind: str, **info: Any) -> None:
         """Log an event with the wall-clock time of its receipt (launcher only)."""
@@ -346,6 +347,9 @@ class Supervisor:
                 self.rec.resolving[st.name] = values
             if st.name == channel and st.message.startswith("fail-safe"):
                 self.rec.event("failsafe", node=st.name, message=st.message, **values)
+            if st.message.startswith("contract violation") and not self.rec.violation:
+                self.rec.violation = f"{st.name}: {st.message}"
+                self.rec.event("contract_violation", node=st.name, message=st.message)
             if st.message.startswith("foreign publisher"):  # any node's pinned reader
                 self.rec.event("foreign_publisher", reported_by=st.name, message=st.message,
                                **values)  # fmt: skip
@@ -364,7 +368,8 @@ class Supervisor:
         out = []
         for t in c.TOPICS:
             name = c.resolve(t.name, self.namespace)
-            if t.publisher in c.NODES and self.node.count_publishers(name) < 1:
+            required = t.publisher in c.NODES and t not in c.OPTIONAL
+            if required and self.node.count_publishers(name) < 1:
                 out.append(f"{name} has no publisher ({t.publisher})")
             wanted = len(t.subscribers) + 1  # + the recorder
             if t is c.DIAGNOSTICS:
@@ -530,6 +535,8 @@ def supervise(
             raise KeyboardInterrupt
         if progress is not None:
             progress(rec.sim_time)
+        if rec.violation:
+            raise LaunchError(rec.violation, EXIT_NO_GRAPH)
         if rec.sim_time > last_t:
             progress_at, last_t = time.monotonic(), rec.sim_time
         elif time.monotonic() - progress_at > STALL_S:

@@ -195,11 +195,12 @@ def controller_specs(variant: str = "practical") -> list[ParamSpec]:
     names = controller_names()
     specs = [
         *SCENARIO_SPECS,
+        # no fixed choices: an unknown or broken name is refused by the registry, with what is
+        # installed or the plug-in's import error (plugins.find_plugin)
         ParamSpec(
             "type",
             "fxtnn",
             "the controller, one of the installed: " + " | ".join(names),
-            choices=names,
             read_only=True,
         ),
         ParamSpec(

@@ -17,6 +17,8 @@ to ``/NAMESPACE/clock`` (:func:`clock_remap`), so one vehicle's plant never cloc
 
 from __future__ import annotations
 
+import math
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 
 CHANNELS = ("u", "r")  # the actuated channels: surge force tau_u, yaw moment tau_r
@@ -90,7 +92,9 @@ MU = Topic(
 )  # fmt: skip
 INTERNALS = Topic(
     "auv/controller/internals", "std_msgs/msg/Float64MultiArray", DATA_QOS, "controller", (),
-    "labelled vector: stamp, s1, s2, alpha, beta, xi_hat, h_hat, |w| per channel",
+    "labelled vector: stamp, then NAME_1, NAME_2 per pair the controller reports (the "
+    "built-ins: s1, s2, alpha, beta, xi_hat, h_hat, |w|); optional: a controller may publish "
+    "none",
 )  # fmt: skip
 TAU = Topic(
     "auv/actuator/tau", "geometry_msgs/msg/WrenchStamped", DATA_QOS, "actuator_channel",
@@ -139,6 +143,8 @@ TOPICS = (CLOCK, ODOMETRY, DISTURBANCE, REFERENCE, MU, INTERNALS, TAU, QUANTIZED
 # published once per control sample by a node of the graph: a sample is complete when it has all
 PER_SAMPLE = (ODOMETRY, DISTURBANCE, REFERENCE, MU, INTERNALS, TAU, QUANTIZED, DEAD_ZONE,
               FAULT_TRUTH)  # fmt: skip
+# of those, what a controller may leave out (an external one need not publish internals)
+OPTIONAL = (INTERNALS,)
 # rclpy's own global topics, recorded beside the contract's
 PARAMETER_EVENTS = Topic("/parameter_events", "rcl_interfaces/msg/ParameterEvent", DATA_QOS,
                          "all", (), "parameter changes of every node (rclpy)")  # fmt: skip
@@ -165,7 +171,8 @@ INTERNALS_LABEL = ",".join(INTERNALS_FIELDS).encode()  # dim[0].label, as the CD
 FAULT_TRUTH_LABEL = ",".join(FAULT_TRUTH_FIELDS).encode()
 
 # The run record (timeseries.npz of sim, sil and analyze): one array per signal per control
-# sample, these first, then NAME_1, NAME_2 for each pair of INTERNALS_PAIRS the controller reports.
+# sample, these first, then NAME_1, NAME_2 for each pair of internals the controller reports
+# (reported_internals: the built-ins' INTERNALS_PAIRS first, then a plug-in's by name).
 SERIES_SIGNALS = (
     "t", "x", "y", "psi", "u", "v", "r", "x1", "y1", "x_d", "y_d",
     "mu_u", "mu_r", "q_u", "q_r", "tau_f_u", "tau_f_r", "tau_u", "tau_r",
@@ -173,13 +180,45 @@ SERIES_SIGNALS = (
 )  # fmt: skip
 
 
-def series_keys(internals: tuple[str, ...] | list[str]) -> list[str]:
+def reported_internals(names: Iterable[str]) -> list[str]:
+    """The order a controller's internals are recorded in: those of :data:`INTERNALS_PAIRS`
+    first (in its order), then any others (a plug-in's) by name.
+
+    Raises:
+        ValueError: a name that is not an identifier, or ``stamp_s`` (the label's first field).
+
+    """
+    names = list(names)
+    for name in names:
+        if not name.isidentifier() or name == "stamp_s":
+            raise ValueError(f"internals {name!r}: a pair is named by an identifier that no "
+                             "recorded signal has (recorded as NAME_1, NAME_2)")  # fmt: skip
+    standard = [n for n in INTERNALS_PAIRS if n in names]
+    return [*standard, *sorted(n for n in set(names) if n not in INTERNALS_PAIRS)]
+
+
+def series_keys(internals: Iterable[str]) -> list[str]:
     """The run record's keys for a controller reporting ``internals`` (names of pairs)."""
-    unknown = set(internals) - set(INTERNALS_PAIRS)
-    if unknown:
-        raise ValueError(f"internals {sorted(unknown)} are not in the contract {INTERNALS_PAIRS}")
-    pairs = [f"{n}_{i}" for n in INTERNALS_PAIRS if n in internals for i in (1, 2)]
+    pairs = [f"{n}_{i}" for n in reported_internals(internals) for i in (1, 2)]
     return [*SERIES_SIGNALS, *pairs]
+
+
+def internals_message(
+    stamp_s: float, internals: Mapping[str, tuple[float, float]]
+) -> tuple[bytes, list[float]]:
+    """The label and values of ``auv/controller/internals`` for one sample: the built-ins'
+    fixed layout (:data:`INTERNALS_LABEL`, NaN for a pair not reported) when every name is one
+    of :data:`INTERNALS_PAIRS`, else ``stamp_s,NAME_1,NAME_2,...`` in
+    :func:`reported_internals`' order.
+    """
+    if all(n in INTERNALS_PAIRS for n in internals):
+        row = [stamp_s]
+        for name in INTERNALS_PAIRS:
+            row.extend(internals.get(name, (math.nan, math.nan)))
+        return INTERNALS_LABEL, row
+    names = reported_internals(internals)
+    label = ",".join(["stamp_s", *(f"{n}_{i}" for n in names for i in (1, 2))]).encode()
+    return label, [stamp_s, *(float(v) for n in names for v in internals[n])]
 
 
 DEFAULT_WORLD_FRAME = "odom"

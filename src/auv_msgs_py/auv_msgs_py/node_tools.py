@@ -31,13 +31,14 @@ from rclpy.signals import SignalHandlerOptions
 
 from auv_msgs_py.contract import (
     DIAGNOSTICS,
+    OPTIONAL,
     RESOLVING_SOURCES,
     SOURCES_RESOLVED,
     QosSpec,
     Topic,
 )
 from auv_msgs_py.params import ParamSpec, check_value
-from auv_msgs_py.source_gate import DEFAULT_RESOLVE_TIMEOUT_S
+from auv_msgs_py.source_gate import DEFAULT_RESOLVE_TIMEOUT_S, NO_PUBLISHER
 from auv_msgs_py.timebase import stamp_parts
 
 
@@ -340,9 +341,15 @@ class SourceGuard:
         }
 
     def waiting_for(self) -> dict[str, str]:
-        """What each pinned topic still lacks before a run can start (empty: nothing)."""
+        """What each pinned topic still lacks before a run can start (empty: nothing); a topic
+        a node may leave out (:data:`auv_msgs_py.contract.OPTIONAL`) needs no publisher.
+        """
         lacks = {name: pin.gate.waiting_for() for name, pin in self.subs.items()}
-        return {name: what for name, what in lacks.items() if what}
+        optional = {t.name for t in OPTIONAL}
+        return {
+            name: what for name, what in lacks.items()
+            if what and not (name in optional and what == NO_PUBLISHER)
+        }  # fmt: skip
 
     def _tick(self) -> None:
         for pin in self.subs.values():

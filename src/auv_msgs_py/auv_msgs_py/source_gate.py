@@ -30,6 +30,7 @@ from dataclasses import dataclass
 UNKNOWN_NODE_NAME = "_NODE_NAME_UNKNOWN_"  # rmw_dds_common's answer before ros_discovery_info
 UNKNOWN_NODE_NAMESPACE = "_NODE_NAMESPACE_UNKNOWN_"
 DEFAULT_RESOLVE_TIMEOUT_S = 5.0  # security.resolve_timeout: a loaded host resolves in < 1 s
+NO_PUBLISHER = "a publisher"  # what waiting_for says of a topic nobody publishes yet
 MAX_HELD = 10_000  # samples held per unresolved publisher; more are dropped (fail closed)
 
 
@@ -179,7 +180,7 @@ class SourceGate:
         now = self.clock()
         endpoints = list(self.lookup())
         if not endpoints:
-            return "a publisher"
+            return NO_PUBLISHER
         unnamed = 0
         for e in endpoints:
             if self.verdict(e) is None:

@@ -89,14 +89,15 @@ def series_from_raw(
         for k in c.LINK_FIELDS:  # NaN in a recording made before the link model
             put(k, f.get(k, math.nan))
         internals = by[c.INTERNALS.name].get(ns)
-        if internals is not None:
-            for k in c.INTERNALS_FIELDS[1:]:
-                put(k, internals[k])
+        if internals is not None:  # any labelled layout, recorded as it comes
+            for k, val in internals.items():
+                if k != "stamp_s":
+                    put(k, val)
     series = {k: np.asarray(v, dtype=float) for k, v in cols.items() if len(v) == len(stamps)}
-    # internals a controller does not report are NaN throughout: leave them out
+    # pairs every sample has; those a built-in does not report are NaN throughout: left out
     reported = [
-        n
-        for n in c.INTERNALS_PAIRS
-        if n + "_1" in series and not np.all(np.isnan(series[n + "_1"]))
+        k[:-2]
+        for k in series
+        if k.endswith("_1") and k[:-2] + "_2" in series and not np.all(np.isnan(series[k]))
     ]
     return {k: series[k] for k in c.series_keys(reported)}

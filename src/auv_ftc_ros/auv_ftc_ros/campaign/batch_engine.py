@@ -18,6 +18,7 @@ from auv_ftc_ros.core.batch.controllers import batch_controller
 from auv_ftc_ros.core.batch.link import BatchLink
 from auv_ftc_ros.core.batch.loop import BatchResult, simulate_batch
 from auv_ftc_ros.core.batch.reference import BatchReference
+from auv_ftc_ros.core.controllers.plugin import PluginBatch, PluginController
 from auv_ftc_ros.core.link import LinkModel
 from auv_ftc_ros.offline import Parts, build_all, metrics_record
 from auv_ftc_ros.scenario import Scenario
@@ -40,6 +41,10 @@ def unsupported(scenario: Scenario) -> str | None:
             build()
         except ValueError as exc:
             return f"{what}: {exc}"
+    if isinstance(parts.controller, PluginController):
+        why = PluginBatch.probe(parts.controller)
+        if why is not None:
+            return f"controller: {why}"
     return None
 
 

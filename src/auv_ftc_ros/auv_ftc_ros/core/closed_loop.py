@@ -24,7 +24,7 @@ from auv_ftc_ros.core.actuator_chain import ActuatorChain, failsafe_output
 from auv_ftc_ros.core.controllers.base import Controller, ControlOutput, FloatArray
 from auv_ftc_ros.core.link import LinkModel, ideal_record
 from auv_ftc_ros.core.trajectories import Trajectory
-from auv_msgs_py.contract import INTERNALS_PAIRS, SERIES_SIGNALS
+from auv_msgs_py.contract import SERIES_SIGNALS, reported_internals
 from auv_msgs_py.errors import SimulationDiverged
 from auv_msgs_py.state import measured_state
 
@@ -153,7 +153,7 @@ def simulate(
             ]  # fmt: skip
             got = out.internals
             if k == 0:
-                reported = [name for name in INTERNALS_PAIRS if name in got]
+                reported = reported_internals(got)
             for name in reported:
                 flat += got[name]
             k += 1

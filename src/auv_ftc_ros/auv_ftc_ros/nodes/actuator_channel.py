@@ -47,6 +47,11 @@ from auv_msgs_py.node_tools import (
 )
 from auv_msgs_py.timebase import period_ns, seconds
 
+# a mu this many samples ahead of the newest one the channel knows is no sample of the plant's (in
+# lock-step a command is at most one ahead: /clock can arrive after it; in real time a controller
+# may skip stale samples, never run ahead)
+AHEAD_SAMPLES = 10
+
 
 def _check(vals: dict[str, Any]) -> None:
     table = node_params("actuator_channel", vals)
@@ -90,7 +95,8 @@ class ActuatorChannelNode(Node):
         self._waiting_since = 0  # steady ns when it was announced
         self.failsafe = False
         self._last_tau: bytes | None = None
-        self.stats = {"mu_received": 0, "failsafe_samples": 0, "nonfinite_mu": 0, "late_mu": 0}
+        self.stats = {"mu_received": 0, "failsafe_samples": 0, "nonfinite_mu": 0, "late_mu": 0,
+                      "contract_violations": 0}  # fmt: skip
         self.create_timer(0.02, self._watchdog, clock=self._steady)
         self.create_timer(1.0, self._report, clock=self._steady)
 
@@ -135,6 +141,10 @@ class ActuatorChannelNode(Node):
     def _on_mu(self, data: bytes) -> None:
         ns, w = unpack_wrench(data)
         self.stats["mu_received"] += 1
+        newest = max(self._waiting_ns, self._answered_ns, 0)  # /clock may reach us after mu
+        if ns % self.ts_ns or ns > newest + AHEAD_SAMPLES * self.ts_ns:
+            self._contract_violation(ns, newest)  # no sample of the plant's: never applied
+            return
         if ns <= self._answered_ns:
             self.stats["late_mu"] += 1  # already answered (fail-safe); never apply twice
             return
@@ -163,6 +173,20 @@ class ActuatorChannelNode(Node):
         self.pub_q.publish(pack_wrench(ns, out.q, self.frame))
         self.pub_dz.publish(pack_wrench(ns, out.dead_zone, self.frame))
         self._publish_truth(ns, out, rx.failsafe, rx.age * self.ts)
+
+    def _contract_violation(self, ns: int, newest: int) -> None:
+        """A ``mu`` whose stamp is no sample the plant announced (a wall-clock stamp, a time
+        off the control grid): said once, loudly, so the launcher stops the run at once.
+        """
+        self.stats["contract_violations"] += 1
+        if self.stats["contract_violations"] > 1:
+            return
+        what = (f"contract violation on {self.mu_pin.resolved}: mu stamped {ns} ns "
+                f"(t={seconds(ns):.6f} s), but the newest sample is {newest} ns; "
+                "a controller answers each odometry stamp with a mu of the same stamp "
+                "(docs/interfaces.md)")  # fmt: skip
+        self.get_logger().error(what)
+        self.pub_diag.publish(diagnostic(self, LEVEL_ERROR, what, {"stamp_ns": ns}))
 
     def _sample(self, ns: int) -> int:
         """The control sample of stamp ``ns`` (the link model counts in samples)."""

@@ -100,10 +100,7 @@ class ControllerNode(Node):
             )
             return
         self.pub_mu.publish(pack_wrench(ns, out.mu, self.frame))
-        row = [seconds(ns)]
-        for name in c.INTERNALS_PAIRS:
-            row.extend(out.internals.get(name, (float("nan"), float("nan"))))
-        self.pub_int.publish(pack_labelled(c.INTERNALS_LABEL, row))
+        self.pub_int.publish(pack_labelled(*c.internals_message(seconds(ns), out.internals)))
 
 
 def main(args: list[str] | None = None) -> int:

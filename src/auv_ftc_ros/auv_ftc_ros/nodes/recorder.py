@@ -89,7 +89,8 @@ class RecorderNode(Node):
             self.create_timer(1.0 / vals["foxglove.relay.rate"], self._relay_newest, clock=steady)
         # "ready" once every per-sample topic of the graph has a matched publisher, so a run
         # started after it loses nothing to late matching
-        self._per_sample = {t.name for t in c.PER_SAMPLE} & set(vals["topics"])
+        required = {t.name for t in c.PER_SAMPLE if t not in c.OPTIONAL}
+        self._per_sample = required & set(vals["topics"])
         self.ready = False
         self._ready_timer = self.create_timer(0.1, self._check_ready, clock=steady)
         self.get_logger().info(f"recording {len(vals['topics'])} topics into {vals['output']}")
@@ -154,7 +155,9 @@ class RecorderNode(Node):
         return cb
 
     def _check_ready(self) -> None:
-        if all(self._subs[t].get_publisher_count() >= 1 for t in self._per_sample):
+        if all(self._subs[t].get_publisher_count() >= 1 for t in self._per_sample) and (
+            not self.guard.waiting_for()
+        ):
             self.ready = True
             self._ready_timer.cancel()
             self.pub_diag.publish(diagnostic(self, LEVEL_OK, "ready", dict(self.bag.counts)))

@@ -4,7 +4,6 @@ so both share one analysis path (``auv-ftc analyze``). Log times are the sample 
 
 from __future__ import annotations
 
-import math
 from pathlib import Path
 
 from auv_ftc_ros.analysis.bag_run import RUN_END, RUN_INFO, run_diagnostic
@@ -47,7 +46,7 @@ def write_offline_bag(run: OfflineRun, path: Path) -> None:
     diagnostics = name[c.DIAGNOSTICS]
     bag.write(diagnostics, 0, run_diagnostic(RUN_INFO, info))
     world, body = c.DEFAULT_WORLD_FRAME.encode(), c.DEFAULT_BODY_FRAME.encode()
-    nan = math.nan
+    reported = c.reported_internals(k[:-2] for k in s if k.endswith("_1"))
     wrenches = ((c.MU, "mu"), (c.TAU, "tau"), (c.QUANTIZED, "q"), (c.DEAD_ZONE, "tau_f"))
     for k in range(len(s["t"])):
         ns = round(float(s["t"][k]) * 1e9)
@@ -67,10 +66,10 @@ def write_offline_bag(run: OfflineRun, path: Path) -> None:
         fault = [ns / 1e9, s["gamma_u"][k], s["gamma_r"][k], s["chi_u"][k], s["chi_r"][k],
                  0.0, 0.0, 0.0, *(s[f][k] for f in c.LINK_FIELDS)]  # fmt: skip
         bag.write(name[c.FAULT_TRUTH], ns, cdr.pack_labelled(c.FAULT_TRUTH_LABEL, fault))
-        row = [ns / 1e9]
-        for f in c.INTERNALS_FIELDS[1:]:
-            row.append(float(s[f][k]) if f in s else nan)
-        bag.write(name[c.INTERNALS], ns, cdr.pack_labelled(c.INTERNALS_LABEL, row))
+        internals = {n: (float(s[f"{n}_1"][k]), float(s[f"{n}_2"][k])) for n in reported}
+        bag.write(
+            name[c.INTERNALS], ns, cdr.pack_labelled(*c.internals_message(ns / 1e9, internals))
+        )
     every = scene_every(float(m["control_period_s"]), BAG_SCENE_RATE_HZ)
     write_scene(bag, [state_from_series(s, k) for k in range(0, len(s["t"]), every)])
     end_ns = round(run.result.simulated_s * 1e9)

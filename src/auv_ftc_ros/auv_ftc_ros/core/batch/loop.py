@@ -29,7 +29,7 @@ from auv_ftc_ros.core.closed_loop import controller_context
 from auv_ftc_ros.core.controllers.base import ControlOutput
 from auv_ftc_ros.core.link import ideal_record
 from auv_ftc_ros.core.metrics import MetricsAccumulator
-from auv_msgs_py.contract import INTERNALS_PAIRS, LINK_FIELDS, SERIES_SIGNALS
+from auv_msgs_py.contract import LINK_FIELDS, SERIES_SIGNALS, reported_internals
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
@@ -182,7 +182,7 @@ def simulate_batch(
                        act.faults[0].chi, act.faults[1].chi, *lk)  # fmt: skip
                 for key, val in zip(SERIES_SIGNALS, row, strict=True):
                     rec.setdefault(key, []).append(np.broadcast_to(np.asarray(val, float), (n,)))
-                for name in INTERNALS_PAIRS:
+                for name in reported_internals(out.internals):
                     if name in out.internals:
                         for j, val in enumerate(out.internals[name], start=1):
                             rec.setdefault(f"{name}_{j}", []).append(val)

@@ -16,6 +16,7 @@ from typing import TYPE_CHECKING, Any, NamedTuple, Protocol
 import numpy as np
 
 from auv_ftc_ros.core.batch.controllers import BatchOutput
+from auv_ftc_ros.core.batch.reference import BatchRefSample
 from auv_ftc_ros.core.controllers.base import ControlOutput
 from auv_ftc_ros.core.ops import SCALAR, Ops, array_ops
 from auv_ftc_ros.core.trajectories import RefSample
@@ -226,6 +227,22 @@ class PluginBatch:
     def reset(self) -> None:
         """Every run's initial state."""
         self.law.reset()
+
+    @staticmethod
+    def probe(ctl: PluginController) -> str | None:
+        """Why ``ctl``'s law cannot run on arrays (``None``: it can), from one sample of two
+        runs in different states (a law that branches on a value fails there; one run alone
+        would not show it: numpy takes the truth of a one-element array).
+        """
+        try:
+            batch = PluginBatch([ctl, ctl])
+            two = np.array([0.5, -1.0])
+            pair = (np.array([1.0, -2.0]), np.array([0.5, 3.0]))
+            ref = BatchRefSample(pair, pair, pair)
+            batch.compute(0.0, (two, -two, two, two, -two, two), ref, np.ones(2, dtype=bool))
+        except (ValueError, TypeError) as exc:
+            return str(exc)
+        return None
 
     def compute(self, t: float, state: Sequence[Any], ref: Any, active: Any) -> Any:
         """The law for every run; runs whose command is not finite are marked ``bad``."""
