@@ -61,8 +61,9 @@ def describe(node: str, obj: object) -> object:
         return [(repr(ch.quantizer), repr(ch.dead_zone), ch.tau_max, repr(ch.fault.spec))
                 for ch in obj.channels]  # fmt: skip
     gains = repr(getattr(obj, "gains", None)), repr(getattr(obj, "options", None))
+    context = repr(getattr(obj, "context", None))  # a law written against the API (plugin.py)
     return (type(obj), gains, getattr(obj, "control_period", None), getattr(obj, "ref_speed", None),
-            repr(obj) if type(obj).__name__ == "OpenLoopController" else None)  # fmt: skip
+            context)  # fmt: skip
 
 
 def core_object(node_name: str, node: object) -> object:

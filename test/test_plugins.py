@@ -9,6 +9,7 @@ from __future__ import annotations
 import csv
 import json
 import os
+import shutil
 import subprocess
 import sys
 import textwrap
@@ -42,10 +43,12 @@ def plugin_env(tmp_path_factory) -> dict[str, str]:
     that fails to import and one whose law branches on a value.
     """
     target = tmp_path_factory.mktemp("site")
+    source = tmp_path_factory.mktemp("build") / EXAMPLE.name  # setuptools builds in the tree
+    shutil.copytree(EXAMPLE, source, ignore=shutil.ignore_patterns("build", "*.egg-info"))
     res = subprocess.run(
         [sys.executable, "-m", "pip", "install", "--quiet", "--no-deps", "--no-build-isolation",
-         "--target", str(target), str(EXAMPLE)],
-        capture_output=True, text=True, timeout=300, cwd=tmp_path_factory.mktemp("build"),
+         "--target", str(target), str(source)],
+        capture_output=True, text=True, timeout=300,
     )  # fmt: skip
     assert res.returncode == 0, res.stderr
     _dist(target, "broken_law", "broken_law", "raise ImportError('no module named scipy_fancy')\n")

@@ -392,7 +392,7 @@ def bench_campaign(args: argparse.Namespace) -> int:
         "vary": {"start_offset": {"distance": {"loguniform": [1.0, 50.0]},
                                   "bearing": {"uniform": [0.0, 6.283185307179586]},
                                   "heading": {"uniform": [-3.141592653589793, 3.141592653589793]}}},
-    })  # fmt: skip
+    } | ({"controller": args.controller} if args.controller else {}))  # fmt: skip
     with tempfile.TemporaryDirectory(prefix="auv-ftc-bench-campaign-") as tmp:
         summary = run_campaign(spec, Path(tmp) / "c", Execution(args.workers, None, args.engine))
     rate = args.runs * scenario.duration / summary["wall_time_s"]

@@ -20,8 +20,8 @@ from auv_ftc_ros.core.controllers.fxtnn import (
     FxtnnOptions,
     options_for,
 )
-from auv_ftc_ros.core.controllers.los_pid import LosPidController, LosPidGains
-from auv_ftc_ros.core.controllers.open_loop import OpenLoopController
+from auv_ftc_ros.core.controllers.los_pid import LosPidGains, LosPidLaw
+from auv_ftc_ros.core.controllers.open_loop import OpenLoopGains, OpenLoopLaw
 from auv_ftc_ros.core.controllers.plugin import ControllerContext, ControllerPlugin
 from auv_msgs_py.params import (
     Params,
@@ -128,7 +128,7 @@ def los_pid_specs(variant: str = "") -> list[ParamSpec]:
 
 def open_loop_specs(variant: str = "") -> list[ParamSpec]:
     """The open-loop commands (``open_loop.``)."""
-    ol = OpenLoopController()
+    ol = OpenLoopGains()
     return [
         ParamSpec("open_loop.tau_u", ol.tau_u, "open-loop surge force (N)"),
         ParamSpec("open_loop.tau_r", ol.tau_r, "open-loop yaw moment (N m)"),
@@ -154,14 +154,6 @@ def _baseline(p: Params, ctx: ControllerContext) -> Any:
                               speed)  # fmt: skip
 
 
-def _los_pid(p: Params, ctx: ControllerContext) -> Any:
-    return LosPidController(dataclass_from(p, LosPidGains, "los_pid."), ctx.control_period)
-
-
-def _open_loop(p: Params, ctx: ControllerContext) -> Any:
-    return OpenLoopController(p.get("open_loop.tau_u"), p.get("open_loop.tau_r"))
-
-
 FXTNN = ControllerPlugin(
     "fxtnn", FxtnnGains, description="the paper's fixed-time adaptive NN FTC, (19)-(29)",
     prefix="", param_specs=fxtnn_specs, build=_fxtnn,
@@ -170,11 +162,12 @@ BASELINE = ControllerPlugin(
     "baseline", BaselineGains, description="linear adaptive-NN backstepping (the comparison)",
     param_specs=baseline_specs, build=_baseline,
 )  # fmt: skip
+# written once against the API: no builder and no batch twin of their own
 LOS_PID = ControllerPlugin(
-    "los_pid", LosPidGains, description="LOS guidance with PI autopilots (Fossen)",
-    param_specs=los_pid_specs, build=_los_pid,
+    "los_pid", LosPidGains, LosPidLaw, description="LOS guidance with PI autopilots (Fossen)",
+    param_specs=los_pid_specs,
 )  # fmt: skip
 OPEN_LOOP = ControllerPlugin(
-    "open_loop", OpenLoopController, description="constant commands",
-    param_specs=open_loop_specs, build=_open_loop,
+    "open_loop", OpenLoopGains, OpenLoopLaw, description="constant commands",
+    param_specs=open_loop_specs,
 )  # fmt: skip

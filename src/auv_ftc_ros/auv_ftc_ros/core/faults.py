@@ -36,7 +36,7 @@ class FaultSpec:
 
     def __post_init__(self) -> None:
         if not (0.0 < self.loe <= 1.0):
-            raise ValueError(f"loe (gamma of eq. (9)) must lie in (0, 1], got {self.loe!r}")
+            raise ValueError(f"loe (gamma of eq. (10)) must lie in (0, 1], got {self.loe!r}")
         if not math.isfinite(self.bias):
             raise ValueError(f"bias must be finite, got {self.bias!r}")
         if not math.isfinite(self.start):

@@ -12,7 +12,6 @@ in the last bit, which is why the batch engine's equivalence is stated to 1e-9 (
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
 from typing import Any, Protocol
 
 import numpy as np
@@ -31,29 +30,58 @@ class Ops(Protocol):
     - ``zeros()``: ``0.0`` for one run, ``np.zeros(n)`` for a batch (a state's initial value).
     """
 
-    batch: bool  # True for arrays over runs
-    sqrt: Callable[[Any], Any]
-    sin: Callable[[Any], Any]
-    cos: Callable[[Any], Any]
-    tanh: Callable[[Any], Any]
-    exp: Callable[[Any], Any]
-    atan2: Callable[[Any, Any], Any]
-    hypot: Callable[[Any, Any], Any]
-    abs: Callable[[Any], Any]
-    minimum: Callable[[Any, Any], Any]
-    maximum: Callable[[Any, Any], Any]
-    where: Callable[[Any, Any, Any], Any]
-    saturate: Callable[[Any, Any], Any]
-    zeros: Callable[[], Any]
+    @property
+    def batch(self) -> bool:
+        """True for arrays over runs."""
+
+    def sqrt(self, x: Any, /) -> Any:
+        """Square root."""
+
+    def sin(self, x: Any, /) -> Any:
+        """Sine."""
+
+    def cos(self, x: Any, /) -> Any:
+        """Cosine."""
+
+    def tanh(self, x: Any, /) -> Any:
+        """Hyperbolic tangent."""
+
+    def exp(self, x: Any, /) -> Any:
+        """Exponential."""
+
+    def atan2(self, y: Any, x: Any, /) -> Any:
+        """Angle of the point ``(x, y)``."""
+
+    def hypot(self, x: Any, y: Any, /) -> Any:
+        """``sqrt(x^2 + y^2)``."""
+
+    def abs(self, x: Any, /) -> Any:
+        """Absolute value."""
+
+    def minimum(self, a: Any, b: Any, /) -> Any:
+        """The smaller of two."""
+
+    def maximum(self, a: Any, b: Any, /) -> Any:
+        """The larger of two."""
+
+    def where(self, condition: Any, a: Any, b: Any, /) -> Any:
+        """``a`` where ``condition`` holds, else ``b``."""
+
+    def saturate(self, x: Any, bound: Any, /) -> Any:
+        """``x`` within ``[-bound, bound]``; a non-finite ``x`` unchanged."""
+
+    def zeros(self) -> Any:
+        """A state's initial value: ``0.0`` or ``np.zeros(n)``."""
 
 
 class ScalarOps:
     """:class:`Ops` of one run: ``math`` on floats."""
 
     batch = False
-    sqrt, sin, cos, tanh, exp = math.sqrt, math.sin, math.cos, math.tanh, math.exp
-    atan2, hypot, abs = math.atan2, math.hypot, abs
-    minimum, maximum = min, max
+    sqrt, sin, cos = staticmethod(math.sqrt), staticmethod(math.sin), staticmethod(math.cos)
+    tanh, exp = staticmethod(math.tanh), staticmethod(math.exp)
+    atan2, hypot, abs = staticmethod(math.atan2), staticmethod(math.hypot), staticmethod(abs)
+    minimum, maximum = staticmethod(min), staticmethod(max)
     saturate = staticmethod(_saturate_float)
 
     @staticmethod
@@ -82,9 +110,11 @@ class ArrayOps:
     """:class:`Ops` of ``n`` runs: numpy on ``(n,)`` arrays."""
 
     batch = True
-    sqrt, sin, cos, tanh, exp = np.sqrt, np.sin, np.cos, np.tanh, np.exp
-    atan2, hypot, abs = np.arctan2, np.hypot, np.abs
-    minimum, maximum, where = np.minimum, np.maximum, np.where
+    sqrt, sin, cos = staticmethod(np.sqrt), staticmethod(np.sin), staticmethod(np.cos)
+    tanh, exp = staticmethod(np.tanh), staticmethod(np.exp)
+    atan2, hypot, abs = staticmethod(np.arctan2), staticmethod(np.hypot), staticmethod(np.abs)
+    minimum, maximum = staticmethod(np.minimum), staticmethod(np.maximum)
+    where = staticmethod(np.where)
     saturate = staticmethod(saturate_array)
 
     def __init__(self, n: int) -> None:
@@ -93,6 +123,9 @@ class ArrayOps:
     def zeros(self) -> Any:
         """``np.zeros(n)``."""
         return np.zeros(self.n)
+
+
+ARRAY = ArrayOps(0)  # for a function of arrays that starts no state (no zeros())
 
 
 def array_ops(n: int) -> ArrayOps:

@@ -19,25 +19,29 @@ unchanged; in a spin it is ``kappa u (r - r_d)``. In the backstepping it is a no
 term of the virtual control (22) (Krstic, Kanellakopoulos and Kokotovic, *Nonlinear and Adaptive
 Control Design*, 1995, sec. 2.5): ``alpha <- alpha - kappa u dz(r - r_d) R(psi) e_y``, written
 here on the measured side.
+
+Written once against :class:`auv_ftc_ros.core.ops.Ops`: floats for one run (the default), arrays
+for the batch engine.
 """
 
 from __future__ import annotations
 
-import math
+from typing import Any
+
+from auv_ftc_ros.core.ops import SCALAR, Ops
 
 
-def reference_turn_rate(vel: tuple[float, float], acc: tuple[float, float]) -> float:
+def reference_turn_rate(vel: Any, acc: Any, ops: Ops = SCALAR) -> Any:
     """``d/dt atan2(y_d', x_d')``: the turn rate of the reference (rad/s), 0 when it is at rest."""
     v2 = vel[0] * vel[0] + vel[1] * vel[1]
-    return (vel[0] * acc[1] - vel[1] * acc[0]) / v2 if v2 > 1e-12 else 0.0
+    moving = v2 > 1e-12
+    return ops.where(moving, (vel[0] * acc[1] - vel[1] * acc[0]) / ops.where(moving, v2, 1.0), 0.0)
 
 
-def lateral_damping(u: float, r: float, r_ref: float, gain: float, deadband: float) -> float:
+def lateral_damping(u: Any, r: Any, r_ref: Any, gain: Any, deadband: Any, ops: Ops = SCALAR) -> Any:
     """``gain u dz(r - r_ref)`` (m/s), the term added to the body-lateral hand-point velocity.
 
-    ``gain`` is ``kappa`` (s); ``deadband`` is ``r0`` (rad/s, > 0). 0 when ``gain`` is 0.
+    ``gain`` is ``kappa`` (s); ``deadband`` is ``r0`` (rad/s, > 0). 0 where ``gain`` is 0.
     """
-    if gain == 0.0:
-        return 0.0
     dr = r - r_ref
-    return gain * u * (dr - deadband * math.tanh(dr / deadband))
+    return ops.where(gain == 0.0, 0.0, gain * u * (dr - deadband * ops.tanh(dr / deadband)))

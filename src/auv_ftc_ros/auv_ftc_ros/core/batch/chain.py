@@ -13,6 +13,7 @@ from numpy.typing import NDArray
 
 from auv_ftc_ros.core.actuator_chain import ActuatorChain, ActuatorChannel
 from auv_ftc_ros.core.faults import FaultSpec
+from auv_ftc_ros.core.ops import saturate_array as saturate
 from auv_ftc_ros.core.quantizer import (
     HysteresisQuantizer,
     IdentityQuantizer,
@@ -23,15 +24,6 @@ from auv_ftc_ros.core.quantizer import (
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
 BoolArray = NDArray[np.bool_]
-
-
-def saturate(x: FloatArray, bound: FloatArray) -> FloatArray:
-    """:func:`auv_ftc_ros.core.saturation.saturate` on arrays: finite values limited to
-    ``[-bound, bound]``, non-finite ones passed on unchanged.
-    """
-    inside = (np.abs(x) <= bound) | ~np.isfinite(x)
-    out: FloatArray = np.where(inside, x, np.copysign(bound, x))
-    return out
 
 
 class BatchQuantizer:

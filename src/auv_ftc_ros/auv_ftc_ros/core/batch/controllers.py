@@ -1,6 +1,8 @@
-"""The controllers for many runs at once: fxtnn (19)-(29), the baseline, LOS-PID and open loop,
-each restating its single-run twin's ``compute`` on arrays over the runs (same formulas, same
-order of operations; see the package docstring for the last-bit differences).
+"""The controllers for many runs at once. A law written once against
+:class:`auv_ftc_ros.core.ops.Ops` (LOS-PID, open loop, every plug-in) has its batch form from
+:mod:`auv_ftc_ros.core.controllers.plugin`; fxtnn (19)-(29) and the baseline are still twins
+here, restating their single-run ``compute`` on arrays over the runs (same formulas, same order
+of operations; held equal for every option by ``test/test_batch.py``).
 
 ``compute`` returns the commands and a mask of the runs whose command is not finite (the single
 run raises :class:`auv_msgs_py.errors.SimulationDiverged` there), with the reason per run.
@@ -9,19 +11,18 @@ run raises :class:`auv_msgs_py.errors.SimulationDiverged` there), with the reaso
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import fields
 from typing import Any, NamedTuple, Protocol
 
 import numpy as np
 from numpy.typing import NDArray
 
 from auv_ftc_ros.core.adaptation import CubicLeakLaw
-from auv_ftc_ros.core.batch.chain import saturate
 from auv_ftc_ros.core.batch.reference import BatchRefSample
 from auv_ftc_ros.core.controllers.baseline import BaselineController
 from auv_ftc_ros.core.controllers.fxtnn import FxtnnController, divergence_message
-from auv_ftc_ros.core.controllers.los_pid import LosPidController
-from auv_ftc_ros.core.controllers.open_loop import OpenLoopController
+from auv_ftc_ros.core.ops import ARRAY
+from auv_ftc_ros.core.ops import saturate_array as saturate
+from auv_ftc_ros.core.yaw_damping import lateral_damping, reference_turn_rate
 
 FloatArray = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]
@@ -56,24 +57,6 @@ def _same(objs: Sequence[Any], what: str, get: Any) -> Any:
     if len(vals) != 1:
         raise ValueError(f"the runs of a batch share {what} (it is structural)")
     return vals.pop()
-
-
-def reference_turn_rate(vel: Pair, acc: Pair) -> FloatArray:
-    """:func:`auv_ftc_ros.core.yaw_damping.reference_turn_rate` per run."""
-    v2 = vel[0] * vel[0] + vel[1] * vel[1]
-    with np.errstate(divide="ignore", invalid="ignore"):
-        rate = (vel[0] * acc[1] - vel[1] * acc[0]) / v2
-    out: FloatArray = np.where(v2 > 1e-12, rate, 0.0)
-    return out
-
-
-def lateral_damping(
-    u: FloatArray, r: FloatArray, r_ref: FloatArray, gain: FloatArray, band: FloatArray
-) -> FloatArray:
-    """:func:`auv_ftc_ros.core.yaw_damping.lateral_damping` per run (0 where ``gain`` is 0)."""
-    dr = r - r_ref
-    out: FloatArray = np.where(gain == 0.0, 0.0, gain * u * (dr - band * np.tanh(dr / band)))
-    return out
 
 
 class BatchLaw:
@@ -192,8 +175,8 @@ class BatchFxtnn:
         l, iota, iota2 = self.l, self.iota, self.iota2
         c, s = np.cos(psi), np.sin(psi)
         vl = v + l * r
-        vl = vl + lateral_damping(u, r, reference_turn_rate(ref.vel, ref.acc), self.damp,
-                                  self.band)  # fmt: skip
+        vl = vl + lateral_damping(u, r, reference_turn_rate(ref.vel, ref.acc, ARRAY), self.damp,
+                                  self.band, ARRAY)  # fmt: skip
         eta2 = (u * c - vl * s, u * s + vl * c)
         (px, py), (vx, vy) = ref.pos, ref.vel
         s1x, s1y = x + l * c - px, y + l * s - py  # (19), (8)
@@ -273,8 +256,8 @@ class BatchBaseline:
         x, y, psi, u, v, r = state
         c, s = np.cos(psi), np.sin(psi)
         vl = v + self.l * r
-        vl = vl + lateral_damping(u, r, reference_turn_rate(ref.vel, ref.acc), self.damp,
-                                  self.band)  # fmt: skip
+        vl = vl + lateral_damping(u, r, reference_turn_rate(ref.vel, ref.acc, ARRAY), self.damp,
+                                  self.band, ARRAY)  # fmt: skip
         eta2 = (u * c - vl * s, u * s + vl * c)
         s1 = (x + self.l * c - ref.pos[0], y + self.l * s - ref.pos[1])
         fb = (-self.k1[0] * s1[0], -self.k1[1] * s1[1])
@@ -297,98 +280,6 @@ class BatchBaseline:
     def reason(self, i: int, out: BatchOutput) -> str:
         """The single-run controller's words."""
         return "baseline controller output mu is non-finite"
-
-
-def _wrap(a: FloatArray) -> FloatArray:
-    out: FloatArray = np.arctan2(np.sin(a), np.cos(a))
-    return out
-
-
-class BatchLosPid:
-    """:class:`auv_ftc_ros.core.controllers.los_pid.LosPidController` of every run."""
-
-    def __init__(self, ctls: Sequence[LosPidController]) -> None:
-        self.n = len(ctls)
-        self.ts = _same(ctls, "the control period", lambda c: c.control_period)
-        g = [c.gains for c in ctls]
-        self.g = {f.name: _col([getattr(x, f.name) for x in g]) for f in fields(g[0])
-                  if f.name != "mu_max"}  # fmt: skip
-        self.mu_max = _pairs(g, "mu_max")
-        self.reset()
-
-    def reset(self) -> None:
-        """Integrators to zero."""
-        self.int_u = np.zeros(self.n)
-        self.int_r = np.zeros(self.n)
-
-    def turn_limit(self, u: FloatArray) -> FloatArray:
-        """:meth:`LosPidController.turn_limit` per run."""
-        g = self.g
-        per_rad = np.abs(g["d33"] - (g["m22"] - g["m11"]) * (g["m11"] / g["d22"]) * u * u)
-        out: FloatArray = g["turn_margin"] * self.mu_max[1] / np.maximum(per_rad, 1e-9)
-        return out
-
-    def compute(self, t: float, state: Sequence[FloatArray], ref: BatchRefSample,
-                active: BoolArray) -> BatchOutput:  # fmt: skip
-        """Guidance and the two autopilots for every run (integrators of ``active`` runs)."""
-        g, ts = self.g, self.ts
-        x, y, psi, u, v, r = state
-        c, s = np.cos(psi), np.sin(psi)
-        ex, ey = x + g["l"] * c - ref.pos[0], y + g["l"] * s - ref.pos[1]
-        vx, vy = ref.vel
-        speed = np.hypot(vx, vy)
-        chi_p = np.where(speed > 1e-6, np.arctan2(vy, vx), np.arctan2(-ey, -ex))
-        cp, sp = np.cos(chi_p), np.sin(chi_p)
-        along, cross = cp * ex + sp * ey, -sp * ex + cp * ey
-        lookahead = np.maximum(g["lookahead_min"], g["lookahead_time"] * speed)
-        angle = -np.arctan2(cross, lookahead)
-        chi_d = chi_p + angle
-        beta = np.where(u > 0.5, np.arctan2(v, u), 0.0)
-        e_psi = _wrap(chi_d - beta - psi)
-        u_ref = (speed - g["along_gain"] * along) / np.cos(angle)
-        u_d = np.minimum(np.maximum(u_ref, g["u_min_share"] * speed), g["u_max"])
-        u_d = u_d * np.maximum(np.cos(e_psi), 0.0)
-        r_max = np.minimum(g["yaw_rate_max"], self.turn_limit(u))
-        r_d = reference_turn_rate(ref.vel, ref.acc) + r_max * np.tanh(
-            g["heading_gain"] * e_psi / r_max
-        )
-        e_r, e_u = r_d - r, u_d - u
-        tau_r = (g["m33"] * (g["yaw_kp"] * e_r + g["yaw_ki"] * self.int_r) + g["d33"] * r
-                 - (g["m11"] - g["m22"]) * u * v)  # fmt: skip
-        tau_u = (g["m11"] * (g["surge_kp"] * e_u + g["surge_ki"] * self.int_u) + g["d11"] * u_d
-                 - g["m22"] * v * r)  # fmt: skip
-        mu_u, mu_r = saturate(tau_u, self.mu_max[0]), saturate(tau_r, self.mu_max[1])
-        bad = ~(np.isfinite(mu_u) & np.isfinite(mu_r))
-        step = active & ~bad
-        int_r = (mu_r == tau_r) | ((mu_r > 0.0) != (e_r > 0.0))
-        int_u = (mu_u == tau_u) | ((mu_u > 0.0) != (e_u > 0.0))
-        self.int_r = np.where(step & int_r, self.int_r + ts * e_r, self.int_r)
-        self.int_u = np.where(step & int_u, self.int_u + ts * e_u, self.int_u)
-        return BatchOutput((mu_u, mu_r), {"s1": (ex, ey)}, bad)
-
-    def reason(self, i: int, out: BatchOutput) -> str:
-        """The single-run controller's words."""
-        return "los_pid output mu is non-finite"
-
-
-class BatchOpenLoop:
-    """:class:`auv_ftc_ros.core.controllers.open_loop.OpenLoopController` of every run."""
-
-    def __init__(self, ctls: Sequence[OpenLoopController]) -> None:
-        self.tau = (_col([c.tau_u for c in ctls]), _col([c.tau_r for c in ctls]))
-        self.n = len(ctls)
-
-    def reset(self) -> None:
-        """Stateless."""
-
-    def compute(self, t: float, state: Sequence[FloatArray], ref: BatchRefSample,
-                active: BoolArray) -> BatchOutput:  # fmt: skip
-        """The constant commands."""
-        return BatchOutput((self.tau[0].copy(), self.tau[1].copy()), {}, np.zeros(self.n, bool))
-
-    def reason(self, i: int, out: BatchOutput) -> str:
-        """Never non-finite."""
-        return ""
 
 
 class BatchController(Protocol):
@@ -424,8 +315,6 @@ def batch_controller(ctls: Sequence[Any]) -> BatchController:
     table: dict[type, Any] = {
         FxtnnController: BatchFxtnn,
         BaselineController: BatchBaseline,
-        LosPidController: BatchLosPid,
-        OpenLoopController: BatchOpenLoop,
     }
     if kind not in table:
         raise ValueError(f"no batch form of {kind.__name__}")

@@ -1,6 +1,7 @@
 """The paper's practical fixed-time adaptive NN fault-tolerant controller, eqs. (19)-(29).
 
-Read with the errata (``../shared/docs/paper-errata.md``) and ``docs/controller.md``:
+Read with the project's account of the paper's typos (``docs/paper-corrections.md``) and
+``docs/controller.md``:
 
 - powers of vectors are element-wise;
 - (25) and (28) are implemented per channel in the body frame, ``e = R^T s2``, ``b = R^T beta``:
@@ -98,7 +99,7 @@ class FxtnnOptions:
         nn_width: RBF width ``b`` of (7b) on the ``[-1, 1]^2`` grid of centres.
         alpha_bound: bound on the feedback part of the virtual control (22), m/s; applied as
             a smooth radial saturation ``a / sqrt(1 + |a|^2 / bound^2)``; 0: unbounded, as printed.
-        xi0_init: initial ``theta`` (or ``xi``); ``w`` and ``h`` start at zero.
+        xi_init: initial ``theta`` (or ``xi``); ``w`` and ``h`` start at zero.
         yaw_damping: ``kappa`` (s) of the yaw-rate damping beyond a dead band added to the
             body-lateral hand-point velocity (:mod:`auv_ftc_ros.core.yaw_damping`); 0: off, as
             printed.

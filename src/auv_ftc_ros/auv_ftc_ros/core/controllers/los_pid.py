@@ -29,12 +29,12 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, fields
+from typing import Any
 
 from auv_ftc_ros.core.controllers.base import ControlOutput
-from auv_ftc_ros.core.saturation import saturate
-from auv_ftc_ros.core.trajectories import RefSample
+from auv_ftc_ros.core.controllers.plugin import ControllerContext
+from auv_ftc_ros.core.ops import SCALAR, Ops
 from auv_ftc_ros.core.yaw_damping import reference_turn_rate
-from auv_msgs_py.errors import SimulationDiverged
 
 
 @dataclass(frozen=True)
@@ -72,78 +72,80 @@ class LosPidGains:
             raise ValueError(f"los_pid turn_margin must be <= 1, got {self.turn_margin!r}")
 
 
-def _wrap(a: float) -> float:
-    return math.atan2(math.sin(a), math.cos(a))
+def wrap(a: Any, ops: Ops = SCALAR) -> Any:
+    """An angle wrapped to (-pi, pi] (PythonVehicleSimulator's ``ssa``)."""
+    return ops.atan2(ops.sin(a), ops.cos(a))
 
 
-class LosPidController:
-    """LOS guidance + PI autopilots (see the module docstring).
+class LosPidLaw:
+    """LOS guidance + PI autopilots (see the module docstring), written once against ``ops``:
+    floats in one run, arrays over the runs in the batch engine
+    (:mod:`auv_ftc_ros.core.controllers.plugin`).
 
     Args:
         gains: guidance and autopilot gains.
-        control_period: ``Ts`` (s), the step of the integrators.
+        context: the control period ``Ts`` is the integrators' step.
+        ops: the operations to compute with.
 
     """
 
-    name = "los_pid"
-
-    def __init__(self, gains: LosPidGains | None = None, control_period: float = 0.01) -> None:
-        if not control_period > 0.0:
+    def __init__(self, gains: LosPidGains, context: ControllerContext, ops: Ops = SCALAR) -> None:
+        if not context.control_period > 0.0:
             raise ValueError("control_period must be > 0")
-        self.gains = gains or LosPidGains()
-        self.control_period = control_period
+        self.gains, self.ops = gains, ops
+        self.control_period = context.control_period
         self.reset()
 
     def reset(self) -> None:
         """Integrators to zero."""
-        self.int_u = 0.0
-        self.int_r = 0.0
+        self.int_u = self.ops.zeros()
+        self.int_r = self.ops.zeros()
 
-    def retune(self, other: LosPidController) -> None:
-        """Adopt ``other``'s gains, keeping the integrators."""
-        self.gains = other.gains
+    def retune(self, gains: LosPidGains) -> None:
+        """Adopt new gains, keeping the integrators."""
+        self.gains = gains
 
-    def turn_limit(self, u: float) -> float:
+    def turn_limit(self, u: Any) -> Any:
         """The largest steady yaw rate (rad/s) the nominal hull sustains at surge speed ``u`` with
         ``turn_margin`` of the moment bound (linear sway-yaw model, eqs. (2b), (2c)).
         """
-        g = self.gains
-        per_rad = abs(g.d33 - (g.m22 - g.m11) * (g.m11 / g.d22) * u * u)
-        return g.turn_margin * g.mu_max[1] / max(per_rad, 1e-9)
+        g, ops = self.gains, self.ops
+        per_rad = ops.abs(g.d33 - (g.m22 - g.m11) * (g.m11 / g.d22) * u * u)
+        return g.turn_margin * g.mu_max[1] / ops.maximum(per_rad, 1e-9)
 
-    def compute(self, t: float, state: Sequence[float], ref: RefSample) -> ControlOutput:
+    def compute(self, t: float, state: Sequence[Any], ref: Any) -> ControlOutput:
         """Guidance, then the two autopilots (one integrator step each)."""
-        g, ts = self.gains, self.control_period
+        g, ts, ops = self.gains, self.control_period, self.ops
         x, y, psi, u, v, r = state
-        c, s = math.cos(psi), math.sin(psi)
+        c, s = ops.cos(psi), ops.sin(psi)
         ex, ey = x + g.l * c - ref.pos[0], y + g.l * s - ref.pos[1]
         vx, vy = ref.vel
-        speed = math.hypot(vx, vy)
+        speed = ops.hypot(vx, vy)
         # the path frame at the reference point; at rest, the direction towards the reference
-        chi_p = math.atan2(vy, vx) if speed > 1e-6 else math.atan2(-ey, -ex)
-        cp, sp = math.cos(chi_p), math.sin(chi_p)
+        chi_p = ops.where(speed > 1e-6, ops.atan2(vy, vx), ops.atan2(-ey, -ex))
+        cp, sp = ops.cos(chi_p), ops.sin(chi_p)
         along, cross = cp * ex + sp * ey, -sp * ex + cp * ey
-        lookahead = max(g.lookahead_min, g.lookahead_time * speed)
-        angle = -math.atan2(cross, lookahead)  # LOS: chi_d - chi_p
+        lookahead = ops.maximum(g.lookahead_min, g.lookahead_time * speed)
+        angle = -ops.atan2(cross, lookahead)  # LOS: chi_d - chi_p
         chi_d = chi_p + angle
-        beta = math.atan2(v, u) if u > 0.5 else 0.0
-        e_psi = _wrap(chi_d - beta - psi)
-        u_ref = (speed - g.along_gain * along) / math.cos(angle)
-        u_d = min(max(u_ref, g.u_min_share * speed), g.u_max) * max(math.cos(e_psi), 0.0)
-        r_max = min(g.yaw_rate_max, self.turn_limit(u))
-        r_d = reference_turn_rate(ref.vel, ref.acc) + r_max * math.tanh(
+        beta = ops.where(u > 0.5, ops.atan2(v, u), 0.0)
+        e_psi = wrap(chi_d - beta - psi, ops)
+        u_ref = (speed - g.along_gain * along) / ops.cos(angle)
+        u_d = ops.minimum(ops.maximum(u_ref, g.u_min_share * speed), g.u_max) * ops.maximum(
+            ops.cos(e_psi), 0.0
+        )
+        r_max = ops.minimum(g.yaw_rate_max, self.turn_limit(u))
+        r_d = reference_turn_rate(ref.vel, ref.acc, ops) + r_max * ops.tanh(
             g.heading_gain * e_psi / r_max
         )
         e_r, e_u = r_d - r, u_d - u
         tau_r = (g.m33 * (g.yaw_kp * e_r + g.yaw_ki * self.int_r) + g.d33 * r
                  - (g.m11 - g.m22) * u * v)  # fmt: skip
         tau_u = g.m11 * (g.surge_kp * e_u + g.surge_ki * self.int_u) + g.d11 * u_d - g.m22 * v * r
-        mu_u, mu_r = saturate(tau_u, g.mu_max[0]), saturate(tau_r, g.mu_max[1])
-        if not (math.isfinite(mu_u) and math.isfinite(mu_r)):
-            raise SimulationDiverged(t, "los_pid output mu is non-finite")
+        mu_u, mu_r = ops.saturate(tau_u, g.mu_max[0]), ops.saturate(tau_r, g.mu_max[1])
         # conditional integration: not while the command is held at its bound by the error
-        if mu_r == tau_r or (mu_r > 0.0) != (e_r > 0.0):
-            self.int_r += ts * e_r
-        if mu_u == tau_u or (mu_u > 0.0) != (e_u > 0.0):
-            self.int_u += ts * e_u
+        hold_r = (mu_r != tau_r) & ((mu_r > 0.0) == (e_r > 0.0))
+        hold_u = (mu_u != tau_u) & ((mu_u > 0.0) == (e_u > 0.0))
+        self.int_r = ops.where(hold_r, self.int_r, self.int_r + ts * e_r)
+        self.int_u = ops.where(hold_u, self.int_u, self.int_u + ts * e_u)
         return ControlOutput((mu_u, mu_r), {"s1": (ex, ey)})

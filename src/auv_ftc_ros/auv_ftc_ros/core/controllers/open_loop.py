@@ -1,29 +1,41 @@
-"""Open-loop controller: constant ``mu = [tau_u, tau_r]`` (manoeuvring tests, plant checks)."""
+"""Open-loop controller: constant ``mu = [tau_u, tau_r]`` (manoeuvring tests, plant checks),
+written once against :class:`auv_ftc_ros.core.ops.Ops` like any plug-in.
+"""
 
 from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any
 
 from auv_ftc_ros.core.controllers.base import ControlOutput
-from auv_ftc_ros.core.trajectories import RefSample
+from auv_ftc_ros.core.controllers.plugin import ControllerContext
+from auv_ftc_ros.core.ops import SCALAR, Ops
 
 
-@dataclass
-class OpenLoopController:
-    """Applies a constant command; the reference is ignored."""
+@dataclass(frozen=True)
+class OpenLoopGains:
+    """The constant command."""
 
-    tau_u: float = 0.0
-    tau_r: float = 0.0
-    name: str = "open_loop"
+    tau_u: float = 0.0  # N
+    tau_r: float = 0.0  # N m
+
+
+class OpenLoopLaw:
+    """Applies a constant command; the state and the reference are ignored."""
+
+    def __init__(
+        self, gains: OpenLoopGains, context: ControllerContext | None = None, ops: Ops = SCALAR
+    ) -> None:
+        self.gains = gains
 
     def reset(self) -> None:
         """Stateless."""
 
-    def retune(self, other: OpenLoopController) -> None:
-        """Apply ``other``'s constant command from now on."""
-        self.tau_u, self.tau_r = other.tau_u, other.tau_r
+    def retune(self, gains: OpenLoopGains) -> None:
+        """Apply the new constant command from now on."""
+        self.gains = gains
 
-    def compute(self, t: float, state: Sequence[float], ref: RefSample) -> ControlOutput:
+    def compute(self, t: float, state: Sequence[Any], ref: Any) -> ControlOutput:
         """``mu = [tau_u, tau_r]``."""
-        return ControlOutput((float(self.tau_u), float(self.tau_r)), {})
+        return ControlOutput((self.gains.tau_u, self.gains.tau_r), {})
