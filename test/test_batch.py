@@ -170,21 +170,27 @@ def test_a_batch_of_runs_equals_auv_ftc_sim_run_by_run(controller):
     batch = simulate_scenarios(scns, record=True)
     assert max(run_metrics(batch, 4)["peak_yaw_rate_rad_s"], 0) > 3.0  # the spinning start
     for i, scn in enumerate(scns):
-        off = run_offline(scn)
-        got = run_metrics(batch, i)
-        for key, want in off.metrics.items():
-            if key in ("wall_time_s", "real_time_factor"):
-                continue
-            if isinstance(want, float):
-                assert got[key] == pytest.approx(want, rel=1e-9, abs=1e-300), (i, key)
-            elif isinstance(want, list):
-                assert got[key] == pytest.approx(want, rel=1e-9), (i, key)
-            else:
-                assert got[key] == want, (i, key)
-        series = batch.result.series[i]
-        assert list(series) == list(off.result.series)
-        for key in ("x", "y", "x1", "y1"):
-            assert np.max(np.abs(series[key] - off.result.series[key])) <= 1e-6, (i, key)
+        assert_run_equals(batch, i, run_offline(scn))
+
+
+def assert_run_equals(batch, i, off, skip=()):
+    """Run ``i`` of ``batch`` is ``off``: metrics <= 1e-9 relative (``skip`` aside), the same
+    signals, trajectories <= 1e-6 m.
+    """
+    got = run_metrics(batch, i)
+    for key, want in off.metrics.items():
+        if key in ("wall_time_s", "real_time_factor", *skip):
+            continue
+        if isinstance(want, float):
+            assert got[key] == pytest.approx(want, rel=1e-9, abs=1e-300), (i, key)
+        elif isinstance(want, list):
+            assert got[key] == pytest.approx(want, rel=1e-9), (i, key)
+        else:
+            assert got[key] == want, (i, key)
+    series = batch.result.series[i]
+    assert list(series) == list(off.result.series)
+    for key in ("x", "y", "x1", "y1"):
+        assert np.max(np.abs(series[key] - off.result.series[key]), initial=0.0) <= 1e-6, (i, key)
 
 
 # every option of every built-in controller (issue: the twins held equal for all of them); the
@@ -217,34 +223,21 @@ OPTION_CASES = {
 @pytest.mark.parametrize("case", sorted(OPTION_CASES))
 def test_every_option_of_every_controller_on_the_batch_engine(case):
     """Batch against single run for each option: metrics <= 1e-9 relative, trajectories <= 1e-6
-    m, divergences at the same time with the same reason (three random starts, 4 s).
+    m, divergences in the same period (three random starts, 4 s).
     """
     controller, sets = OPTION_CASES[case]
     scns = _scenarios("paper", 3, *sets, controller=controller, duration=4.0)
     batch = simulate_scenarios(scns, record=True)
     for i, scn in enumerate(scns):
         off = run_offline(scn)
-        got = run_metrics(batch, i)
         why = off.metrics["divergence_reason"] or ""
         if "RK4 overflowed" in why:
             # the one known difference: a plant that overflows inside a period raises in the
             # single run (math.cos(inf)), stamped at the period's start; numpy gives NaN, found
             # at its end (docs/campaigns.md). Same period, same sample count.
             period = why.split("control period starting at ")[1].split(" s")[0]
+            got = run_metrics(batch, i)
             assert f"control period starting at {period} s" in got["divergence_reason"]
             assert got["diverged_at_s"] - off.metrics["diverged_at_s"] == pytest.approx(0.01)
-        for key, want in off.metrics.items():
-            if key in ("wall_time_s", "real_time_factor"):
-                continue
-            if "RK4 overflowed" in why and key in ("diverged_at_s", "divergence_reason"):
-                continue
-            if isinstance(want, float):
-                assert got[key] == pytest.approx(want, rel=1e-9, abs=1e-300), (i, key)
-            elif isinstance(want, list):
-                assert got[key] == pytest.approx(want, rel=1e-9), (i, key)
-            else:
-                assert got[key] == want, (i, key)
-        series = batch.result.series[i]
-        assert list(series) == list(off.result.series)
-        for key in ("x", "y", "x1", "y1"):
-            assert np.max(np.abs(series[key] - off.result.series[key]), initial=0.0) <= 1e-6
+        skip = ("diverged_at_s", "divergence_reason") if "RK4 overflowed" in why else ()
+        assert_run_equals(batch, i, off, skip)

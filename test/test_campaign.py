@@ -251,24 +251,28 @@ def test_a_killed_worker_loses_no_run(reference, tmp_path, dask_cluster, where):
 
 
 def test_resume_after_ctrl_c_computes_each_chunk_once(reference, tmp_path):
-    spec = write_spec(tmp_path / "spec.yaml")
+    # 15 chunks, so Ctrl-C after the first finds work left even when the machine is loaded;
+    # with 8, the campaign was seen twice to end with exit 0 under load (the message says how
+    # many chunks were done when the signal went out, should it happen again)
+    spec = write_spec(tmp_path / "spec.yaml", chunk_size=2)
     out = tmp_path / "c"
     cmd = [sys.executable, "-m", "auv_ftc_ros.cli", "campaign", str(spec), "--out", str(out),
            "--no-figures", "--workers", "2"]  # fmt: skip
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     _wait_for_chunks(out, proc, 1)
+    at_signal = len(_done(out))
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=120)
-    assert proc.returncode == 130, err
+    assert proc.returncode == 130, f"{at_signal} of 15 chunks done at Ctrl-C; {err}"
     first = _done(out)
-    assert 1 <= len(first) < 8 and not (out / "runs.csv").exists()
+    assert 1 <= len(first) < 15 and not (out / "runs.csv").exists()
     res = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
     assert res.returncode == 2 and "--resume" in res.stderr  # not silently restarted
     res = subprocess.run([*cmd, "--resume"], capture_output=True, text=True, timeout=300)
     assert res.returncode == 0, res.stderr
     done = _done(out)
-    assert sorted(done) == list(range(8)) and done[: len(first)] == first  # none twice
-    assert rows(out) == rows(reference)
+    assert sorted(done) == list(range(15)) and done[: len(first)] == first  # none twice
+    assert rows(out, drop=("chunk",)) == rows(reference, drop=("chunk",))
 
 
 def test_spec_errors_are_scenario_errors():

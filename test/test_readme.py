@@ -32,7 +32,7 @@ from conftest import fresh_domain, long_sil_run
 
 ROOT = Path(__file__).resolve().parents[1]
 MARKER = re.compile(r"<!-- readme-test: (skip \((?P<why>[^)]+)\)|live graph) -->")
-SHORT = {"sim": "3", "sil": "3"}
+SHORT = {"sim": "3", "sil": "1", "bench sil": "1"}  # a graph run costs its bring-up, not its length
 
 
 @dataclass

@@ -226,7 +226,12 @@ def bench_sil(args: argparse.Namespace) -> int:
             f"{m.get('latency_max_ms', float('nan')):.3f} ms; deadline misses "
             f"{m.get('deadline_misses', float('nan')):.0f} of {n}"
         )
-    else:
+    print(
+        f"source pinning: {m.get('held_samples', 0)} samples held for a late node name (longest "
+        f"{m.get('longest_hold_s', 0.0):.3f} s), {m.get('foreign_commands', 0)} foreign commands, "
+        f"{m.get('failsafe_without_command', 0)} samples answered by the fail-safe"
+    )
+    if args.mode == "lockstep":
         _stage("bench sil: the same scenario offline, for the equivalence check")
         off = run_offline(scenario).result.series
         common = [k for k in off if k in res.series]
