@@ -51,7 +51,7 @@ def test_overrides_and_their_errors(paper):
         ("actuator_channel.fault.u.loe=0", "loe"),
         ("plant.mass=[200, 250]", "list of 3"),
         ("reference.trajectory.type=spiral", r"reference\.trajectory\.type must be one of circle"),
-        ("controller.type=pid", r"controller\.type must be one of fxtnn"),
+        ("controller.type=pid", r"unknown controller 'pid'; installed: fxtnn, baseline"),
         ("controller.options.integrator=rk45", r"controller\.options\.integrator must be one of"),
         ("actuator_channel.fault.u.loe=1.5", r"fault\.u\.loe = 1\.5 is outside \[0\.0, 1\.0\]"),
         ("plant.disturbance.type=storm", r"plant\.disturbance\.type must be one of none"),

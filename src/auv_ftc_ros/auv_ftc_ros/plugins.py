@@ -10,6 +10,7 @@ written); an unknown name is refused with the list of what is installed.
 from __future__ import annotations
 
 import re
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
@@ -30,13 +31,23 @@ class Registry:
 
 
 _REGISTRY: Registry | None = None
+_ON_REFRESH: list[Callable[[], None]] = []
+
+
+def on_refresh(callback: Callable[[], None]) -> None:
+    """Call ``callback`` when the registry is looked up again (caches built from it)."""
+    _ON_REFRESH.append(callback)
 
 
 def registry(refresh: bool = False) -> Registry:
-    """The installed controllers (looked up once per process unless ``refresh``)."""
+    """The installed controllers (looked up once per process unless ``refresh``, e.g. after a
+    package was installed into the running interpreter's path).
+    """
     global _REGISTRY
     if _REGISTRY is not None and not refresh:
         return _REGISTRY
+    for callback in _ON_REFRESH:
+        callback()
     from importlib.metadata import entry_points
 
     plugins: dict[str, ControllerPlugin] = {}

@@ -31,7 +31,7 @@ from auv_ftc_ros.core.link import BurstSpec, LinkSpec
 from auv_ftc_ros.core.quantizer import make_quantizer
 from auv_ftc_ros.core.trajectories import Circle, Lemniscate, StraightLine, Trajectory, WaypointPath
 from auv_ftc_ros.node_params import NODE_SPECS, controller_specs
-from auv_ftc_ros.plugins import build_plugin
+from auv_ftc_ros.plugins import build_plugin, on_refresh
 from auv_msgs_py import contract as c
 from auv_msgs_py.contract import CHANNELS, NODES
 from auv_msgs_py.params import (
@@ -68,9 +68,14 @@ def flatten(tree: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
 
 @functools.cache
 def _table(node: str, variant: str) -> dict[str, ParamSpec]:
-    """A node's table by name (built once: the specs are frozen and nobody changes the dict)."""
+    """A node's table by name (built once: the specs are frozen and nobody changes the dict;
+    the controller's again when the installed controllers are looked up again).
+    """
     specs = controller_specs(variant) if node == "controller" else NODE_SPECS[node]()
     return spec_table(specs)
+
+
+on_refresh(_table.cache_clear)
 
 
 def node_params(node: str, values: dict[str, Any]) -> Params:
