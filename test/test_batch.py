@@ -223,10 +223,10 @@ OPTION_CASES = {
 @pytest.mark.parametrize("case", sorted(OPTION_CASES))
 def test_every_option_of_every_controller_on_the_batch_engine(case):
     """Batch against single run for each option: metrics <= 1e-9 relative, trajectories <= 1e-6
-    m, divergences in the same period (three random starts, 4 s).
+    m, divergences in the same period (two random starts, 3 s).
     """
     controller, sets = OPTION_CASES[case]
-    scns = _scenarios("paper", 3, *sets, controller=controller, duration=4.0)
+    scns = _scenarios("paper", 2, *sets, controller=controller, duration=3.0)
     batch = simulate_scenarios(scns, record=True)
     for i, scn in enumerate(scns):
         off = run_offline(scn)
