@@ -126,15 +126,6 @@ def los_pid_specs(variant: str = "") -> list[ParamSpec]:
     return specs_from_dataclass(LosPidGains(), "los_pid.", _LOS_PID_DESCRIPTIONS)
 
 
-def open_loop_specs(variant: str = "") -> list[ParamSpec]:
-    """The open-loop commands (``open_loop.``)."""
-    ol = OpenLoopGains()
-    return [
-        ParamSpec("open_loop.tau_u", ol.tau_u, "open-loop surge force (N)"),
-        ParamSpec("open_loop.tau_r", ol.tau_r, "open-loop yaw moment (N m)"),
-    ]
-
-
 def _ref_speed(ctx: ControllerContext) -> float:
     if not ctx.ref_speed > 0.0:
         raise ScenarioError("controller: ref_speed (the reference's top speed, m/s) must be > 0")
@@ -162,12 +153,12 @@ BASELINE = ControllerPlugin(
     "baseline", BaselineGains, description="linear adaptive-NN backstepping (the comparison)",
     param_specs=baseline_specs, build=_baseline,
 )  # fmt: skip
-# written once against the API: no builder and no batch twin of their own
+# written once against the API: no builder and no batch twin of their own (and open loop's
+# parameter table from its fields)
 LOS_PID = ControllerPlugin(
     "los_pid", LosPidGains, LosPidLaw, description="LOS guidance with PI autopilots (Fossen)",
     param_specs=los_pid_specs,
 )  # fmt: skip
 OPEN_LOOP = ControllerPlugin(
-    "open_loop", OpenLoopGains, OpenLoopLaw, description="constant commands",
-    param_specs=open_loop_specs,
-)  # fmt: skip
+    "open_loop", OpenLoopGains, OpenLoopLaw, description="constant commands"
+)  # its parameters come from its fields, as a plug-in's do

@@ -218,7 +218,6 @@ def _compare_list(value: str | None) -> list[str]:
 
 
 def _cmd_campaign(args: argparse.Namespace) -> int:
-    from auv_ftc_ros.campaign.batch_engine import unsupported
     from auv_ftc_ros.campaign.runner import (
         Execution,
         compare_spec,
@@ -246,10 +245,6 @@ def _cmd_campaign(args: argparse.Namespace) -> int:
             s.runs = min(s.runs, args.runs)  # runs 0..N-1: the same draws as in the full campaign
     out = Path(args.out)
     execution = Execution(args.workers, args.scheduler, args.engine)
-    for label, s in specs.items():  # the engine auto picks, and why when it is not the batch
-        if args.engine == "auto" and (why := unsupported(s.base_scenario())) is not None:
-            print(f"campaign {label}: scalar engine (the batch engine cannot run it: {why})",
-                  file=sys.stderr)  # fmt: skip
     outs = {}
     for i, (label, s) in enumerate(specs.items()):
         where = out if i == 0 else out / "compare" / label

@@ -15,7 +15,7 @@ import functools
 import math
 import sys
 from collections.abc import Iterable, Mapping
-from dataclasses import dataclass, fields
+from dataclasses import asdict, dataclass, fields
 from pathlib import Path
 from typing import Any
 
@@ -24,7 +24,7 @@ import yaml
 from auv_ftc_ros.core.actuator_chain import ActuatorChain, ActuatorChannel
 from auv_ftc_ros.core.controllers.base import Controller
 from auv_ftc_ros.core.controllers.fxtnn import VARIANTS
-from auv_ftc_ros.core.controllers.plugin import ControllerContext
+from auv_ftc_ros.core.controllers.plugin import ControllerContext, NominalModel
 from auv_ftc_ros.core.dead_zone import DeadZone
 from auv_ftc_ros.core.faults import ChannelFault, FaultSpec
 from auv_ftc_ros.core.link import BurstSpec, LinkSpec
@@ -45,9 +45,12 @@ from auv_msgs_py.params import (
     spec_table,
 )
 from auv_plant_sim.config import plant_from_params
+from auv_plant_sim.model import PlantParams
 from auv_plant_sim.simulator import PlantSimulator
 
 SHARED = "/**"
+# what a controller knows of the hull: Section IV's values, the plant's defaults
+NOMINAL_HULL = NominalModel(**asdict(PlantParams()))
 # the comparison controller runs with a static quantizer (docs/controller.md, baseline)
 CONTROLLER_PRESETS: dict[str, dict[str, Any]] = {
     "baseline": {"actuator_channel.quantizer.type": "logarithmic"},
@@ -342,6 +345,7 @@ def build_controller(p: Params, control_period: float, ref_speed: float = 0.0) -
         control_period=control_period,
         hand_offset=float(p.get("scenario.hand_offset")),
         ref_speed=float(p.get("ref_speed") or ref_speed),
+        nominal=NOMINAL_HULL,
     )
     with refusing("controller"):
         controller: Controller = build_plugin(kind, p, context)

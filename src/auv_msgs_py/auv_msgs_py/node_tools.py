@@ -303,7 +303,7 @@ class SourceGuard:
         self._reported: dict[str, Any] = {}
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._announce_at = 0
-        self._resolved = False
+        self.resolved = False  # every pinned topic's publishers named (waiting_for, each tick)
         node.create_timer(GUARD_POLL_S, self._tick, clock=self._steady)
 
     def subscribe(
@@ -335,7 +335,7 @@ class SourceGuard:
         """``foreign_samples``, ``held_samples`` and ``longest_hold_s`` over every topic."""
         gates = [p.gate.stats for p in self.subs.values()]
         return {
-            "foreign_samples": sum(g.dropped for g in gates),
+            "foreign_samples": self.dropped,
             "held_samples": sum(g.held for g in gates),
             "longest_hold_s": max((g.longest_hold_s for g in gates), default=0.0),
         }
@@ -363,8 +363,8 @@ class SourceGuard:
             return
         lacks = self.waiting_for()
         now = self._steady.now().nanoseconds
-        if now >= self._announce_at or (not lacks) != self._resolved:
-            self._resolved = not lacks
+        if now >= self._announce_at or (not lacks) != self.resolved:
+            self.resolved = not lacks
             self._announce_at = now + 1_000_000_000  # repeated: the launcher may listen late
             message = RESOLVING_SOURCES if lacks else SOURCES_RESOLVED
             self.diag.publish(diagnostic(self.node, LEVEL_OK, message, lacks or self.stats()))

@@ -11,7 +11,7 @@ from __future__ import annotations
 import contextlib
 import difflib
 import math
-from collections.abc import Iterable, Iterator, Sequence
+from collections.abc import Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field, fields
 from typing import Any
 
@@ -83,7 +83,7 @@ def specs_from_dataclass(
     instance: Any,
     prefix: str,
     descriptions: dict[str, str],
-    ranges: dict[str, tuple[float, float]] | None = None,
+    ranges: Mapping[str, tuple[float | None, float | None]] | None = None,
     read_only: Sequence[str] = (),
     choices: dict[str, tuple[str, ...]] | None = None,
     exclude: Sequence[str] = (),
@@ -115,32 +115,23 @@ def specs_from_dataclass(
 
 
 def specs_from_fields(cls: type, prefix: str) -> list[ParamSpec]:
-    """Specs for the fields of a dataclass whose fields carry their own description, unit,
-    range, choices and mutability as metadata (``auv_ftc_ros.api.gain``); defaults from the
-    fields (tuples become lists of floats, as ROS parameters hold them).
+    """:func:`specs_from_dataclass` for a dataclass whose fields carry their own description,
+    unit, range, choices and mutability as metadata (``auv_ftc_ros.api.gain``); defaults from
+    the fields.
     """
-    out = []
-    for f in fields(cls):
-        if f.name.startswith("_") or not f.init:
-            continue
-        meta = f.metadata
-        default = f.default
-        if isinstance(default, tuple):
-            default = [float(v) for v in default]
-        text = str(meta.get("description") or f.name.replace("_", " "))
-        unit = meta.get("unit")
-        out.append(
-            ParamSpec(
-                prefix + f.name,
-                default,
-                f"{text} ({unit})" if unit else text,
-                read_only=bool(meta.get("read_only", False)),
-                lo=meta.get("lo"),
-                hi=meta.get("hi"),
-                choices=tuple(meta.get("choices", ())),
-            )
-        )
-    return out
+    meta = {f.name: f.metadata for f in fields(cls) if not f.name.startswith("_") and f.init}
+    texts = {}
+    for name, m in meta.items():
+        text = str(m.get("description") or name.replace("_", " "))
+        texts[name] = f"{text} ({m['unit']})" if m.get("unit") else text
+    return specs_from_dataclass(
+        cls(),
+        prefix,
+        texts,
+        ranges={n: (m.get("lo"), m.get("hi")) for n, m in meta.items()},
+        read_only=[n for n, m in meta.items() if m.get("read_only")],
+        choices={n: tuple(m.get("choices", ())) for n, m in meta.items()},
+    )
 
 
 def dataclass_from(p: Params, cls: type, prefix: str = "") -> Any:

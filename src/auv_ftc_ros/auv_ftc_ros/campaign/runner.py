@@ -55,11 +55,14 @@ class Execution:
         return "dask" if self.scheduler else "local"
 
 
-def resolved_engine(spec: CampaignSpec, engine: str) -> str:
-    """The engine ``auto`` stands for with this spec: ``batch`` where it covers the scenario."""
+def resolved_engine(spec: CampaignSpec, engine: str) -> tuple[str, str | None]:
+    """The engine ``auto`` stands for with this spec (``batch`` where it covers the scenario),
+    and why the batch engine does not, when ``auto`` picks ``scalar``.
+    """
     if engine != "auto":
-        return engine
-    return "batch" if unsupported(spec.base_scenario()) is None else "scalar"
+        return engine, None
+    why = unsupported(spec.base_scenario())
+    return ("batch" if why is None else "scalar"), why
 
 
 def chunks_of(spec: CampaignSpec) -> list[list[int]]:
@@ -222,6 +225,11 @@ def run_campaign(
 
     """
     prepare_out(spec, out, resume)
+    engine, why = resolved_engine(spec, execution.engine)
+    if why is not None:
+        label = spec.controller or "default"
+        print(f"campaign {label}: scalar engine (the batch engine cannot run it: {why})",
+              file=sys.stderr)  # fmt: skip
     chunks = chunks_of(spec)
     have = finished_chunks(out, len(chunks))
     done_rows = [r for c in sorted(have) for r in load_chunk(out, c)]
@@ -245,7 +253,7 @@ def run_campaign(
     rows = [r for c in range(len(chunks)) for r in load_chunk(out, c)]
     rows.sort(key=lambda r: r["run"])
     write_runs_csv(out / "runs.csv", spec, rows)
-    summary = summarize(spec, rows, wall, execution, computed)
+    summary = summarize(spec, rows, wall, execution, computed, engine)
     _write_atomic(out / "summary.json", json.dumps(summary, indent=2) + "\n")
     return summary
 
@@ -310,8 +318,9 @@ def summarize(
     wall: float,
     execution: Execution,
     computed: int,
+    engine: str,
 ) -> dict[str, Any]:
-    """``summary.json`` (see docs/campaigns.md)."""
+    """``summary.json`` (see docs/campaigns.md); ``engine`` the one that ran."""
     ok = [r for r in rows if r.get("converged")]
     refused = [r for r in rows if r.get("refused")]
     diverged = [r for r in rows if r.get("diverged")]
@@ -350,7 +359,7 @@ def summarize(
         "wall_time_s": wall,
         "runs_computed": computed,
         "runs_per_minute": 60.0 * computed / wall if wall > 0 and computed else None,
-        "engine": resolved_engine(spec, execution.engine),
+        "engine": engine,
         "execution": execution.name,
         "workers": execution.workers if not execution.scheduler else execution.scheduler,
     }

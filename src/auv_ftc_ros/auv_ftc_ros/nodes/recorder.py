@@ -155,9 +155,8 @@ class RecorderNode(Node):
         return cb
 
     def _check_ready(self) -> None:
-        if all(self._subs[t].get_publisher_count() >= 1 for t in self._per_sample) and (
-            not self.guard.waiting_for()
-        ):
+        matched = all(self._subs[t].get_publisher_count() >= 1 for t in self._per_sample)
+        if matched and self.guard.resolved:  # the guard looks its sources up every tick
             self.ready = True
             self._ready_timer.cancel()
             self.pub_diag.publish(diagnostic(self, LEVEL_OK, "ready", dict(self.bag.counts)))

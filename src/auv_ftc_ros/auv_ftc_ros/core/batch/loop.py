@@ -133,6 +133,7 @@ def simulate_batch(
     safe = np.zeros((n, 2)) if failsafe_tau is None else np.asarray(failsafe_tau, dtype=float)
     filled = 0
     rec: dict[str, list[FloatArray]] = {}
+    reported: list[str] = []  # the internals recorded, from the first sample (as closed_loop)
     every = max(1, round(1.0 / control_period))
     wall0 = time.perf_counter()
 
@@ -182,10 +183,11 @@ def simulate_batch(
                        act.faults[0].chi, act.faults[1].chi, *lk)  # fmt: skip
                 for key, val in zip(SERIES_SIGNALS, row, strict=True):
                     rec.setdefault(key, []).append(np.broadcast_to(np.asarray(val, float), (n,)))
-                for name in reported_internals(out.internals):
-                    if name in out.internals:
-                        for j, val in enumerate(out.internals[name], start=1):
-                            rec.setdefault(f"{name}_{j}", []).append(val)
+                if k == 0:
+                    reported = reported_internals(out.internals)
+                for name in reported:
+                    for j, val in enumerate(out.internals[name], start=1):
+                        rec.setdefault(f"{name}_{j}", []).append(val)
             buf_t[filled] = t
             for key, val in (("err", err), ("u", u), ("r", r), ("tau_u", tau_u),
                              ("tau_r", tau_r)):  # fmt: skip

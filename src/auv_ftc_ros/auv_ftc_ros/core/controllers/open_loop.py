@@ -9,16 +9,16 @@ from dataclasses import dataclass
 from typing import Any
 
 from auv_ftc_ros.core.controllers.base import ControlOutput
-from auv_ftc_ros.core.controllers.plugin import ControllerContext
+from auv_ftc_ros.core.controllers.plugin import ControllerContext, gain
 from auv_ftc_ros.core.ops import SCALAR, Ops
 
 
 @dataclass(frozen=True)
 class OpenLoopGains:
-    """The constant command."""
+    """The constant command (the parameters ``open_loop.tau_u``, ``open_loop.tau_r``)."""
 
-    tau_u: float = 0.0  # N
-    tau_r: float = 0.0  # N m
+    tau_u: float = gain(0.0, "open-loop surge force", unit="N")
+    tau_r: float = gain(0.0, "open-loop yaw moment", unit="N m")
 
 
 class OpenLoopLaw:

@@ -60,16 +60,17 @@ class State(NamedTuple):
 
 @dataclass(frozen=True)
 class NominalModel:
-    """The nominal hull of eqs. (1)-(3), Section IV's values (as known from sea trials: the
-    simulated vehicle may differ, e.g. in a campaign over masses).
+    """The nominal hull of eqs. (1)-(3): the builders give Section IV's values (the plant's
+    defaults, ``auv_plant_sim.model.PlantParams``), as known from sea trials: the simulated
+    vehicle may differ, e.g. in a campaign over masses.
     """
 
-    m11: float = 200.0  # kg
-    m22: float = 250.0  # kg
-    m33: float = 80.0  # kg m^2
-    d11: float = 70.0  # kg/s
-    d22: float = 100.0  # kg/s
-    d33: float = 50.0  # kg m^2/s
+    m11: float  # kg
+    m22: float  # kg
+    m33: float  # kg m^2
+    d11: float  # kg/s
+    d22: float  # kg/s
+    d33: float  # kg m^2/s
 
 
 @dataclass(frozen=True)
@@ -81,7 +82,7 @@ class ControllerContext:
     control_period: float  # Ts (s)
     hand_offset: Any  # l of the scored point p + l (cos psi, sin psi) (m), eq. (8)
     ref_speed: Any  # the reference's top speed (m/s), to normalise with
-    nominal: NominalModel = NominalModel()
+    nominal: NominalModel
 
 
 class Law(Protocol):
@@ -132,11 +133,6 @@ class ControllerPlugin:
     def param_prefix(self) -> str:
         """Where its gains live among the controller's parameters."""
         return f"{self.name}." if self.prefix is None else self.prefix
-
-
-def gain_fields(gains: type) -> list[dataclasses.Field[Any]]:
-    """The public fields of a gains dataclass."""
-    return [f for f in dataclasses.fields(gains) if f.init and not f.name.startswith("_")]
 
 
 class PluginController:
