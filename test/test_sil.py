@@ -197,7 +197,9 @@ def test_two_namespaced_graphs_share_a_domain(tmp_path):
             assert np.array_equal(sil[k], off[k]), (ns, k)
         topics = set(read_bag(tmp_path / ns / "bag").raw)
         assert f"/{ns}/clock" in topics and "/clock" not in topics
-        assert {t for t in topics if not t.startswith(f"/{ns}/")} == {
+        # The global topics are recorded when a sample arrives after discovery (a node's
+        # start-up parameter events may come first): allowed, not required.
+        assert {t for t in topics if not t.startswith(f"/{ns}/")} <= {
             "/parameter_events",
             "/rosout",
         }
