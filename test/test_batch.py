@@ -193,7 +193,8 @@ def assert_run_equals(batch, i, off, skip=()):
         assert np.max(np.abs(series[key] - off.result.series[key]), initial=0.0) <= 1e-6, (i, key)
 
 
-# every option of every built-in controller (issue: the twins held equal for all of them); the
+# every option of every built-in controller (each law written once: its batch form held equal to
+# its single run for all of them); the
 # practical variant's preset is the base, each case changes one thing
 _O = "controller.options."
 OPTION_CASES = {

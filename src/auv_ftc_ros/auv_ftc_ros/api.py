@@ -37,13 +37,12 @@ A non-finite ``mu`` ends the run as a divergence (the engine checks; the law nee
 
 from __future__ import annotations
 
-from auv_ftc_ros.core.controllers.base import ControlOutput
+from auv_ftc_ros.core.controllers.base import ControlOutput, State
 from auv_ftc_ros.core.controllers.plugin import (
     ControllerContext,
     ControllerPlugin,
     Law,
     NominalModel,
-    State,
     gain,
 )
 from auv_ftc_ros.core.ops import SCALAR, Ops, array_ops

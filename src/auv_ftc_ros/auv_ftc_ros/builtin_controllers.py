@@ -1,9 +1,10 @@
 """The four built-in controllers as plug-ins (registered under ``auv_ftc.controllers`` in
 ``setup.py``, found like any other): the paper's fxtnn (19)-(29), the baseline, LOS-PID and open
 loop. They keep their historical parameter names (fxtnn's gains at the top level, ``options.``,
-``baseline.``, ``los_pid.``, ``open_loop.``) and their hand-written batch forms
-(``core/batch/controllers.py``, held equal to these by ``test/test_batch.py``), through the
-hooks of :class:`auv_ftc_ros.api.ControllerPlugin`.
+``baseline.``, ``los_pid.``, ``open_loop.``) through the hooks of
+:class:`auv_ftc_ros.api.ControllerPlugin`. Every law is written once against
+:class:`auv_ftc_ros.core.ops.Ops` and serves one run and a batch of runs (fxtnn and the baseline
+through their classes' ``batch_form``, LOS-PID and open loop through the plug-in adapters).
 """
 
 from __future__ import annotations
@@ -153,8 +154,8 @@ BASELINE = ControllerPlugin(
     "baseline", BaselineGains, description="linear adaptive-NN backstepping (the comparison)",
     param_specs=baseline_specs, build=_baseline,
 )  # fmt: skip
-# written once against the API: no builder and no batch twin of their own (and open loop's
-# parameter table from its fields)
+# written against the API's Law: no builder of their own (and open loop's parameter table from
+# its fields)
 LOS_PID = ControllerPlugin(
     "los_pid", LosPidGains, LosPidLaw, description="LOS guidance with PI autopilots (Fossen)",
     param_specs=los_pid_specs,

@@ -408,7 +408,8 @@ class Supervisor:
         names = {self._name[n]: n for n in pinned}
         while True:
             waiting = [n for n in names if n not in self.rec.resolved]
-            if self.rec.recorder_ready and not waiting:
+            hears_us = self._recorder_hears_us()
+            if self.rec.recorder_ready and hears_us and not waiting:
                 break
             if stop["signal"] is not None:
                 raise KeyboardInterrupt
@@ -420,11 +421,26 @@ class Supervisor:
                 ]  # fmt: skip
                 if not self.rec.recorder_ready:
                     lacks.insert(0, "the recorder did not match every topic")
+                elif not hears_us:
+                    lacks.insert(0, f"the recorder's {c.DIAGNOSTICS} reader is not matched")
                 raise LaunchError(
                     f"graph not ready after {timeout:.0f} s: " + "; ".join(lacks), EXIT_NO_GRAPH
                 )
             self.spin(0.1)
         self.spin(0.5)
+
+    def _recorder_hears_us(self) -> bool:
+        """Whether the recorder's reader of ``diagnostics`` is matched to our writer, so the
+        run facts published next reach the bag (the topic is volatile: a sample published
+        before the match is lost to it, as a bag without ``run_info`` once showed under load).
+        Every reader the graph lists must be matched, the recorder's among them.
+        """
+        infos = self.node.get_subscriptions_info_by_topic(self.pub_diag.topic_name)
+        recorder = self._name[c.RECORDER]
+        listed = any(
+            c.resolve(i.node_name, i.node_namespace.rstrip("/")) == recorder for i in infos
+        )
+        return listed and self.pub_diag.get_subscription_count() >= len(infos)
 
     def set_parameters(self, node: str, params: dict[str, Any], timeout: float = 10.0) -> None:
         """Set parameters on ``node`` atomically through its standard service."""

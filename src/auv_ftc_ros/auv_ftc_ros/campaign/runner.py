@@ -14,14 +14,16 @@ what is finished, and ``--resume`` computes only the chunks that are missing.
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import json
 import math
 import os
 import signal
 import sys
+import threading
 import time
-from collections.abc import Callable, Iterable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass
@@ -142,8 +144,31 @@ class Progress:
 
 
 def _ignore_sigint() -> None:
-    """Pool workers leave Ctrl-C to the parent, which stops them."""
+    """Pool workers leave Ctrl-C to the parent, which stops them (SIGTERM: they end at once)."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+
+
+def _interrupt(signum: int, frame: Any) -> None:
+    raise KeyboardInterrupt(signal.Signals(signum).name)
+
+
+@contextlib.contextmanager
+def _interruptible() -> Iterator[None]:
+    """SIGINT and SIGTERM stop the campaign as Ctrl-C does (finished chunks kept for
+    ``--resume``), also when it was started where SIGINT is ignored: a shell without job control
+    starts a background command (``auv-ftc campaign ... &`` in a script) with SIGINT ignored,
+    and Python then installs no KeyboardInterrupt handler.
+    """
+    if threading.current_thread() is not threading.main_thread():
+        yield  # signals reach the main thread only; its handlers stay as they are
+        return
+    previous = {s: signal.signal(s, _interrupt) for s in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        yield
+    finally:
+        for s, handler in previous.items():
+            signal.signal(s, handler)
 
 
 def _save(out: Path, chunk: int, rows: list[dict[str, Any]], engine: str) -> None:
@@ -246,7 +271,8 @@ def run_campaign(
     try:
         if todo:
             run = _run_dask if execution.scheduler else _run_local
-            run(doc, todo, execution, on_done)
+            with _interruptible():
+                run(doc, todo, execution, on_done)
     finally:
         progress.close()
     wall = time.monotonic() - t0

@@ -2,16 +2,22 @@
 runs (arrays over the runs, numpy): a law written against :class:`Ops` serves both.
 
 The idea is NumPy's array API (a function takes the namespace it computes with), cut down to
-what a controller needs. Branches are :meth:`Ops.where` (both sides are evaluated); state is an
-attribute that is a float in one run and an ``(n,)`` array in a batch (start it with
-:meth:`Ops.zeros`). ``math`` and numpy agree to the last bit on ``+ - * /``, ``sqrt``, ``sin``,
-``cos``, ``atan2`` and ``hypot`` here; ``tanh``, ``exp`` and the inverse hyperbolics can differ
-in the last bit, which is why the batch engine's equivalence is stated to 1e-9 (docs/campaigns.md).
+what a controller needs. Branches are :meth:`Ops.where` (both sides are evaluated); a branch
+that only skips work is ``if ops.any(condition):`` (taken when any run needs it); state is an
+attribute that is a float (an array of its shape) in one run and an array with a leading axis
+over the runs in a batch (start it with :meth:`Ops.zeros`). A neural network's linear algebra
+is :meth:`Ops.matvec`, :meth:`Ops.outer` and :meth:`Ops.norm`; a per-run constant that
+multiplies such an array is :meth:`Ops.per_run`. ``math`` and numpy agree to the last bit on
+``+ - * /``, ``sqrt``, ``sin``, ``cos``, ``atan2`` and ``hypot`` here; ``tanh``, ``exp`` and the
+(inverse) hyperbolics can differ in the last bit, and a batch's sums of products (``matvec``,
+``norm``) add in another order, which is why the batch engine's equivalence is stated to
+1e-9 (docs/campaigns.md).
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from typing import Any, Protocol
 
 import numpy as np
@@ -21,13 +27,20 @@ from auv_ftc_ros.core.saturation import saturate as _saturate_float
 
 class Ops(Protocol):
     """The namespace a law computes with (:data:`SCALAR` or :func:`array_ops`): ``sqrt``,
-    ``sin``, ``cos``, ``tanh``, ``exp``, ``atan2``, ``hypot``, ``abs``, ``minimum``, ``maximum``
-    as in ``math`` / numpy, and:
+    ``sin``, ``cos``, ``tanh``, ``exp``, ``sinh``, ``asinh``, ``atan2``, ``hypot``, ``abs``,
+    ``minimum``, ``maximum`` as in ``math`` / numpy, and:
 
     - ``where(condition, a, b)``: ``a`` where ``condition`` holds, else ``b`` (both evaluated);
+    - ``any(condition)``, ``all(condition)``: over the runs (one run: the condition itself);
     - ``saturate(x, bound)``: ``x`` limited to ``[-bound, bound]``, a non-finite ``x`` passed
       unchanged, so the engine's finiteness check still sees a diverged law (core/saturation.py);
-    - ``zeros()``: ``0.0`` for one run, ``np.zeros(n)`` for a batch (a state's initial value).
+    - ``zeros(*shape)``: a state's initial value: ``0.0`` (``np.zeros(shape)``) for one run,
+      ``np.zeros((n, *shape))`` for a batch;
+    - ``matvec(a, x)``, ``outer(left, right, out)``, ``norm(v)``: ``a @ x``, the outer product
+      of a pair and a vector written into ``out``, the Euclidean norm of a vector, each per run
+      in a batch;
+    - ``per_run(x, dims)``: a per-run constant ready to multiply an array of ``dims`` more axes
+      (one run: ``x`` itself).
     """
 
     @property
@@ -49,6 +62,12 @@ class Ops(Protocol):
     def exp(self, x: Any, /) -> Any:
         """Exponential."""
 
+    def sinh(self, x: Any, /) -> Any:
+        """Hyperbolic sine."""
+
+    def asinh(self, x: Any, /) -> Any:
+        """Inverse hyperbolic sine."""
+
     def atan2(self, y: Any, x: Any, /) -> Any:
         """Angle of the point ``(x, y)``."""
 
@@ -67,11 +86,29 @@ class Ops(Protocol):
     def where(self, condition: Any, a: Any, b: Any, /) -> Any:
         """``a`` where ``condition`` holds, else ``b``."""
 
+    def any(self, condition: Any, /) -> bool:
+        """Whether the condition holds in any run."""
+
+    def all(self, condition: Any, /) -> bool:
+        """Whether the condition holds in every run."""
+
     def saturate(self, x: Any, bound: Any, /) -> Any:
         """``x`` within ``[-bound, bound]``; a non-finite ``x`` unchanged."""
 
-    def zeros(self) -> Any:
-        """A state's initial value: ``0.0`` or ``np.zeros(n)``."""
+    def zeros(self, *shape: int) -> Any:
+        """A state's initial value: ``0.0``, or zeros of ``shape`` (per run in a batch)."""
+
+    def matvec(self, a: Any, x: Any, /) -> Any:
+        """``a @ x`` (per run in a batch)."""
+
+    def outer(self, left: Sequence[Any], right: Any, out: Any, /) -> None:
+        """``out[i, j] = left[i] * right[j]`` (per run in a batch), written into ``out``."""
+
+    def norm(self, v: Any, /) -> Any:
+        """The Euclidean norm of the vector ``v`` (per run in a batch)."""
+
+    def per_run(self, x: Any, dims: int, /) -> Any:
+        """``x`` shaped to multiply an array with ``dims`` axes beyond the runs' axis."""
 
 
 class ScalarOps:
@@ -80,8 +117,10 @@ class ScalarOps:
     batch = False
     sqrt, sin, cos = staticmethod(math.sqrt), staticmethod(math.sin), staticmethod(math.cos)
     tanh, exp = staticmethod(math.tanh), staticmethod(math.exp)
+    sinh, asinh = staticmethod(math.sinh), staticmethod(math.asinh)
     atan2, hypot, abs = staticmethod(math.atan2), staticmethod(math.hypot), staticmethod(abs)
     minimum, maximum = staticmethod(min), staticmethod(max)
+    any = all = staticmethod(bool)
     saturate = staticmethod(_saturate_float)
 
     @staticmethod
@@ -90,9 +129,29 @@ class ScalarOps:
         return a if condition else b
 
     @staticmethod
-    def zeros() -> float:
-        """``0.0``."""
-        return 0.0
+    def zeros(*shape: int) -> Any:
+        """``0.0``, or ``np.zeros(shape)``."""
+        return np.zeros(shape) if shape else 0.0
+
+    @staticmethod
+    def matvec(a: Any, x: Any) -> Any:
+        """``a @ x``."""
+        return a @ x
+
+    @staticmethod
+    def outer(left: Sequence[Any], right: Any, out: Any) -> None:
+        """``np.multiply.outer(left, right)`` into ``out``."""
+        np.multiply.outer(left, right, out=out)
+
+    @staticmethod
+    def norm(v: Any) -> float:
+        """``sqrt(v @ v)``."""
+        return math.sqrt(v @ v)
+
+    @staticmethod
+    def per_run(x: Any, dims: int) -> Any:
+        """``x``."""
+        return x
 
 
 SCALAR = ScalarOps()
@@ -112,6 +171,7 @@ class ArrayOps:
     batch = True
     sqrt, sin, cos = staticmethod(np.sqrt), staticmethod(np.sin), staticmethod(np.cos)
     tanh, exp = staticmethod(np.tanh), staticmethod(np.exp)
+    sinh, asinh = staticmethod(np.sinh), staticmethod(np.arcsinh)
     atan2, hypot, abs = staticmethod(np.arctan2), staticmethod(np.hypot), staticmethod(np.abs)
     minimum, maximum = staticmethod(np.minimum), staticmethod(np.maximum)
     where = staticmethod(np.where)
@@ -120,9 +180,39 @@ class ArrayOps:
     def __init__(self, n: int) -> None:
         self.n = n
 
-    def zeros(self) -> Any:
-        """``np.zeros(n)``."""
-        return np.zeros(self.n)
+    @staticmethod
+    def any(condition: Any) -> bool:
+        """``np.any``."""
+        return bool(np.any(condition))
+
+    @staticmethod
+    def all(condition: Any) -> bool:
+        """``np.all``."""
+        return bool(np.all(condition))
+
+    def zeros(self, *shape: int) -> Any:
+        """``np.zeros((n, *shape))``."""
+        return np.zeros((self.n, *shape))
+
+    @staticmethod
+    def matvec(a: Any, x: Any) -> Any:
+        """``a[k] @ x[k]`` for every run ``k``."""
+        return np.einsum("nij,nj->ni", a, x)
+
+    @staticmethod
+    def outer(left: Sequence[Any], right: Any, out: Any) -> None:
+        """The outer product of ``left``'s values and ``right`` for every run ``k``."""
+        np.multiply(np.stack(left, axis=1)[:, :, None], right[:, None, :], out=out)
+
+    @staticmethod
+    def norm(v: Any) -> Any:
+        """``sqrt(sum(v[k] * v[k]))`` for every run ``k``."""
+        return np.sqrt(np.sum(v * v, axis=1))
+
+    @staticmethod
+    def per_run(x: Any, dims: int) -> Any:
+        """``x`` with ``dims`` axes of length 1 appended."""
+        return np.reshape(x, np.shape(x) + (1,) * dims)
 
 
 ARRAY = ArrayOps(0)  # for a function of arrays that starts no state (no zeros())

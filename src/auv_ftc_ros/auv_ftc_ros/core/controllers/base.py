@@ -3,11 +3,12 @@
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import NamedTuple, Protocol, Self
+from typing import Any, NamedTuple, Protocol, Self
 
 import numpy as np
 from numpy.typing import NDArray
 
+from auv_ftc_ros.core.ops import Ops
 from auv_ftc_ros.core.trajectories import RefSample
 
 FloatArray = NDArray[np.float64]
@@ -46,6 +47,30 @@ class Controller(Protocol):
             ValueError: for a change the estimates cannot follow (the number of RBF nodes).
 
         """
+
+
+class State(NamedTuple):
+    """The measured state: floats for one run, ``(n,)`` arrays for a batch."""
+
+    x: Any
+    y: Any
+    psi: Any
+    u: Any
+    v: Any
+    r: Any
+
+
+Pair = tuple[Any, Any]  # one value per channel: floats in one run, arrays in a batch
+
+
+def channel_pair(value: Any, name: str, ops: Ops) -> Pair:
+    """A gain per channel from a scalar or a pair: Python floats in one run (checked by
+    :func:`vector2`), the stacked arrays as they are in a batch.
+    """
+    if ops.batch:
+        return (value[0], value[1]) if isinstance(value, tuple) else (value, value)
+    a, b = vector2(value, name).tolist()
+    return (a, b)
 
 
 def vector2(value: object, name: str) -> FloatArray:

@@ -19,13 +19,15 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
 from auv_ftc_ros.core.adaptation import CubicLeakLaw
-from auv_ftc_ros.core.controllers.base import ControlOutput, vector2
+from auv_ftc_ros.core.batch.controllers import LawBatch, stacked
+from auv_ftc_ros.core.controllers.base import ControlOutput, channel_pair
+from auv_ftc_ros.core.ops import SCALAR, Ops, array_ops
 from auv_ftc_ros.core.rbf import RBFBasis
-from auv_ftc_ros.core.saturation import saturate
 from auv_ftc_ros.core.trajectories import RefSample
 from auv_ftc_ros.core.yaw_damping import lateral_damping, reference_turn_rate
 from auv_msgs_py.errors import SimulationDiverged
@@ -74,12 +76,15 @@ class BaselineGains:
 
 @dataclass
 class BaselineController:
-    """Conventional adaptive-NN backstepping (see module docstring)."""
+    """Conventional adaptive-NN backstepping (see module docstring), written once against
+    ``ops``: floats for one run (the default), arrays over the runs for the batch engine.
+    """
 
     gains: BaselineGains = field(default_factory=BaselineGains)
     control_period: float = 0.01
-    ref_speed: float = 1.0
+    ref_speed: Any = 1.0
     name: str = "baseline"
+    ops: Ops = field(default=SCALAR, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         self._set_gains(self.gains)
@@ -93,40 +98,65 @@ class BaselineController:
 
     def _set_gains(self, gains: BaselineGains) -> None:
         self.gains = g = gains
+        ops = self.ops
         self.basis = RBFBasis(g.nodes, 2, g.nn_width)
-        self._k1, self._k2 = vector2(g.k1, "k1").tolist(), vector2(g.k2, "k2").tolist()
-        self._xi0 = [g.m11_nominal, g.m33_nominal / g.l]
-        self._mu_max = [float(m) for m in g.mu_max]
-        self._w_law = CubicLeakLaw(g.gamma, g.sigma, 0.0, self.control_period, "implicit")
+        self._k1, self._k2 = channel_pair(g.k1, "k1", ops), channel_pair(g.k2, "k2", ops)
+        self._xi0 = (g.m11_nominal, g.m33_nominal / g.l)
+        self._mu_max = channel_pair(g.mu_max, "mu_max", ops)
+        self._w_law = CubicLeakLaw(g.gamma, g.sigma, 0.0, self.control_period, "implicit", ops)
 
     def reset(self) -> None:
         """Zero NN weights."""
-        self.w = np.zeros((2, self.gains.nodes))  # updated in place
+        self.w = self.ops.zeros(2, self.gains.nodes)  # updated in place
         self._scratch = np.empty_like(self.w)
 
-    def compute(self, t: float, state: Sequence[float], ref: RefSample) -> ControlOutput:
-        """Backstepping command, then one sigma-modification step of the NN weights."""
-        g = self.gains
+    def compute(self, t: float, state: Sequence[Any], ref: RefSample) -> ControlOutput:
+        """Backstepping command, then one sigma-modification step of the NN weights.
+
+        Raises:
+            SimulationDiverged: in one run, when the command is not finite (a batch marks the
+                run instead).
+
+        """
+        g, ops = self.gains, self.ops
         x, y, psi, u, v, r = state.tolist() if isinstance(state, np.ndarray) else state
-        c, s = math.cos(psi), math.sin(psi)
+        c, s = ops.cos(psi), ops.sin(psi)
         vl = v + g.l * r
-        if g.yaw_damping > 0.0:
-            r_ref = reference_turn_rate(ref.vel, ref.acc)
-            vl += lateral_damping(u, r, r_ref, g.yaw_damping, g.yaw_damping_deadband)
+        if ops.any(g.yaw_damping > 0.0):
+            r_ref = reference_turn_rate(ref.vel, ref.acc, ops)
+            vl += lateral_damping(u, r, r_ref, g.yaw_damping, g.yaw_damping_deadband, ops)
         eta2 = (u * c - vl * s, u * s + vl * c)
         s1 = (x + g.l * c - ref.pos[0], y + g.l * s - ref.pos[1])
         fb = (-self._k1[0] * s1[0], -self._k1[1] * s1[1])
-        shrink = math.sqrt(1.0 + (fb[0] * fb[0] + fb[1] * fb[1]) / g.alpha_bound**2)
+        shrink = ops.sqrt(1.0 + (fb[0] * fb[0] + fb[1] * fb[1]) / g.alpha_bound**2)
         alpha = (fb[0] / shrink + ref.vel[0], fb[1] / shrink + ref.vel[1])
         s2 = (eta2[0] - alpha[0], eta2[1] - alpha[1])
         phi = self.basis((ref.vel[0] / self.ref_speed, ref.vel[1] / self.ref_speed))
-        nn = (self.w @ phi).tolist()
+        nn = ops.matvec(self.w, phi)
+        nn = (nn[:, 0], nn[:, 1]) if ops.batch else nn.tolist()
         beta = (self._k2[0] * s2[0] + nn[0], self._k2[1] * s2[1] + nn[1])
         b = (c * beta[0] + s * beta[1], -s * beta[0] + c * beta[1])
-        mu = (saturate(-self._xi0[0] * b[0], self._mu_max[0]),
-              saturate(-self._xi0[1] * b[1], self._mu_max[1]))  # fmt: skip
-        if not (math.isfinite(mu[0]) and math.isfinite(mu[1])):
+        mu = (
+            ops.saturate(-self._xi0[0] * b[0], self._mu_max[0]),
+            ops.saturate(-self._xi0[1] * b[1], self._mu_max[1]),
+        )
+        if not ops.batch and not (math.isfinite(mu[0]) and math.isfinite(mu[1])):
             raise SimulationDiverged(t, "baseline controller output mu is non-finite")
         internals = {"s1": s1, "s2": s2, "alpha": alpha, "beta": beta}
         self._w_law.step_outer(self.w, s2, phi, self._scratch)
         return ControlOutput((mu[0], mu[1]), internals)
+
+    @staticmethod
+    def batch_form(ctls: Sequence[BaselineController]) -> LawBatch:
+        """The same law on arrays over the runs of ``ctls`` (gains stacked)."""
+        periods = {c.control_period for c in ctls}
+        if len(periods) != 1:
+            raise ValueError("the runs of a batch share the control period")
+        n = len(ctls)
+        law = BaselineController(
+            stacked([c.gains for c in ctls]),
+            periods.pop(),
+            np.array([c.ref_speed for c in ctls], dtype=float),
+            ops=array_ops(n),
+        )
+        return LawBatch(law, n, "baseline controller", None)

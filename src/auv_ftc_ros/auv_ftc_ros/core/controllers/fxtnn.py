@@ -10,7 +10,8 @@ Read with the project's account of the paper's typos (``docs/paper-corrections.m
 - the NN input (the paper's fraktur S) is not printed; it is an option here.
 
 Two variants share this code and differ only in :class:`FxtnnOptions` (``paper`` / ``practical``
-presets); every practical change is a separate switch so its effect can be shown alone.
+presets); every practical change is a separate switch so its effect can be shown alone. The law
+is written once against :class:`auv_ftc_ros.core.ops.Ops` and serves one run and a batch.
 """
 
 from __future__ import annotations
@@ -18,14 +19,15 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, fields, replace
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
 from auv_ftc_ros.core.adaptation import INTEGRATORS, CubicLeakLaw
-from auv_ftc_ros.core.controllers.base import ControlOutput, vector2
+from auv_ftc_ros.core.batch.controllers import LawBatch, stacked
+from auv_ftc_ros.core.controllers.base import ControlOutput, Pair, channel_pair
+from auv_ftc_ros.core.ops import SCALAR, Ops, array_ops
 from auv_ftc_ros.core.rbf import RBFBasis
-from auv_ftc_ros.core.saturation import saturate
 from auv_ftc_ros.core.trajectories import RefSample
 from auv_ftc_ros.core.yaw_damping import lateral_damping, reference_turn_rate
 from auv_msgs_py.errors import SimulationDiverged
@@ -167,36 +169,60 @@ def options_for(variant: str, **overrides: Any) -> FxtnnOptions:
     return replace(PRESETS[variant], **overrides)
 
 
+class FxtnnConstants(NamedTuple):
+    """The per-sample constants of (19)-(29), from the gains and options (floats in one run,
+    ``(n,)`` arrays in a batch).
+    """
+
+    l: Any  # hand-point offset, (8)
+    iota: Any  # smoothing of (25)
+    iota2: Any  # iota^2, smoothing of (22), (26)
+    inv_aleph: Any  # 1 / aleph, the tanh width of (26), (29)
+    inv_bound2: Any  # 1 / alpha_bound^2 (0: unbounded), the practical bound on (22)
+    k11: Pair
+    k12: Pair
+    k21: Pair
+    k22: Pair
+    xi_mult: Pair  # xi_hat = xi_mult * xi inside (25) ('estimate' scaling)
+    scale: Pair  # mu = scale * (25) ('output' scaling)
+    mu_max: Pair  # the command bound (inf: unbounded)
+    damp: Any  # yaw-damping kappa (0: off)
+    band: Any  # its dead band r0
+
+
 @dataclass
 class FxtnnController:
-    """Eqs. (19)-(29) with the RBF network of (7).
+    """Eqs. (19)-(29) with the RBF network of (7), written once against ``ops``: floats for one
+    run (the default), arrays over the runs for the batch engine (:meth:`batch_form`).
 
     Args:
         gains: design parameters (Section IV by default).
         options: implementation choices (see :class:`FxtnnOptions`).
         control_period: ``Ts`` (s), the step of the adaptive-law integrator.
         ref_speed: ``V`` normalising the NN input (m/s).
+        ops: the operations to compute with (:mod:`auv_ftc_ros.core.ops`).
 
     """
 
     gains: FxtnnGains = field(default_factory=FxtnnGains)
     options: FxtnnOptions = field(default_factory=FxtnnOptions)
     control_period: float = 0.01
-    ref_speed: float = 1.0
+    ref_speed: Any = 1.0
     name: str = "fxtnn"
+    ops: Ops = field(default=SCALAR, repr=False, compare=False)
 
     def __post_init__(self) -> None:
-        if not (self.control_period > 0.0 and self.ref_speed > 0.0):
+        if not (self.control_period > 0.0 and self.ops.all(self.ref_speed > 0.0)):
             raise ValueError("control_period and ref_speed must be > 0")
         self.basis = RBFBasis(self.gains.nodes, 2, self.options.nn_width)
         self.reset()
 
     def reset(self) -> None:
         """Initial estimates: ``w = 0``, ``h = 0``, ``xi`` (or ``theta``) ``= xi_init``."""
-        g, o = self.gains, self.options
-        self.w = np.zeros((2, g.nodes))  # rows: omega_1^T, omega_2^T of (27); updated in place
-        self.h = [0.0, 0.0]
-        self.xi = [o.xi_init, o.xi_init]
+        ops, xi_init = self.ops, self.options.xi_init
+        self.w = ops.zeros(2, self.gains.nodes)  # omega_1^T, omega_2^T of (27); updated in place
+        self.h = [ops.zeros(), ops.zeros()]
+        self.xi = [xi_init + ops.zeros(), xi_init + ops.zeros()]
         self._cache()
 
     def retune(self, other: FxtnnController) -> None:
@@ -213,29 +239,46 @@ class FxtnnController:
         self._cache()
 
     def _cache(self) -> None:
-        """Python-float constants of the per-sample arithmetic, and the adaptive laws."""
-        g, o = self.gains, self.options
-        k11, k12 = vector2(g.k11, "k11").tolist(), vector2(g.k12, "k12").tolist()
-        k21, k22 = vector2(g.k21, "k21").tolist(), vector2(g.k22, "k22").tolist()
-        xi0 = [o.m11_nominal, o.m33_nominal / g.l] if o.gain_scaling != "none" else [1.0, 1.0]
+        """The per-sample constants, and the adaptive laws."""
+        g, o, ops = self.gains, self.options, self.ops
+        one = (1.0, 1.0)
+        xi0 = (o.m11_nominal, o.m33_nominal / g.l) if o.gain_scaling != "none" else one
         # (25) uses xi_hat = xi_mult * xi and mu = scale * (...): 'estimate' scales inside
         # (xi_hat = xi0 theta), 'output' outside (mu = xi0 * (25)), 'none' not at all
-        xi_mult = xi0 if o.gain_scaling == "estimate" else [1.0, 1.0]
-        scale = [1.0, 1.0] if o.gain_scaling == "estimate" else xi0
-        mu_max = [m if m > 0.0 else math.inf for m in o.mu_max]
-        inv_bound2 = 1.0 / o.alpha_bound**2 if o.alpha_bound > 0.0 else 0.0
-        self._c = (g.l, g.iota, g.iota * g.iota, 1.0 / g.aleph, inv_bound2, *k11, *k12, *k21,
-                   *k22, *xi_mult, *scale, *mu_max, o.yaw_damping,
-                   o.yaw_damping_deadband)  # fmt: skip
+        bound = o.alpha_bound
+        mu_max = channel_pair(o.mu_max, "mu_max", ops)
+        self._k = k = FxtnnConstants(
+            l=g.l,
+            iota=g.iota,
+            iota2=g.iota * g.iota,
+            inv_aleph=1.0 / g.aleph,
+            inv_bound2=ops.where(bound > 0.0, 1.0 / ops.where(bound > 0.0, bound, 1.0) ** 2, 0.0),
+            k11=channel_pair(g.k11, "k11", ops),
+            k12=channel_pair(g.k12, "k12", ops),
+            k21=channel_pair(g.k21, "k21", ops),
+            k22=channel_pair(g.k22, "k22", ops),
+            xi_mult=xi0 if o.gain_scaling == "estimate" else one,
+            scale=one if o.gain_scaling == "estimate" else xi0,
+            mu_max=(
+                ops.where(mu_max[0] > 0.0, mu_max[0], math.inf),
+                ops.where(mu_max[1] > 0.0, mu_max[1], math.inf),
+            ),
+            damp=o.yaw_damping,
+            band=o.yaw_damping_deadband,
+        )
+        # the practical terms are computed where any run has them (in the others they are 0)
+        self._damped, self._bounded = ops.any(k.damp > 0.0), ops.any(k.inv_bound2 > 0.0)
         ts, meth = self.control_period, o.integrator
-        self._w_law = CubicLeakLaw(g.gamma, g.sigma1, g.sigma2, ts, meth)  # (27)
-        phi_gain, h_gain = vector2(g.phi, "phi").tolist(), vector2(g.h, "h").tolist()
-        self._xi_laws = [CubicLeakLaw(hg, g.xi1, g.xi2, ts, meth) for hg in h_gain]  # (28)
-        self._h_laws = [CubicLeakLaw(pg, g.theta1, g.theta2, ts, meth) for pg in phi_gain]  # (29)
+        self._w_law = CubicLeakLaw(g.gamma, g.sigma1, g.sigma2, ts, meth, ops)  # (27)
+        h_gain, phi_gain = channel_pair(g.h, "h", ops), channel_pair(g.phi, "phi", ops)
+        self._xi_laws = [CubicLeakLaw(hg, g.xi1, g.xi2, ts, meth, ops) for hg in h_gain]  # (28)
+        self._h_laws = [
+            CubicLeakLaw(pg, g.theta1, g.theta2, ts, meth, ops) for pg in phi_gain
+        ]  # (29)
         self._scratch = np.empty_like(self.w)
-        self._w_rows = (self.w[0], self.w[1])  # views, for the norms
+        self._w_rows = (self.w[..., 0, :], self.w[..., 1, :])  # views (w is updated in place)
 
-    def _nn_input(self, eta2: tuple[float, float], ref: RefSample) -> tuple[float, float]:
+    def _nn_input(self, eta2: Pair, ref: RefSample) -> Pair:
         kind = self.options.nn_input
         if kind == "ref_velocity":
             return (ref.vel[0] / self.ref_speed, ref.vel[1] / self.ref_speed)
@@ -243,38 +286,49 @@ class FxtnnController:
             return (eta2[0] / self.ref_speed, eta2[1] / self.ref_speed)
         return eta2
 
-    def compute(self, t: float, state: Sequence[float], ref: RefSample) -> ControlOutput:
+    def compute(self, t: float, state: Sequence[Any], ref: RefSample) -> ControlOutput:
         """One sample of (19)-(26), then one step of (27)-(29).
 
-        Written out per channel (suffix ``x, y`` world frame, ``u, r`` body channels) on Python
-        floats: numpy's call overhead on length-2 arrays is larger than the arithmetic, and this
-        runs at every control sample.
+        Written out per channel (suffix ``x, y`` world frame, ``u, r`` body channels): in one
+        run on Python floats (numpy's call overhead on length-2 arrays is larger than the
+        arithmetic, and this runs at every control sample), in a batch on arrays over the runs.
+
+        Raises:
+            SimulationDiverged: in one run, when the command is not finite (a batch marks the
+                run instead: :meth:`batch_form`).
+
         """
-        (l, iota, iota2, inv_aleph, inv_bound2, k11x, k11y, k12x, k12y, k21x, k21y, k22x, k22y,
-         mult_u, mult_r, scale_u, scale_r, max_u, max_r, damp, band) = self._c  # fmt: skip
+        k, ops = self._k, self.ops
+        sqrt, tanh = ops.sqrt, ops.tanh
+        l, iota, iota2, inv_aleph = k.l, k.iota, k.iota2, k.inv_aleph
         x, y, psi, u, v, r = state.tolist() if isinstance(state, np.ndarray) else state
-        c, s = math.cos(psi), math.sin(psi)
+        c, s = ops.cos(psi), ops.sin(psi)
         vl = v + l * r
-        if damp > 0.0:  # practical: yaw-rate damping beyond the dead band
-            vl += lateral_damping(u, r, reference_turn_rate(ref.vel, ref.acc), damp, band)
+        if self._damped:  # practical: yaw-rate damping beyond the dead band
+            vl += lateral_damping(
+                u, r, reference_turn_rate(ref.vel, ref.acc, ops), k.damp, k.band, ops
+            )
         eta2 = (u * c - vl * s, u * s + vl * c)  # eta1' = R [u, v + l r]
         (px, py), (vx, vy) = ref.pos, ref.vel
 
+        (k11x, k11y), (k12x, k12y) = k.k11, k.k12
         s1x, s1y = x + l * c - px, y + l * s - py  # (19), (8)
-        n1 = math.sqrt(s1x * s1x + s1y * s1y + iota2)
+        n1 = sqrt(s1x * s1x + s1y * s1y + iota2)
         fbx = -k11x * s1x / n1 - k12x * s1x * s1x * s1x  # (22)
         fby = -k11y * s1y / n1 - k12y * s1y * s1y * s1y
-        if inv_bound2 > 0.0:  # practical: smooth radial bound on the feedback part
-            shrink = math.sqrt(1.0 + (fbx * fbx + fby * fby) * inv_bound2)
+        if self._bounded:  # practical: smooth radial bound on the feedback part
+            shrink = sqrt(1.0 + (fbx * fbx + fby * fby) * k.inv_bound2)
             fbx, fby = fbx / shrink, fby / shrink
         ax, ay = fbx + vx, fby + vy
         s2x, s2y = eta2[0] - ax, eta2[1] - ay  # (20)
 
         phi = self.basis(self._nn_input(eta2, ref))  # (7b)
-        nnx, nny = (self.w @ phi).tolist()
+        nn = ops.matvec(self.w, phi)
+        nnx, nny = (nn[:, 0], nn[:, 1]) if ops.batch else nn.tolist()  # one run: floats
         hx, hy = self.h
-        thx, thy = math.tanh(s2x * inv_aleph), math.tanh(s2y * inv_aleph)
-        n2 = math.sqrt(s2x * s2x + s2y * s2y + iota2)
+        thx, thy = tanh(s2x * inv_aleph), tanh(s2y * inv_aleph)
+        n2 = sqrt(s2x * s2x + s2y * s2y + iota2)
+        (k21x, k21y), (k22x, k22y) = k.k21, k.k22
         betax = k21x * s2x / n2 + k22x * s2x * s2x * s2x + nnx + hx * thx  # (26)
         betay = k21y * s2y / n2 + k22y * s2y * s2y * s2y + nny + hy * thy
 
@@ -282,15 +336,15 @@ class FxtnnController:
         eu, er = c * s2x + s * s2y, -s * s2x + c * s2y
         bu, br = c * betax + s * betay, -s * betax + c * betay
         xi_u, xi_r = self.xi
+        (mult_u, mult_r), (scale_u, scale_r) = k.xi_mult, k.scale
         xh_u, xh_r = mult_u * xi_u, mult_r * xi_r
         z = xh_u * eu * bu
-        mu_u = -scale_u * eu * xh_u * xh_u * bu * bu / math.sqrt(z * z + iota)
+        mu_u = -scale_u * eu * xh_u * xh_u * bu * bu / sqrt(z * z + iota)
         z = xh_r * er * br
-        mu_r = -scale_r * er * xh_r * xh_r * br * br / math.sqrt(z * z + iota)
+        mu_r = -scale_r * er * xh_r * xh_r * br * br / sqrt(z * z + iota)
         # the bound (practical); a non-finite command passes through to the check below
-        mu_u, mu_r = saturate(mu_u, max_u), saturate(mu_r, max_r)
+        mu_u, mu_r = ops.saturate(mu_u, k.mu_max[0]), ops.saturate(mu_r, k.mu_max[1])
 
-        w0, w1 = self._w_rows
         internals = {
             "s1": (s1x, s1y),
             "s2": (s2x, s2y),
@@ -298,10 +352,10 @@ class FxtnnController:
             "beta": (betax, betay),
             "xi_hat": (xh_u, xh_r),
             "h_hat": (hx, hy),
-            "w_norm": (math.sqrt(w0 @ w0), math.sqrt(w1 @ w1)),
+            "w_norm": (ops.norm(self._w_rows[0]), ops.norm(self._w_rows[1])),
         }
-        if not (math.isfinite(mu_u) and math.isfinite(mu_r)):
-            self._raise_diverged(t, internals)
+        if not ops.batch and not (math.isfinite(mu_u) and math.isfinite(mu_r)):
+            raise SimulationDiverged(t, self.divergence_reason(internals))
 
         self._w_law.step_outer(self.w, (s2x, s2y), phi, self._scratch)  # (27)
         xi_law, h_law = self._xi_laws, self._h_laws
@@ -309,8 +363,27 @@ class FxtnnController:
         self.h = [h_law[0].step(hx, thx * s2x), h_law[1].step(hy, thy * s2y)]  # (29)
         return ControlOutput((mu_u, mu_r), internals)
 
-    def _raise_diverged(self, t: float, internals: Mapping[str, tuple[float, ...]]) -> None:
-        raise SimulationDiverged(t, divergence_message(internals, self.options.integrator))
+    def divergence_reason(self, internals: Mapping[str, tuple[float, ...]]) -> str:
+        """Why the command is not finite (:func:`divergence_message`)."""
+        return divergence_message(internals, self.options.integrator)
+
+    @staticmethod
+    def batch_form(ctls: Sequence[FxtnnController]) -> LawBatch:
+        """The same law on arrays over the runs of ``ctls`` (one instance, gains and options
+        stacked: their strings and the number of nodes shared).
+        """
+        periods = {c.control_period for c in ctls}
+        if len(periods) != 1:
+            raise ValueError("the runs of a batch share the control period")
+        n = len(ctls)
+        law = FxtnnController(
+            stacked([c.gains for c in ctls]),
+            stacked([c.options for c in ctls]),
+            periods.pop(),
+            np.array([c.ref_speed for c in ctls], dtype=float),
+            ops=array_ops(n),
+        )
+        return LawBatch(law, n, "fxtnn", law.divergence_reason)
 
 
 def divergence_message(internals: Mapping[str, tuple[float, ...]], integrator: str) -> str:

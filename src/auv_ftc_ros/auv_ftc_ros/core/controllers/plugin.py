@@ -6,18 +6,17 @@ adapters that run a law written once against :class:`auv_ftc_ros.core.ops.Ops` o
 
 from __future__ import annotations
 
-import copy
 import dataclasses
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any, NamedTuple, Protocol
+from typing import TYPE_CHECKING, Any, Protocol
 
 import numpy as np
 
-from auv_ftc_ros.core.batch.controllers import BatchOutput
+from auv_ftc_ros.core.batch.controllers import LawBatch, stacked
 from auv_ftc_ros.core.batch.reference import BatchRefSample
-from auv_ftc_ros.core.controllers.base import ControlOutput
+from auv_ftc_ros.core.controllers.base import ControlOutput, State
 from auv_ftc_ros.core.ops import SCALAR, Ops, array_ops
 from auv_ftc_ros.core.trajectories import RefSample
 from auv_msgs_py.errors import SimulationDiverged
@@ -45,17 +44,6 @@ def gain(
     meta = {"description": description, "unit": unit, "lo": lo, "hi": hi, "choices": choices,
             "read_only": read_only}  # fmt: skip
     return field(default=default, metadata=meta)
-
-
-class State(NamedTuple):
-    """The measured state: floats for one run, ``(n,)`` arrays for a batch."""
-
-    x: Any
-    y: Any
-    psi: Any
-    u: Any
-    v: Any
-    r: Any
 
 
 @dataclass(frozen=True)
@@ -99,6 +87,9 @@ class Law(Protocol):
     def retune(self, gains: Any) -> None:
         """Adopt changed gains, keeping the state."""
 
+    # Optional: ``divergence_reason(internals) -> str``, the law's words for a non-finite
+    # command from that sample's internals (default: "NAME output mu is non-finite").
+
 
 @dataclass(frozen=True)
 class ControllerPlugin:
@@ -114,8 +105,8 @@ class ControllerPlugin:
         scalar_only: the law cannot run on arrays (it branches on values): campaigns use the
             scalar engine for it. Found out automatically too (a probe batch at start).
         param_specs, build: hooks for a controller with parameter names and a builder of its own
-            (the built-ins keep their historical parameter names, and their hand-written batch
-            twins, found by the class they build and held equal by tests); a plug-in needs
+            (the built-ins keep their historical parameter names; the class ``build`` makes
+            gives the batch engine its form by a ``batch_form`` of its own); a plug-in needs
             neither.
 
     """
@@ -157,7 +148,9 @@ class PluginController:
         out = self._compute(t, State(*state), ref)
         mu_u, mu_r = float(out.mu[0]), float(out.mu[1])
         if not (math.isfinite(mu_u) and math.isfinite(mu_r)):
-            raise SimulationDiverged(t, f"{self.name} output mu is non-finite")
+            reason = getattr(self.law, "divergence_reason", None)
+            why = reason(out.internals) if reason else f"{self.name} output mu is non-finite"
+            raise SimulationDiverged(t, why)
         return ControlOutput((mu_u, mu_r), out.internals)
 
     def retune(self, other: PluginController) -> None:
@@ -171,28 +164,7 @@ class PluginController:
         return PluginBatch(ctls)
 
 
-def stacked(items: Sequence[Any]) -> Any:
-    """One dataclass instance of ``items``' class whose every field holds an ``(n,)`` array of
-    their values (a pair: a pair of arrays); the dataclass's own checks are not run again.
-    """
-    out = copy.copy(items[0])
-    for f in dataclasses.fields(out):
-        first = getattr(items[0], f.name)
-        if isinstance(first, tuple):
-            value: Any = tuple(np.array([getattr(i, f.name)[j] for i in items], dtype=float)
-                               for j in range(len(first)))  # fmt: skip
-        elif isinstance(first, bool | str):
-            values = {getattr(i, f.name) for i in items}
-            if len(values) != 1:
-                raise ValueError(f"the runs of a batch share {f.name} (it is not a number)")
-            value = first
-        else:
-            value = np.array([getattr(i, f.name) for i in items], dtype=float)
-        object.__setattr__(out, f.name, value)
-    return out
-
-
-class PluginBatch:
+class PluginBatch(LawBatch):
     """A law on a batch of runs (arrays): the batch engine's controller for ``ctls``, one law
     instance whose gains and context fields are ``(n,)`` arrays.
 
@@ -212,17 +184,14 @@ class PluginBatch:
             raise ValueError("the runs of a batch share the control period")
         if plugin.scalar_only or plugin.law is None:
             raise ValueError(f"{plugin.name} is scalar_only: it runs one run at a time")
-        self.n, self.name = len(ctls), plugin.name
         context = dataclasses.replace(
             ctls[0].context,
             hand_offset=np.array([c.context.hand_offset for c in ctls], dtype=float),
             ref_speed=np.array([c.context.ref_speed for c in ctls], dtype=float),
         )
-        self.law = plugin.law(stacked([c.gains for c in ctls]), context, array_ops(self.n))
-
-    def reset(self) -> None:
-        """Every run's initial state."""
-        self.law.reset()
+        n = len(ctls)
+        law = plugin.law(stacked([c.gains for c in ctls]), context, array_ops(n))
+        super().__init__(law, n, plugin.name, getattr(law, "divergence_reason", None))
 
     @staticmethod
     def probe(ctl: PluginController) -> str | None:
@@ -239,24 +208,3 @@ class PluginBatch:
         except (ValueError, TypeError) as exc:
             return str(exc)
         return None
-
-    def compute(self, t: float, state: Sequence[Any], ref: Any, active: Any) -> Any:
-        """The law for every run; runs whose command is not finite are marked ``bad``."""
-        n = self.n
-        try:
-            out = self.law.compute(t, State(*state), ref)
-        except (TypeError, ValueError) as exc:  # "truth value of an array is ambiguous" ...
-            raise ValueError(f"{self.name} cannot run on arrays: {exc}") from None
-        mu = (np.broadcast_to(np.asarray(out.mu[0], dtype=float), (n,)),
-              np.broadcast_to(np.asarray(out.mu[1], dtype=float), (n,)))  # fmt: skip
-        internals = {
-            name: (np.broadcast_to(np.asarray(a, dtype=float), (n,)),
-                   np.broadcast_to(np.asarray(b, dtype=float), (n,)))
-            for name, (a, b) in out.internals.items()
-        }  # fmt: skip
-        bad = ~(np.isfinite(mu[0]) & np.isfinite(mu[1]))
-        return BatchOutput(mu, internals, bad)
-
-    def reason(self, i: int, out: Any) -> str:
-        """The single-run adapter's words."""
-        return f"{self.name} output mu is non-finite"
