@@ -218,14 +218,24 @@ def test_recorder_keeps_up_with_a_1khz_loop_and_closes_on_sigint(tmp_path):
 
 
 def test_sigkill_leaves_a_readable_truncated_bag(tmp_path):
+    """A recorder killed mid-run: the launcher names it (exit 3), no node logs a traceback, the
+    metrics come from the truncated bag, and ``auv-ftc analyze`` reads that bag.
+    """
     env = dict(os.environ, ROS_DOMAIN_ID=str(fresh_domain()))
-    with long_sil_run(tmp_path / "run", "--no-figures", env=env) as proc:
-        wait_simulated(env, 4.0)  # a few 1 MiB chunks
-        pid = json.loads((tmp_path / "run" / "pids.json").read_text())["recorder"]
+    run = tmp_path / "run"
+    with long_sil_run(run, "--no-figures", env=env) as proc:
+        wait_simulated(env, 4.0)  # complete chunks in the bag, the first with run_info
+        pid = json.loads((run / "pids.json").read_text())["recorder"]
         os.kill(pid, signal.SIGKILL)
         _, err = proc.communicate(timeout=120)
-    assert proc.returncode == 3 and "node 'recorder' died" in err, err
-    assert not (tmp_path / "run" / "bag" / "metadata.yaml").exists()
+    assert proc.returncode == 3, err
+    assert "node 'recorder' died (signal SIGKILL)" in err and "no error in its log" in err
+    for log in (run / "logs").glob("*.log"):
+        assert "Traceback" not in log.read_text(), log.name
+    m = json.loads((run / "metrics.json").read_text())  # from the truncated bag
+    assert m["exit_code"] == 3 and m["bag_truncated"] is True
+    assert m["real_time_factor"] is not None and m["node_exit_codes"]["plant"] == 0
+    assert not (run / "bag" / "metadata.yaml").exists()
     res = cli("analyze", str(tmp_path / "run" / "bag"), "--out", str(tmp_path / "ana"))
     assert res.returncode == 0, res.stderr
     assert "bag truncated" in res.stderr and "last complete chunk" in res.stderr

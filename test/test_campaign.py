@@ -194,8 +194,12 @@ def dask_cluster(tmp_path_factory):
     yield address, procs
     for p in procs:
         p.terminate()
-    for p in procs:
-        p.wait(timeout=30)
+    for p in procs:  # a dask worker's graceful close takes seconds; the cluster is ours
+        try:
+            p.wait(timeout=2)
+        except subprocess.TimeoutExpired:
+            p.kill()
+            p.wait(timeout=30)
 
 
 def test_a_dask_cluster_gives_the_same_runs(reference, tmp_path, dask_cluster):

@@ -25,6 +25,7 @@ import shlex
 import subprocess
 import sys
 import time
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -119,20 +120,76 @@ def test_the_readme_has_the_blocks_this_test_knows():
     assert all(b.commands for b in blocks)
 
 
-def test_every_readme_command_runs(tmp_path):
-    env = dict(
-        os.environ, ROS_DOMAIN_ID=str(fresh_domain()), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST"
-    )
+def _outputs_and_inputs(block: Block) -> tuple[set[str], set[str]]:
+    """The ``results/...`` paths the block writes (``--out``) and the ones it reads."""
+    written, read = set(), set()
+    for text in block.commands:
+        words = shlex.split(text, comments=True)
+        for i, w in enumerate(words):
+            if w.startswith("results/"):
+                top = "/".join(w.split("/")[:2])
+                (written if i and words[i - 1] == "--out" else read).add(top)
+    return written, read
+
+
+def lanes(blocks: list[Block], n: int = 2) -> list[list[Block]]:
+    """The blocks in ``n`` lanes that can run at the same time: a block that reads what an
+    earlier block wrote runs after it in its lane; the others go to the lane with the least
+    work so far (in seconds, roughly: a graph bring-up 10, another command 2.5).
+    """
+    out: list[list[Block]] = [[] for _ in range(n)]
+    cost = [0.0] * n
+    writer: dict[str, int] = {}
+    for block in blocks:
+        written, read = _outputs_and_inputs(block)
+        deps = {writer[r] for r in read if r in writer}
+        assert len(deps) <= 1, f"README line {block.line} reads results of two lanes"
+        lane = deps.pop() if deps else cost.index(min(cost))
+        out[lane].append(block)
+        cost[lane] += sum(10.0 if " sil " in f" {c} " else 2.5 for c in block.commands)
+        cost[lane] += 10.0 if block.marker == "live graph" else 0.0
+        writer.update(dict.fromkeys(written, lane))
+    return out
+
+
+def run_lane(blocks: list[Block], tmp: Path, env: dict[str, str]) -> int:
+    """Run the blocks of one lane in order; the number of commands run."""
     ran = 0
-    for block in readme_blocks():
-        if block.marker == "skip":
-            continue
+    for block in blocks:
         if block.marker == "live graph":
             live_env = dict(env, ROS_DOMAIN_ID=str(fresh_domain()))
-            with long_sil_run(tmp_path / "live", env=live_env) as proc:
-                run_block(block, tmp_path, live_env)
+            with long_sil_run(tmp / "live", env=live_env) as proc:
+                run_block(block, tmp, live_env)
                 assert proc.poll() is None, "the live graph ended during the README's commands"
         else:
-            run_block(block, tmp_path, env)
+            run_block(block, tmp, env)
         ran += len(block.commands)
+    return ran
+
+
+def test_lanes_keep_a_reader_after_its_writer():
+    blocks = [b for b in readme_blocks() if b.marker != "skip"]
+    split = lanes(blocks)
+    assert sorted(b.line for lane in split for b in lane) == [b.line for b in blocks]
+    for lane in split:
+        others = {p for o in split if o is not lane for b in o for p in _outputs_and_inputs(b)[0]}
+        for b in lane:
+            assert not (_outputs_and_inputs(b)[1] & others), f"README line {b.line}"
+    assert all(split), "a lane without work"
+
+
+def test_every_readme_command_runs(tmp_path):
+    """Every command, in two lanes at once (each with its own ``ROS_DOMAIN_ID``): the commands
+    wait mostly on process start-up and graph bring-up, so two lanes take about half the time.
+    """
+    split = lanes([b for b in readme_blocks() if b.marker != "skip"])
+    with ThreadPoolExecutor(max_workers=len(split)) as pool:
+        futures = [
+            pool.submit(run_lane, lane, tmp_path, dict(
+                os.environ, ROS_DOMAIN_ID=str(fresh_domain()),
+                ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
+            ))
+            for lane in split
+        ]  # fmt: skip
+        ran = sum(f.result() for f in futures)
     assert ran >= 20

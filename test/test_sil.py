@@ -141,21 +141,6 @@ def test_ctrl_c_shuts_the_graph_down_cleanly(tmp_path):
     assert (tmp_path / "bag" / "metadata.yaml").is_file()  # the recorder closed the bag
 
 
-def test_a_killed_recorder_leaves_clean_logs_and_a_complete_record(tmp_path):
-    env = env_for(fresh_domain())
-    with long_sil_run(tmp_path, "--no-figures", env=env) as proc:
-        wait_simulated(env, 4.0)  # complete chunks in the bag, the first with run_info
-        os.kill(json.loads((tmp_path / "pids.json").read_text())["recorder"], signal.SIGKILL)
-        _, err = proc.communicate(timeout=120)
-    assert proc.returncode == 3, err
-    assert "node 'recorder' died (signal SIGKILL)" in err and "no error in its log" in err
-    for log in (tmp_path / "logs").glob("*.log"):
-        assert "Traceback" not in log.read_text(), log.name
-    m = json.loads((tmp_path / "metrics.json").read_text())  # from the truncated bag
-    assert m["exit_code"] == 3 and m["bag_truncated"] is True
-    assert m["real_time_factor"] is not None and m["node_exit_codes"]["plant"] == 0
-
-
 def test_two_namespaced_graphs_share_a_domain(tmp_path):
     """Two vehicles at once on one ROS_DOMAIN_ID: each graph equals its own offline run bit for
     bit, and its bag holds only its own namespace's topics and clock.
