@@ -75,7 +75,7 @@ class BatchPlant:
 
     def reset(self) -> None:
         """Back to the initial states, time and disturbance states."""
-        x0 = np.array([p._x0 for p in self.plants], dtype=float).T  # (6, n)
+        x0 = np.array([p.initial_state for p in self.plants], dtype=float).T  # (6, n)
         self.state = [x0[i].copy() for i in range(6)]
         self.steps = 0
         self.t_ns = self.plants[0]._t0_ns

@@ -170,6 +170,11 @@ class PlantSimulator:
         self._t0_ns = to_ns(t0)
         self.reset()
 
+    @property
+    def initial_state(self) -> FloatArray:
+        """The state ``[x, y, psi, u, v, r]`` a :meth:`reset` returns to (a copy)."""
+        return self._x0.copy()
+
     def reset(self) -> None:
         """Back to the initial state, time and disturbance state."""
         self._state = [float(v) for v in self._x0]

@@ -1,5 +1,9 @@
 """Reference trajectories ``eta_d(t)`` with analytic first and second derivatives
 (Assumption 3: ``eta_d``, ``eta_d'`` and ``eta_d''`` are available).
+
+The analytic ones are written once against :class:`auv_ftc_ros.core.ops.Ops`: one run samples
+them on floats; a batch of runs with different parameters samples one instance whose fields are
+arrays over the runs (:mod:`auv_ftc_ros.core.batch.reference`).
 """
 
 from __future__ import annotations
@@ -10,6 +14,8 @@ from typing import NamedTuple, Protocol
 
 import numpy as np
 from numpy.typing import NDArray
+
+from auv_ftc_ros.core.ops import SCALAR, Ops
 
 FloatArray = NDArray[np.float64]
 
@@ -47,10 +53,10 @@ class Circle:
     center: tuple[float, float] = (0.0, 0.0)
     phase: float = 0.0
 
-    def sample(self, t: float) -> RefSample:
+    def sample(self, t: float, ops: Ops = SCALAR) -> RefSample:
         """Analytic samples of the circle."""
         a = self.omega * t + self.phase
-        s, c = math.sin(a), math.cos(a)
+        s, c = ops.sin(a), ops.cos(a)
         r, w = self.radius, self.omega
         return RefSample(
             (self.center[0] + r * s, self.center[1] + r * c),
@@ -72,9 +78,9 @@ class StraightLine:
     heading: float = 0.0
     speed: float = 2.0
 
-    def sample(self, t: float) -> RefSample:
+    def sample(self, t: float, ops: Ops = SCALAR) -> RefSample:
         """Constant velocity, zero acceleration."""
-        dx, dy = self.speed * math.cos(self.heading), self.speed * math.sin(self.heading)
+        dx, dy = self.speed * ops.cos(self.heading), self.speed * ops.sin(self.heading)
         return RefSample((self.start[0] + dx * t, self.start[1] + dy * t), (dx, dy), (0.0, 0.0))
 
     @property
@@ -94,11 +100,11 @@ class Lemniscate:
     omega: float = 0.02 * math.pi
     center: tuple[float, float] = (0.0, 0.0)
 
-    def sample(self, t: float) -> RefSample:
+    def sample(self, t: float, ops: Ops = SCALAR) -> RefSample:
         """Analytic samples of the figure eight."""
         w, a, b = self.omega, self.a, self.b
-        s1, c1 = math.sin(w * t), math.cos(w * t)
-        s2, c2 = math.sin(2 * w * t), math.cos(2 * w * t)
+        s1, c1 = ops.sin(w * t), ops.cos(w * t)
+        s2, c2 = ops.sin(2 * w * t), ops.cos(2 * w * t)
         return RefSample(
             (self.center[0] + a * s1, self.center[1] + 0.5 * b * s2),
             (a * w * c1, b * w * c2),

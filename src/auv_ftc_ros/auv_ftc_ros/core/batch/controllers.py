@@ -1,8 +1,8 @@
 """The controllers for many runs at once. Every law is written once against
 :class:`auv_ftc_ros.core.ops.Ops` (fxtnn (19)-(29), the baseline, LOS-PID, open loop, every
 plug-in): its batch form is one instance of the same law whose gains are ``(n,)`` arrays over
-the runs (:func:`stacked`), computing on arrays (:func:`auv_ftc_ros.core.ops.array_ops`), and
-:class:`LawBatch` is what the batch loop calls.
+the runs (:mod:`auv_ftc_ros.core.batch.stacking`), computing on arrays
+(:func:`auv_ftc_ros.core.ops.array_ops`), and :class:`LawBatch` is what the batch loop calls.
 
 ``compute`` returns the commands and a mask of the runs whose command is not finite (the single
 run raises :class:`auv_msgs_py.errors.SimulationDiverged` there), with the reason per run. A
@@ -12,8 +12,6 @@ loop reads nothing of it any more.
 
 from __future__ import annotations
 
-import copy
-import dataclasses
 from collections.abc import Callable, Mapping, Sequence
 from typing import Any, NamedTuple, Protocol
 
@@ -21,6 +19,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from auv_ftc_ros.core.batch.reference import BatchRefSample
+from auv_ftc_ros.core.batch.stacking import per_run
 from auv_ftc_ros.core.controllers.base import State
 
 FloatArray = NDArray[np.float64]
@@ -39,44 +38,6 @@ class BatchOutput(NamedTuple):
 def run_internals(out: BatchOutput, i: int) -> dict[str, tuple[float, float]]:
     """Run ``i``'s internals as the single-run controller reports them."""
     return {k: (float(a[i]), float(b[i])) for k, (a, b) in out.internals.items()}
-
-
-def per_run(value: Any, n: int) -> FloatArray:
-    """``value`` as an ``(n,)`` float array: a law's output that is a constant (``0.0``, or a
-    gain) is one value for every run.
-    """
-    if isinstance(value, np.ndarray) and value.shape == (n,) and value.dtype == np.float64:
-        return value
-    out: FloatArray = np.broadcast_to(np.asarray(value, dtype=float), (n,))
-    return out
-
-
-def stacked(items: Sequence[Any]) -> Any:
-    """One dataclass instance of ``items``' class whose every numeric field holds an ``(n,)``
-    array of their values (a pair: a pair of arrays); a string, a flag or a count (``int``) is
-    structural and must be the same in every run. The dataclass's own checks are not run again.
-
-    Raises:
-        ValueError: a structural field that differs between the runs.
-
-    """
-    out = copy.copy(items[0])
-    for f in dataclasses.fields(out):
-        first = getattr(items[0], f.name)
-        if isinstance(first, tuple):
-            value: Any = tuple(
-                np.array([getattr(i, f.name)[j] for i in items], dtype=float)
-                for j in range(len(first))
-            )
-        elif isinstance(first, bool | str | int):
-            values = {getattr(i, f.name) for i in items}
-            if len(values) != 1:
-                raise ValueError(f"the runs of a batch share {f.name} (it is structural)")
-            value = first
-        else:
-            value = np.array([getattr(i, f.name) for i in items], dtype=float)
-        object.__setattr__(out, f.name, value)
-    return out
 
 
 class LawBatch:

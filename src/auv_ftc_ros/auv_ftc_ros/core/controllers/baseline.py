@@ -24,7 +24,8 @@ from typing import Any
 import numpy as np
 
 from auv_ftc_ros.core.adaptation import CubicLeakLaw
-from auv_ftc_ros.core.batch.controllers import LawBatch, stacked
+from auv_ftc_ros.core.batch.controllers import LawBatch
+from auv_ftc_ros.core.batch.stacking import shared, stacked
 from auv_ftc_ros.core.controllers.base import ControlOutput, channel_pair
 from auv_ftc_ros.core.ops import SCALAR, Ops, array_ops
 from auv_ftc_ros.core.rbf import RBFBasis
@@ -149,13 +150,10 @@ class BaselineController:
     @staticmethod
     def batch_form(ctls: Sequence[BaselineController]) -> LawBatch:
         """The same law on arrays over the runs of ``ctls`` (gains stacked)."""
-        periods = {c.control_period for c in ctls}
-        if len(periods) != 1:
-            raise ValueError("the runs of a batch share the control period")
         n = len(ctls)
         law = BaselineController(
             stacked([c.gains for c in ctls]),
-            periods.pop(),
+            shared((c.control_period for c in ctls), "the control period"),
             np.array([c.ref_speed for c in ctls], dtype=float),
             ops=array_ops(n),
         )

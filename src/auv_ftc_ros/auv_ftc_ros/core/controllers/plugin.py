@@ -14,8 +14,9 @@ from typing import TYPE_CHECKING, Any, Protocol
 
 import numpy as np
 
-from auv_ftc_ros.core.batch.controllers import LawBatch, stacked
+from auv_ftc_ros.core.batch.controllers import LawBatch
 from auv_ftc_ros.core.batch.reference import BatchRefSample
+from auv_ftc_ros.core.batch.stacking import shared, stacked
 from auv_ftc_ros.core.controllers.base import ControlOutput, State
 from auv_ftc_ros.core.ops import SCALAR, Ops, array_ops
 from auv_ftc_ros.core.trajectories import RefSample
@@ -179,9 +180,7 @@ class PluginBatch(LawBatch):
         plugin = ctls[0].plugin
         if any(c.plugin is not plugin for c in ctls):
             raise ValueError("the runs of a batch share the controller type")
-        periods = {c.context.control_period for c in ctls}
-        if len(periods) != 1:
-            raise ValueError("the runs of a batch share the control period")
+        shared((c.context.control_period for c in ctls), "the control period")
         if plugin.scalar_only or plugin.law is None:
             raise ValueError(f"{plugin.name} is scalar_only: it runs one run at a time")
         context = dataclasses.replace(
