@@ -39,7 +39,10 @@ class Client:
     """A minimal Foxglove WebSocket client: advertisements, subscriptions, parameters."""
 
     def __init__(self, url: str) -> None:
-        self._connection = connect(url, subprotocols=[SUBPROTOCOL], max_size=None, open_timeout=20)
+        # close_timeout: the tests close their clients after the server is gone; the default
+        # (10 s) waits that long for a closing handshake that cannot come
+        self._connection = connect(url, subprotocols=[SUBPROTOCOL], max_size=None, open_timeout=20,
+                                   close_timeout=1)  # fmt: skip
         self.ws = self._connection.__enter__()  # closed by close()
         assert self.ws.subprotocol == SUBPROTOCOL
         self.channels: dict[str, dict] = {}

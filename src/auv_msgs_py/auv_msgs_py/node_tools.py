@@ -265,6 +265,9 @@ def run(factory: Callable[[], Node], args: Sequence[str] | None = None) -> int:
         # before the launcher's SIGKILL, so the record says where it hung
         faulthandler.dump_traceback_later(TEARDOWN_REPORT_S, exit=False)
         if node is not None:
+            shutdown = getattr(node, "on_shutdown", None)  # a last word, on a valid context
+            if shutdown is not None:
+                shutdown()
             node.destroy_node()
         rclpy.try_shutdown()
         faulthandler.cancel_dump_traceback_later()
@@ -332,12 +335,17 @@ class SourceGuard:
         return sum(p.dropped for p in self.subs.values())
 
     def stats(self) -> dict[str, Any]:
-        """``foreign_samples``, ``held_samples`` and ``longest_hold_s`` over every topic."""
+        """``foreign_samples``, ``held_samples``, ``longest_hold_s`` and the two readers'
+        differences (``tap_missed``: samples the GID reader lost, not delivered; ``tap_only``:
+        samples the executor's reader lost) over every topic.
+        """
         gates = [p.gate.stats for p in self.subs.values()]
         return {
             "foreign_samples": self.dropped,
             "held_samples": sum(g.held for g in gates),
             "longest_hold_s": max((g.longest_hold_s for g in gates), default=0.0),
+            "tap_missed": sum(p.missed for p in self.subs.values()),
+            "tap_only": sum(p.tap_only for p in self.subs.values()),
         }
 
     def waiting_for(self) -> dict[str, str]:

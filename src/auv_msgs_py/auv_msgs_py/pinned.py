@@ -8,9 +8,12 @@ DDS knows: every sample carries its writer's GID, and rcl's take returns it in
 EventsExecutor cannot call a message-info callback at all (``SystemError``). So a
 :class:`PinnedSubscription` reads the topic twice in the node's process (one DDS participant):
 
-- the executor's subscription is a doorbell: its callback only says "a sample arrived";
+- the executor's subscription is a doorbell: its callback gets the sample's bytes;
 - a tap, a second subscription on a helper node that no executor spins, from which the samples
-  are taken with ``rcl_take_serialized_message`` (through ``ctypes``), GID included.
+  are taken with ``rcl_take_serialized_message`` (through ``ctypes``), GID included; the
+  doorbell's sample takes the GID of the tapped sample with the same bytes (the two readers may
+  each lose samples the other has: paired by count, one lost sample shifted every later GID and
+  payload by one, and a lock-step graph then waited on a sample that sat in the tap).
 
 Each tapped sample's GID goes to a :class:`auv_msgs_py.source_gate.SourceGate`, which looks
 it up in the graph (``get_publishers_info_by_topic``, whose ``endpoint_gid`` is the same DDS
@@ -26,6 +29,7 @@ from __future__ import annotations
 
 import ctypes
 import time
+from collections import deque
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -41,6 +45,7 @@ GID_SIZE = 16  # RMW_GID_STORAGE_SIZE in Jazzy's rmw/types.h
 # The tap's reader usually has a sample microseconds after the doorbell's, but each reader has
 # its own delivery in Fast DDS, and on a loaded machine the second can lag by milliseconds.
 TAP_WAIT_S = 0.25
+MAX_UNMATCHED = 64  # tapped samples kept for a doorbell that may still ring
 
 
 class _Allocator(ctypes.Structure):
@@ -184,9 +189,14 @@ class PinnedSubscription:
         self.gate = SourceGate(self.publishers, node.get_namespace(), sources, callback,
                                self._drop, resolve_timeout)  # fmt: skip
         self.foreign: dict[bytes, ForeignPublisher] = {}
-        self._owed = 0  # doorbells rung minus samples taken from the tap
+        # tapped samples the doorbell has not rung for (yet): each reader has its own delivery,
+        # so one may lose a sample the other has (best effort, a full history) or see two
+        # writers' samples in another order; pairing by content, not by count, keeps the GIDs
+        # with their samples whatever either reader lost
+        self._unmatched: deque[tuple[bytes, bytes]] = deque()
         self.waits = 0  # doorbells that found the tap without the sample yet
         self.missed = 0  # samples the tap never had (best effort): not delivered
+        self.tap_only = 0  # tapped samples the doorbell had not rung for when the next came
 
     def set_sources(self, sources: Sequence[str]) -> None:
         """Trust these node names from now on (known GIDs are looked up again)."""
@@ -204,10 +214,15 @@ class PinnedSubscription:
             for i in self.node.get_publishers_info_by_topic(self.resolved)
         ]
 
-    def _rung(self, _data: bytes) -> None:
-        self._owed += 1
+    def _rung(self, data: bytes) -> None:
+        """The doorbell's sample ``data``: its GID is the tap's sample of the same bytes."""
+        for i, (tapped, gid) in enumerate(self._unmatched):
+            if tapped == data:
+                del self._unmatched[i]
+                self.gate.offer(tapped, gid)
+                return
         deadline = 0.0
-        while self._owed > 0:
+        while True:
             got = self.tap.take()
             if got is None:
                 now = time.monotonic()
@@ -215,13 +230,17 @@ class PinnedSubscription:
                     deadline = now + TAP_WAIT_S
                     self.waits += 1
                 elif now > deadline:
-                    self._owed = 0  # the tap missed it (best effort); nothing applied unverified
-                    self.missed += 1
+                    self.missed += 1  # the tap missed it: nothing applied unverified
                     return
                 time.sleep(0.0001)  # let the other processes of a busy machine run
                 continue
-            self._owed -= 1
-            self.gate.offer(*got)
+            if got[0] == data:
+                self.gate.offer(*got)
+                return
+            self._unmatched.append(got)  # the readers disagree here: one lost a sample
+            self.tap_only += 1
+            if len(self._unmatched) > MAX_UNMATCHED:
+                self._unmatched.popleft()  # never rung for: never delivered
 
     def _drop(self, data: bytes, gid: bytes, node: str) -> None:
         pub = self.foreign.get(gid)

@@ -215,6 +215,16 @@ class PlantNode(Node):
             )
 
 
+    def on_shutdown(self) -> None:
+        """A last report when stopped mid-run (Ctrl-C), so the record has the final counts and
+        latencies, not the last 1 Hz report (or none, in a run shorter than a second).
+        """
+        if self.state == "running":
+            self.pub_diag.publish(
+                diagnostic(self, LEVEL_OK, "stopped", self._summary(), self.plant.t_ns)
+            )
+
+
 def main(args: list[str] | None = None) -> int:
     """``ros2 run auv_plant_sim plant``."""
     return run(PlantNode, args)

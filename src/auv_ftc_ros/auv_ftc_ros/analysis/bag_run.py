@@ -190,6 +190,8 @@ def record_counts(
     out["held_samples"] = sum(int(v.get("held_samples", 0)) for v in security.values())
     out["longest_hold_s"] = max((float(v.get("longest_hold_s", 0.0)) for v in security.values()),
                                 default=0.0)  # fmt: skip
+    for key in ("tap_missed", "tap_only"):  # the pinned readers' differences (pinned.py)
+        out[f"{key}_samples"] = sum(int(v.get(key, 0)) for v in security.values())
     mu = contents.raw.get(c.resolve(c.MU.name, namespace), [])
     truth = contents.raw.get(c.resolve(c.FAULT_TRUTH.name, namespace), [])
     out["failsafe_without_command"] = 0
@@ -236,8 +238,8 @@ def analyze_bag(path: Path | str) -> BagRun:
             diverged = (t, f"{st.name}: {st.message}")
         elif st.name == plant and st.message == "finished":
             end.setdefault("plant", vals)
-        elif st.name == plant and st.message == "running":
-            last_report = vals  # a run stopped early (Ctrl-C) has no "finished": at most 1 s old
+        elif st.name == plant and st.message in ("running", "stopped"):
+            last_report = vals  # a run stopped early (Ctrl-C) has no "finished": its "stopped"
     series = series_from_raw(contents.raw, float(info["l"]), namespace)
     plant_report = end.get("plant", last_report)
     counts = record_counts(contents, namespace, plant_report, security)
