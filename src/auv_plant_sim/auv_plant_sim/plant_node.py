@@ -214,7 +214,6 @@ class PlantNode(Node):
                 diagnostic(self, level, "running", self._summary(), self.plant.t_ns)
             )
 
-
     def on_shutdown(self) -> None:
         """A last report when stopped mid-run (Ctrl-C), so the record has the final counts and
         latencies, not the last 1 Hz report (or none, in a run shorter than a second).
