@@ -51,6 +51,12 @@ def test_lockstep_reproduces_the_offline_time_series(sil_run, paper):
         assert (tmp_path / "logs" / f"{node}.log").exists()
 
 
+def _check_set(p: subprocess.Popen[str]) -> None:
+    """An ``auv-ftc param set`` process ends saying it set the parameter."""
+    out, err = p.communicate(timeout=60)
+    assert p.returncode == 0 and "Set parameter successful" in out, err
+
+
 def test_fault_injected_live_with_param_set(tmp_path):
     """Set a fault on the running graph, acting from now on (``fault.u.start`` 0); the run is
     long enough for any machine speed, and is stopped with Ctrl-C once a simulated second has
@@ -65,26 +71,27 @@ def test_fault_injected_live_with_param_set(tmp_path):
     )
     with long_sil_run(tmp_path, "--no-figures", *healthy, env=env) as proc:
         time.sleep(1.0)
-        for name, value in (
+
+        def cli(*args: str) -> subprocess.Popen[str]:
+            return subprocess.Popen(
+                [sys.executable, "-m", "auv_ftc_ros.cli", "param", *args, "--timeout", "30"],
+                env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+            )  # fmt: skip
+
+        # the fault's values at once (separate processes, as users would), then it is enabled
+        sets = [cli("set", "/actuator_channel", name, value) for name, value in (
             ("fault.u.loe", "0.5"),
             ("fault.u.bias", "20.0"),
             ("fault.u.start", "0.0"),  # the scenario's 40 s may be ahead or behind: now
-            ("fault.u.enabled", "true"),
-        ):
-            r = subprocess.run(
-                [sys.executable, "-m", "auv_ftc_ros.cli", "param", "set", "/actuator_channel",
-                 name, value, "--timeout", "30"],
-                env=env, capture_output=True, text=True, timeout=60,
-            )  # fmt: skip
-            assert r.returncode == 0 and "Set parameter successful" in r.stdout, r.stderr
-        typo = subprocess.run(
-            [sys.executable, "-m", "auv_ftc_ros.cli", "param", "get", "/actuator_channel",
-             "fault.u.lo", "--timeout", "30"],
-            env=env, capture_output=True, text=True, timeout=60,
-        )  # fmt: skip
-        assert typo.returncode == 2, typo.stderr
-        assert "unknown parameter `fault.u.lo` on /actuator_channel" in typo.stderr
-        assert "did you mean fault.u.loe" in typo.stderr
+        )]  # fmt: skip
+        typo = cli("get", "/actuator_channel", "fault.u.lo")
+        for p in sets:
+            _check_set(p)
+        _check_set(cli("set", "/actuator_channel", "fault.u.enabled", "true"))
+        _, err = typo.communicate(timeout=60)
+        assert typo.returncode == 2, err
+        assert "unknown parameter `fault.u.lo` on /actuator_channel" in err
+        assert "did you mean fault.u.loe" in err
         wait_simulated(env, 1.0)  # samples with the fault
         assert proc.poll() is None, f"the run ended before the fault was set: {proc.communicate()}"
         proc.send_signal(signal.SIGINT)

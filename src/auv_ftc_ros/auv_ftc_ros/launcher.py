@@ -36,8 +36,9 @@ from typing import Any
 
 import numpy as np
 
-from auv_ftc_ros.analysis.bag_run import RUN_END, RUN_INFO, BagRun, analyze_bag, run_diagnostic
+from auv_ftc_ros.analysis.bag_run import BagRun, analyze_bag
 from auv_ftc_ros.offline import save_series, write_json
+from auv_ftc_ros.recording.run_facts import RUN_END, RUN_INFO, run_diagnostic
 from auv_ftc_ros.scenario import (
     FAULT_SPEC_FIELDS,
     Scenario,

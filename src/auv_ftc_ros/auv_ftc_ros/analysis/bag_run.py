@@ -15,32 +15,18 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from diagnostic_msgs.msg import DiagnosticArray
 from rcl_interfaces.msg import ParameterEvent
-from rclpy.serialization import deserialize_message, serialize_message
+from rclpy.serialization import deserialize_message
 
 from auv_ftc_ros.analysis.series import series_from_raw, switches_from_series
 from auv_ftc_ros.offline import assemble_metrics
 from auv_ftc_ros.recording.bag import BagContents, read_bag
+from auv_ftc_ros.recording.run_facts import RUN_END, RUN_INFO
 from auv_msgs_py import contract as c
 from auv_msgs_py.cdr import unpack_wrench
-from auv_msgs_py.timebase import stamp_parts
 
-RUN_INFO, RUN_END = "run_info", "run_end"
 DIAGNOSTIC_ARRAY = c.DIAGNOSTICS.type_name
-
-
-def run_diagnostic(
-    message: str, values: dict[str, Any], stamp_ns: int = 0, namespace: str = ""
-) -> bytes:
-    """Serialized ``diagnostics`` message of the supervisor carrying run facts (JSON values)."""
-    arr = DiagnosticArray()
-    arr.header.stamp.sec, arr.header.stamp.nanosec = stamp_parts(stamp_ns)
-    name = c.resolve(c.SUPERVISOR, namespace)
-    st = DiagnosticStatus(level=DiagnosticStatus.OK, name=name, message=message)
-    st.values = [KeyValue(key=k, value=json.dumps(v)) for k, v in values.items()]
-    arr.status = [st]
-    return bytes(serialize_message(arr))
 
 
 @dataclass

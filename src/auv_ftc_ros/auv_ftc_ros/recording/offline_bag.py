@@ -6,9 +6,9 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from auv_ftc_ros.analysis.bag_run import RUN_END, RUN_INFO, run_diagnostic
 from auv_ftc_ros.offline import OfflineRun
 from auv_ftc_ros.recording.bag import BagWriter
+from auv_ftc_ros.recording.run_facts import RUN_END, RUN_INFO, run_diagnostic
 from auv_ftc_ros.recording.scene import (
     scene_every,
     state_from_series,
