@@ -36,6 +36,7 @@ import yaml
 from auv_ftc_ros.campaign.batch_engine import unsupported
 from auv_ftc_ros.campaign.engine import run_chunk
 from auv_ftc_ros.campaign.spec import CampaignSpec
+from auv_ftc_ros.progress import Progress
 from auv_msgs_py.params import ScenarioError
 
 QUANTILE_KEYS = ("settle_time_s", "peak_yaw_rate_rad_s", "peak_surge_speed_m_s",
@@ -109,38 +110,33 @@ def finished_chunks(out: Path, n: int) -> set[int]:
     return {c for c in range(n) if _chunk_path(out, c).is_file()}
 
 
-class Progress:
-    """``campaign: 384/1000 runs (38 %), 812 runs/min, ETA 45 s, converged 380/384`` on stderr."""
+class RunTally:
+    """The runs done and converged, shown as ``campaign: 384/1000 runs (38 %), 812 runs/min,
+    ETA 45 s, converged 380/384`` (:class:`auv_ftc_ros.progress.Progress`: every 2 s off a
+    terminal, and the last line always).
+    """
 
     def __init__(self, total: int, done: int, converged: int) -> None:
         self.total, self.done, self.converged = total, done, converged
         self.start_done = done
-        self.t0 = time.monotonic()
-        self.tty = sys.stderr.isatty()
-        self.last = 0.0
+        self.view = Progress("campaign", float(total), after_s=0.0, every_s=2.0)
 
     def add(self, rows: Sequence[Mapping[str, Any]]) -> None:
-        """Count a finished chunk and show the line (at most every 2 s off a terminal)."""
+        """Count a finished chunk and show the line."""
         self.done += len(rows)
         self.converged += sum(bool(r.get("converged")) for r in rows)
-        now = time.monotonic()
-        if not self.tty and now - self.last < 2.0 and self.done < self.total:
-            return
-        self.last = now
-        new, dt = self.done - self.start_done, now - self.t0
+        new, dt = self.done - self.start_done, time.monotonic() - self.view.t0
         rate = 60.0 * new / dt if dt > 0 else 0.0
         eta = (self.total - self.done) / (rate / 60.0) if rate > 0 else math.inf
-        msg = (
-            f"campaign: {self.done}/{self.total} runs ({100 * self.done / self.total:.0f} %), "
-            f"{rate:.0f} runs/min, ETA {eta:.0f} s, converged {self.converged}/{self.done}"
+        self.view.line(
+            f"{self.done}/{self.total} runs ({100 * self.done / self.total:.0f} %), "
+            f"{rate:.0f} runs/min, ETA {eta:.0f} s, converged {self.converged}/{self.done}",
+            final=self.done >= self.total,
         )
-        sys.stderr.write(("\r" + msg + "\x1b[K") if self.tty else msg + "\n")
-        sys.stderr.flush()
 
     def close(self) -> None:
         """End the line."""
-        if self.tty:
-            sys.stderr.write("\n")
+        self.view.done()
 
 
 def _ignore_sigint() -> None:
@@ -261,7 +257,7 @@ def run_campaign(
     todo = {c: runs for c, runs in enumerate(chunks) if c not in have}
     computed = sum(len(runs) for runs in todo.values())
     doc = spec.source | {"chunk_size": spec.chunk_size}
-    progress = Progress(spec.runs, len(done_rows), sum(bool(r["converged"]) for r in done_rows))
+    progress = RunTally(spec.runs, len(done_rows), sum(bool(r["converged"]) for r in done_rows))
     t0 = time.monotonic()
 
     def on_done(c: int, rows: list[dict[str, Any]]) -> None:
