@@ -9,7 +9,7 @@ with the same seed make the same decisions sample for sample.
 
 Per message (the command of sample ``k``, stamped ``k``), in this order, one row of five uniform
 draws ``(loss, state, jitter, duplicate, reorder)`` from ``numpy.random.default_rng(seed)`` in
-blocks of :data:`BLOCK` rows (every draw is made whatever the parameters, so changing one
+blocks of :data:`DRAW_BLOCK` rows (every draw is made whatever the parameters, so changing one
 parameter never shifts the others' streams):
 
 1. loss: Bernoulli with ``loss``; or, with ``burst.enabled``, Gilbert-Elliott: the state (good at
@@ -40,7 +40,7 @@ from typing import NamedTuple
 import numpy as np
 
 LINK_POLICIES = ("hold", "zero", "failsafe")
-BLOCK = 256  # rows of draws per refill (a constant of the stream: scalar and batch share it)
+DRAW_BLOCK = 256  # rows of draws per refill (a constant of the stream: scalar and batch share it)
 DRAWS = 5  # loss, state, jitter, duplicate, reorder
 REORDER_SAMPLES = 2  # a reordered message arrives this many samples later, behind its successor
 GRID_EPS = 1e-9  # delay / Ts on a float grid: 0.03 / 0.01 must be 3 samples, not 4
@@ -183,7 +183,7 @@ class LinkModel:
 
     def _draws(self) -> tuple[float, float, float, float, float]:
         if self._row == len(self._block):
-            self._block = self.rng.random((BLOCK, DRAWS))
+            self._block = self.rng.random((DRAW_BLOCK, DRAWS))
             self._row = 0
         r = self._block[self._row]
         self._row += 1

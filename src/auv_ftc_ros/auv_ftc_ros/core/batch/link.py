@@ -15,7 +15,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from auv_ftc_ros.core.link import (
-    BLOCK,
+    DRAW_BLOCK,
     DRAWS,
     GRID_EPS,
     LINK_POLICIES,
@@ -71,8 +71,8 @@ class BatchLink:
         self.ring_stamp = np.zeros((n, self.size), dtype=np.int64)
         self.ring_mu = np.zeros((n, self.size, 2))
         self.ring_copy = np.zeros((n, self.size), dtype=bool)
-        self.block = np.empty((n, BLOCK, DRAWS))
-        self.row = BLOCK
+        self.block = np.empty((n, DRAW_BLOCK, DRAWS))
+        self.row = DRAW_BLOCK
         self.bad = np.zeros(n, dtype=bool)
         self.last_stamp = np.full(n, -1, dtype=np.int64)
         self.last_mu = np.zeros((n, 2))
@@ -89,9 +89,9 @@ class BatchLink:
         return self.sent, self.delivered, self.lost, self.late, self.duplicated
 
     def _draws(self) -> FloatArray:
-        if self.row == BLOCK:
+        if self.row == DRAW_BLOCK:
             for i, rng in enumerate(self.rngs):
-                self.block[i] = rng.random((BLOCK, DRAWS))
+                self.block[i] = rng.random((DRAW_BLOCK, DRAWS))
             self.row = 0
         r = self.block[:, self.row, :]
         self.row += 1

@@ -34,7 +34,7 @@ from auv_msgs_py.contract import LINK_FIELDS, SERIES_SIGNALS, reported_internals
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
 BoolArray = NDArray[np.bool_]
-BLOCK = 256  # samples accumulated before the metrics are updated
+METRICS_BLOCK = 256  # samples accumulated before the metrics are updated
 
 
 @dataclass
@@ -125,11 +125,11 @@ def simulate_batch(
     samples = np.zeros(n, dtype=np.int64)
     diverged_at: list[float | None] = [None] * n
     reasons: list[str | None] = [None] * n
-    buf = {k: np.zeros((BLOCK, n)) for k in ("err", "u", "r", "tau_u", "tau_r")}
-    buf_valid = np.zeros((BLOCK, n), dtype=bool)
-    buf_finite = np.zeros((BLOCK, n), dtype=bool)
-    buf_t = np.zeros(BLOCK)
-    buf_link = np.zeros((len(LINK_FIELDS), BLOCK, n))
+    buf = {k: np.zeros((METRICS_BLOCK, n)) for k in ("err", "u", "r", "tau_u", "tau_r")}
+    buf_valid = np.zeros((METRICS_BLOCK, n), dtype=bool)
+    buf_finite = np.zeros((METRICS_BLOCK, n), dtype=bool)
+    buf_t = np.zeros(METRICS_BLOCK)
+    buf_link = np.zeros((len(LINK_FIELDS), METRICS_BLOCK, n))
     safe = np.zeros((n, 2)) if failsafe_tau is None else np.asarray(failsafe_tau, dtype=float)
     filled = 0
     rec: dict[str, list[FloatArray]] = {}
@@ -198,7 +198,7 @@ def simulate_batch(
             buf_finite[filled] = probe == 0.0
             filled += 1
             samples += alive
-            if filled == BLOCK:
+            if filled == METRICS_BLOCK:
                 flush()
             broke = alive & ~plant.within_limits()  # stops after this sample, recorded
             for i in np.nonzero(broke)[0]:
