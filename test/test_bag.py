@@ -5,6 +5,7 @@ import os
 import signal
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -224,7 +225,14 @@ def test_sigkill_leaves_a_readable_truncated_bag(tmp_path):
     env = dict(os.environ, ROS_DOMAIN_ID=str(fresh_domain()))
     run = tmp_path / "run"
     with long_sil_run(run, "--no-figures", env=env) as proc:
-        wait_simulated(env, 4.0)  # complete chunks in the bag, the first with run_info
+        wait_simulated(env, 1.0)
+        bag_file = run / "bag" / "bag.mcap"
+        deadline = time.monotonic() + 120
+        # the writer puts a chunk on disk when it holds 1 MiB: one is then complete, with run_info
+        # (a fixed simulated time was not enough on a loaded machine: an empty file, no metrics)
+        while not (bag_file.exists() and bag_file.stat().st_size > 2**20):
+            assert time.monotonic() < deadline, "the recorder wrote no chunk"
+            time.sleep(0.1)
         pid = json.loads((run / "pids.json").read_text())["recorder"]
         os.kill(pid, signal.SIGKILL)
         _, err = proc.communicate(timeout=120)

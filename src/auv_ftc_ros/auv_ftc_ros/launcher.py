@@ -634,6 +634,9 @@ def collect(
     except (FileNotFoundError, ValueError) as exc:
         notes.append(f"no usable bag: {exc}")
         code = code or EXIT_NODE_DIED
+        # what the launcher itself knows, so the run still says how it ended and why
+        metrics = {"exit_code": code, "node_exit_codes": exits or {}, "wall_time_s": wall_time_s,
+                   "record_complete": False, "record_problem": f"no usable bag: {exc}"}  # fmt: skip
     if metrics is not None:
         if code != metrics.get("exit_code"):
             metrics["exit_code"] = code
