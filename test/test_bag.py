@@ -251,3 +251,19 @@ def test_sigkill_leaves_a_readable_truncated_bag(tmp_path):
     assert m["bag_truncated"] is True and m["simulated_s"] > 1.0
     series = np.load(tmp_path / "ana" / "timeseries.npz")
     assert np.all(np.diff(series["t"]) > 0) and np.all(np.isfinite(series["x"]))
+
+
+def test_a_run_without_a_usable_bag_still_says_how_it_ended(tmp_path):
+    """A recorder killed before it put anything on disk: ``metrics.json`` holds what the
+    launcher knows (exit codes, wall time) and why there is no record.
+    """
+    from auv_ftc_ros.launcher import EXIT_NODE_DIED, collect
+
+    (tmp_path / "bag").mkdir()
+    (tmp_path / "bag" / "bag.mcap").write_bytes(b"")  # opened, never written
+    res = collect(tmp_path, EXIT_NODE_DIED, "node 'recorder' died", {"recorder": -9}, 2.5)
+    assert res.code == EXIT_NODE_DIED and "no usable bag" in res.message
+    m = json.loads((tmp_path / "metrics.json").read_text())
+    assert m["exit_code"] == EXIT_NODE_DIED and m["node_exit_codes"] == {"recorder": -9}
+    assert m["record_complete"] is False and "no usable bag" in m["record_problem"]
+    assert m["wall_time_s"] == 2.5 and not (tmp_path / "timeseries.npz").exists()
