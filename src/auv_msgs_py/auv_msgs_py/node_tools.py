@@ -337,7 +337,8 @@ class SourceGuard:
     def stats(self) -> dict[str, Any]:
         """``foreign_samples``, ``held_samples``, ``longest_hold_s`` and the two readers'
         differences (``tap_missed``: samples the GID reader lost, not delivered; ``tap_only``:
-        samples the executor's reader lost) over every topic.
+        samples the executor's reader lost or had later; ``tap_waits``: samples that waited for
+        their GID past the first spin) over every topic.
         """
         gates = [p.gate.stats for p in self.subs.values()]
         return {
@@ -346,6 +347,7 @@ class SourceGuard:
             "longest_hold_s": max((g.longest_hold_s for g in gates), default=0.0),
             "tap_missed": sum(p.missed for p in self.subs.values()),
             "tap_only": sum(p.tap_only for p in self.subs.values()),
+            "tap_waits": sum(p.waits for p in self.subs.values()),
         }
 
     def waiting_for(self) -> dict[str, str]:
@@ -361,6 +363,7 @@ class SourceGuard:
 
     def _tick(self) -> None:
         for pin in self.subs.values():
+            pin.pair_pending()
             pin.gate.poll()
         if not self.started:
             self.started = any(p.gate.stats.delivered for p in self.subs.values())

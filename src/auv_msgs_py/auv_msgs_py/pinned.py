@@ -43,8 +43,13 @@ RCL_RET_OK = 0
 RCL_RET_SUBSCRIPTION_TAKE_FAILED = 401
 GID_SIZE = 16  # RMW_GID_STORAGE_SIZE in Jazzy's rmw/types.h
 # The tap's reader usually has a sample microseconds after the doorbell's, but each reader has
-# its own delivery in Fast DDS, and on a loaded machine the second can lag by milliseconds.
-TAP_WAIT_S = 0.25
+# its own delivery in Fast DDS, and on a loaded machine the second can lag by much more: a
+# doorbell's sample first spins this long for its GID, then waits (in order, the node free to
+# run its other callbacks) and is paired at the next doorbell or guard tick, for at most
+# TAP_WAIT_S. (A 0.25 s spin, then a drop, cost a lock-step graph the plant's 1 s resend, and
+# a dead controller's fail-safe came later than its timeout says.)
+TAP_SPIN_S = 0.005
+TAP_WAIT_S = 2.0
 MAX_UNMATCHED = 64  # tapped samples kept for a doorbell that may still ring
 
 
@@ -194,7 +199,8 @@ class PinnedSubscription:
         # writers' samples in another order; pairing by content, not by count, keeps the GIDs
         # with their samples whatever either reader lost
         self._unmatched: deque[tuple[bytes, bytes]] = deque()
-        self.waits = 0  # doorbells that found the tap without the sample yet
+        self._awaiting: deque[tuple[bytes, float]] = deque()  # doorbell samples without a GID yet
+        self.waits = 0  # doorbell samples that had to wait past the spin for their GID
         self.missed = 0  # samples the tap never had (best effort): not delivered
         self.tap_only = 0  # tapped samples the doorbell had not rung for when the next came
 
@@ -216,31 +222,56 @@ class PinnedSubscription:
 
     def _rung(self, data: bytes) -> None:
         """The doorbell's sample ``data``: its GID is the tap's sample of the same bytes."""
+        self._awaiting.append((data, time.monotonic()))
+        if len(self._awaiting) == 1:
+            self.waits += not self._pair_awaiting(spin=TAP_SPIN_S)
+        else:
+            self._pair_awaiting()  # behind one that waits: in order
+
+    def pair_pending(self) -> None:
+        """Pair the samples still waiting for their GID (called by the node's guard tick)."""
+        if self._awaiting:
+            self._pair_awaiting()
+
+    def _pair_awaiting(self, spin: float = 0.0) -> bool:
+        """Offer the waiting samples, in order, as their GIDs come from the tap; drop the first
+        after :data:`TAP_WAIT_S` without one (nothing is applied unverified). ``True`` when
+        none waits any more.
+        """
+        end = time.monotonic() + spin
+        while self._awaiting:
+            data, since = self._awaiting[0]
+            gid = self._tapped_gid(data)
+            if gid is not None:
+                self._awaiting.popleft()
+                self.gate.offer(data, gid)
+                continue
+            now = time.monotonic()
+            if now - since > TAP_WAIT_S:
+                self._awaiting.popleft()
+                self.missed += 1
+                continue
+            if now >= end:
+                return False
+            time.sleep(0.0001)  # let the other processes of a busy machine run
+        return True
+
+    def _tapped_gid(self, data: bytes) -> bytes | None:
+        """The GID of the tapped sample with these bytes (``None``: not tapped yet); tapped
+        samples taken on the way wait for their own doorbell (at most :data:`MAX_UNMATCHED`).
+        """
         for i, (tapped, gid) in enumerate(self._unmatched):
             if tapped == data:
                 del self._unmatched[i]
-                self.gate.offer(tapped, gid)
-                return
-        deadline = 0.0
-        while True:
-            got = self.tap.take()
-            if got is None:
-                now = time.monotonic()
-                if not deadline:
-                    deadline = now + TAP_WAIT_S
-                    self.waits += 1
-                elif now > deadline:
-                    self.missed += 1  # the tap missed it: nothing applied unverified
-                    return
-                time.sleep(0.0001)  # let the other processes of a busy machine run
-                continue
+                return gid
+        while (got := self.tap.take()) is not None:
             if got[0] == data:
-                self.gate.offer(*got)
-                return
-            self._unmatched.append(got)  # the readers disagree here: one lost a sample
+                return got[1]
+            self._unmatched.append(got)  # the readers disagree here, for now or for good
             self.tap_only += 1
             if len(self._unmatched) > MAX_UNMATCHED:
                 self._unmatched.popleft()  # never rung for: never delivered
+        return None
 
     def _drop(self, data: bytes, gid: bytes, node: str) -> None:
         pub = self.foreign.get(gid)

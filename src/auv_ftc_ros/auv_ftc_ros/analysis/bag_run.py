@@ -176,7 +176,7 @@ def record_counts(
     out["held_samples"] = sum(int(v.get("held_samples", 0)) for v in security.values())
     out["longest_hold_s"] = max((float(v.get("longest_hold_s", 0.0)) for v in security.values()),
                                 default=0.0)  # fmt: skip
-    for key in ("tap_missed", "tap_only"):  # the pinned readers' differences (pinned.py)
+    for key in ("tap_missed", "tap_only", "tap_waits"):  # the pinned readers (pinned.py)
         out[f"{key}_samples"] = sum(int(v.get(key, 0)) for v in security.values())
     mu = contents.raw.get(c.resolve(c.MU.name, namespace), [])
     truth = contents.raw.get(c.resolve(c.FAULT_TRUTH.name, namespace), [])
