@@ -57,10 +57,7 @@ def stacked(items: Sequence[Any]) -> Any:
                 for j in range(len(first))
             )
         elif isinstance(first, bool | str | int):
-            values = {getattr(i, f.name) for i in items}
-            if len(values) != 1:
-                raise ValueError(f"the runs of a batch share {f.name} (it is structural)")
-            value = first
+            value = shared((getattr(i, f.name) for i in items), f"{f.name} (it is structural)")
         else:
             value = np.array([getattr(i, f.name) for i in items], dtype=float)
         object.__setattr__(out, f.name, value)
