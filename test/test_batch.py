@@ -77,6 +77,17 @@ def test_batch_chain_is_the_single_run_chain(sets):
             "actuator_channel.dead_zone.b_left=[-2.0, -8.0]",
         ]
     )
+    # runs that differ in the fault's profile and lock (per-run flags of the batch's fault law)
+    scns[2] = scns[2].with_overrides(
+        ["actuator_channel.fault.u.profile=intermittent", "actuator_channel.fault.u.period=0.3"]
+    )
+    scns[3] = scns[3].with_overrides(
+        [
+            "actuator_channel.fault.r.lock=true",
+            "actuator_channel.fault.r.lock_hold=false",
+            "actuator_channel.fault.r.lock_value=12.0",
+        ]
+    )
     chains = [build_all(s).chain for s in scns]
     batch = BatchChain([build_all(s).chain for s in scns])
     active = np.ones(len(scns), dtype=bool)
@@ -90,6 +101,7 @@ def test_batch_chain_is_the_single_run_chain(sets):
                 assert out.q[j][i] == one.q[j] and out.dead_zone[j][i] == one.dead_zone[j]
                 assert out.tau[j][i] == one.tau[j], (k, i, j)
                 assert out.faults[j].gamma[i] == one.faults[j].gamma
+                assert out.faults[j].locked[i] == one.faults[j].locked
     assert [list(s) for s in batch.switches.T] == [list(c.switches.values()) for c in chains]
 
 

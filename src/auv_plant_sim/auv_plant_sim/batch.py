@@ -1,12 +1,11 @@
 """Many plants at once: eqs. (1)-(3) with RK4 and zero-order hold for ``n`` runs, numpy arrays over
 the run axis (the batch simulator of campaigns).
 
-The arithmetic is :func:`auv_plant_sim.simulator._rk4_period`'s, operation for operation, on arrays
-instead of floats: the same products in the same order, and numpy's ``cos``/``sin`` return the
-same bits as ``math``'s here, so a run of the batch follows the single-run plant exactly
-(``test/test_batch.py`` holds them equal). It is the second statement of the integrator, kept
-because one statement for floats and arrays would cost the single-run loop its speed; the
-disturbances are the same objects as the single-run plant's, sampled per run.
+The integrator is the single-run plant's :func:`auv_plant_sim.simulator.rk4_period`, called with
+``(n,)`` arrays and numpy's ``cos``/``sin`` (which return ``math``'s bits here), so a run of the
+batch follows the single-run plant exactly (``test/test_batch.py`` holds them equal). What is
+batch-only here: the stacking of the plants' parameters, the disturbances sampled per run (the
+same objects as the single-run plants'), the limits checked per run.
 """
 
 from __future__ import annotations
@@ -19,7 +18,13 @@ from numpy.typing import NDArray
 from auv_msgs_py.state import STATE_NAMES
 from auv_msgs_py.timebase import seconds
 from auv_plant_sim.disturbances import NoDisturbance, PaperSinusoids
-from auv_plant_sim.simulator import PlantSimulator, limit_violation, period_detail
+from auv_plant_sim.simulator import (
+    PlantSimulator,
+    current_damping,
+    limit_violation,
+    period_detail,
+    rk4_period,
+)
 
 FloatArray = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]
@@ -62,13 +67,6 @@ class BatchPlant:
         self.max_speed = _col(limits, "max_speed")
         self.max_yaw_rate = _col(limits, "max_yaw_rate")
         self.max_position = _col(limits, "max_position")
-        h = 0.5 * self.dt
-        im11, im22, im33 = h / self.m11, h / self.m22, h / self.m33
-        self._im = (im11, im22, im33)
-        # eqs. (2)-(3) divided through by the inertia, times dt/2 (as the single-run plant)
-        self._a = (self.m22 * im11, self.d11 * im11, -self.m11 * im22, self.d22 * im22,
-                   (self.m11 - self.m22) * im33, self.d33 * im33)  # fmt: skip
-        self._dcur = (self.d11 * im11, self.d22 * im22)
         # the same masses for every run: a disturbance without a per-run part is one column
         self._shared_forcing = all(bool((m == m[0]).all()) for m in (self.m11, self.m22, self.m33))
         self.reset()
@@ -131,9 +129,14 @@ class BatchPlant:
             self._sample(self.steps, max(n_sub, self.CHUNK_STEPS))
             k = 0
         self._body_disturbance(k)
+        # the flat layout of rk4_period: one row (a value per run, or one for all) per component
         f = self._forces[2 * k : 2 * (k + n_sub) + 1]
+        forcing = f.reshape(-1, f.shape[2])
         cur = None if self._current is None else self._current[2 * k : 2 * (k + n_sub) + 1]
-        self.state = _rk4_period_batch(self.state, tau_u, tau_r, f, cur, self.dt, self)
+        current = None if cur is None else cur.reshape(-1, cur.shape[2])
+        self.state = rk4_period(
+            self.state, tau_u, tau_r, forcing, current, self.dt, self, np.cos, np.sin
+        )
         self.steps += n_sub
         self.t_ns = self.plants[0]._t0_ns + self.steps * self.dt_ns
         self.t = seconds(self.t_ns)
@@ -144,10 +147,9 @@ class BatchPlant:
             self.last_disturbance = (fu, fv, fr)
             return
         cx, cy = self._body_current[k]
-        psi = self.state[2]
-        c, s = np.cos(psi), np.sin(psi)
-        self.last_disturbance = (fu + self.d11 * (c * cx + s * cy),
-                                 fv + self.d22 * (c * cy - s * cx), fr)  # fmt: skip
+        self.last_disturbance = current_damping(
+            fu, fv, fr, cx, cy, self.state[2], self, np.cos, np.sin
+        )
 
     def _disturbances(self, kind: type[PaperSinusoids]) -> list[PaperSinusoids]:
         return [p.disturbance for p in self.plants if isinstance(p.disturbance, kind)]
@@ -173,90 +175,3 @@ class BatchPlant:
         reason = limit_violation(state, self.plants[i].limits) or "no limit broken"
         values = ", ".join(f"{n}={q:.6g}" for n, q in zip(STATE_NAMES, state, strict=True))
         return f"{period_detail(reason, tau_u, tau_r, t0)}; state {values}"
-
-
-def _rk4_period_batch(
-    state: list[FloatArray],
-    tau_u: FloatArray,
-    tau_r: FloatArray,
-    forcing: FloatArray,
-    current: FloatArray | None,
-    dt: float,
-    p: BatchPlant,
-) -> list[FloatArray]:
-    """:func:`auv_plant_sim.simulator._rk4_period` on arrays (``forcing`` ``(2n+1, 3, runs)``,
-    ``current`` ``(2n+1, 2, runs)``), stage for stage (see the module docstring; stacking
-    ``u, v, r`` into one array was measured no faster).
-    """
-    x, y, psi, u, v, r = state
-    h = 0.5 * dt
-    im11, _, im33 = p._im
-    a_uvr, a_uu, a_vur, a_vv, a_ruv, a_rr = p._a
-    tu, tr = tau_u * im11, tau_r * im33
-    d11, d22 = p._dcur
-    cos, sin = np.cos, np.sin
-    h6, third = dt / 6.0, 1.0 / 3.0
-    n = (len(forcing) - 1) // 2
-    fu0, fv0, fr0 = forcing[0]
-    cur = current is not None
-    if current is not None:
-        cx0, cy0 = current[0]
-    for j in range(n):
-        fum, fvm, frm = forcing[2 * j + 1]
-        fu1, fv1, fr1 = forcing[2 * j + 2]
-        if current is not None:
-            cxm, cym = current[2 * j + 1]
-            cx1, cy1 = current[2 * j + 2]
-        # stage 1, at t
-        c, s = cos(psi), sin(psi)
-        g1, g2, g3 = fu0 + tu, fv0, fr0 + tr
-        if cur:
-            g1 = g1 + d11 * (c * cx0 + s * cy0)
-            g2 = g2 + d22 * (c * cy0 - s * cx0)
-        dx1, dy1 = u * c - v * s, u * s + v * c  # (1a), (1b)
-        du1 = a_uvr * v * r - a_uu * u + g1  # (2a), (3a)
-        dv1 = a_vur * u * r - a_vv * v + g2  # (2b), (3b)
-        dr1 = a_ruv * u * v - a_rr * r + g3  # (2c), (3c)
-        # stage 2, at t + dt/2
-        ps, us, vs, rs2 = psi + h * r, u + du1, v + dv1, r + dr1
-        c, s = cos(ps), sin(ps)
-        g1, g2, g3 = fum + tu, fvm, frm + tr
-        if cur:
-            g1m, g2m = g1, g2
-            g1 = g1 + d11 * (c * cxm + s * cym)
-            g2 = g2 + d22 * (c * cym - s * cxm)
-        dx2, dy2 = us * c - vs * s, us * s + vs * c
-        du2 = a_uvr * vs * rs2 - a_uu * us + g1
-        dv2 = a_vur * us * rs2 - a_vv * vs + g2
-        dr2 = a_ruv * us * vs - a_rr * rs2 + g3
-        # stage 3, at t + dt/2
-        ps, us, vs, rs3 = psi + h * rs2, u + du2, v + dv2, r + dr2
-        c, s = cos(ps), sin(ps)
-        if cur:
-            g1 = g1m + d11 * (c * cxm + s * cym)
-            g2 = g2m + d22 * (c * cym - s * cxm)
-        dx3, dy3 = us * c - vs * s, us * s + vs * c
-        du3 = a_uvr * vs * rs3 - a_uu * us + g1
-        dv3 = a_vur * us * rs3 - a_vv * vs + g2
-        dr3 = a_ruv * us * vs - a_rr * rs3 + g3
-        # stage 4, at t + dt
-        ps, us, vs, rs4 = psi + dt * rs3, u + 2.0 * du3, v + 2.0 * dv3, r + 2.0 * dr3
-        c, s = cos(ps), sin(ps)
-        g1, g2, g3 = fu1 + tu, fv1, fr1 + tr
-        if cur:
-            g1 = g1 + d11 * (c * cx1 + s * cy1)
-            g2 = g2 + d22 * (c * cy1 - s * cx1)
-        dx4, dy4 = us * c - vs * s, us * s + vs * c
-        du4 = a_uvr * vs * rs4 - a_uu * us + g1
-        dv4 = a_vur * us * rs4 - a_vv * vs + g2
-        dr4 = a_ruv * us * vs - a_rr * rs4 + g3
-        x = x + h6 * (dx1 + 2.0 * (dx2 + dx3) + dx4)
-        y = y + h6 * (dy1 + 2.0 * (dy2 + dy3) + dy4)
-        psi = psi + h6 * (r + 2.0 * (rs2 + rs3) + rs4)
-        u = u + third * (du1 + 2.0 * (du2 + du3) + du4)
-        v = v + third * (dv1 + 2.0 * (dv2 + dv3) + dv4)
-        r = r + third * (dr1 + 2.0 * (dr2 + dr3) + dr4)
-        fu0, fv0, fr0 = fu1, fv1, fr1
-        if cur:
-            cx0, cy0 = cx1, cy1
-    return [x, y, psi, u, v, r]

@@ -10,8 +10,9 @@ readable reference it is tested against.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
+from typing import Any, Protocol
 
 import numpy as np
 from numpy.typing import NDArray
@@ -37,23 +38,61 @@ class DivergenceLimits:
     max_position: float = 1.0e6  # m, on |x| and |y|
 
 
-def _rk4_period(
-    state: list[float],
-    tau_u: float,
-    tau_r: float,
-    forcing: list[float],
-    current: list[float] | None,
+class InertiaDamping(Protocol):
+    """The coefficients of eqs. (2)-(3): floats for one plant (:class:`PlantParams`), ``(n,)``
+    arrays for a batch of plants (:class:`auv_plant_sim.batch.BatchPlant`).
+    """
+
+    @property
+    def m11(self) -> Any:
+        """Surge inertia (kg)."""
+
+    @property
+    def m22(self) -> Any:
+        """Sway inertia (kg)."""
+
+    @property
+    def m33(self) -> Any:
+        """Yaw inertia (kg m^2)."""
+
+    @property
+    def d11(self) -> Any:
+        """Surge damping (kg/s)."""
+
+    @property
+    def d22(self) -> Any:
+        """Sway damping (kg/s)."""
+
+    @property
+    def d33(self) -> Any:
+        """Yaw damping (kg m^2/s)."""
+
+
+def rk4_period(
+    state: Sequence[Any],
+    tau_u: Any,
+    tau_r: Any,
+    forcing: Iterable[Any],
+    current: Iterable[Any] | None,
     dt: float,
-    p: PlantParams,
-) -> list[float]:
+    p: InertiaDamping,
+    cos: Callable[[Any], Any] = math.cos,
+    sin: Callable[[Any], Any] = math.sin,
+) -> list[Any]:
     """Integrate RK4 steps of eqs. (1)-(3) with ``tau`` held (zero-order hold) over one period.
 
-    ``forcing`` holds the disturbance forces divided by the inertia and multiplied by ``dt/2``
-    at the half steps ``t0 + j dt/2``, j = 0..2n, flat (``[fu, fv, fr]`` per half step); ``current``
-    the current ``[c_x, c_y]`` at the same times, flat, or ``None`` in still water. The velocity
-    stages are kept pre-multiplied by ``dt/2``, which saves the products of the stage updates;
-    the four stages are written out by hand because a helper call per stage costs more than its
-    arithmetic.
+    Written once for one plant (floats, ``math.cos``/``math.sin``) and for a batch of plants
+    (``(n,)`` arrays over the runs, ``numpy.cos``/``numpy.sin``: the same operations in the same
+    order, so a run of a batch follows its single run to the bit; numpy's ``cos``/``sin`` return
+    ``math``'s bits here).
+
+    ``forcing`` yields the disturbance forces divided by the inertia and multiplied by ``dt/2``
+    at the half steps ``t0 + j dt/2``, j = 0..2n, flat (``fu, fv, fr`` per half step, each a
+    float or an array over the runs); ``current`` the current ``c_x, c_y`` at the same times,
+    flat, or ``None`` in still water. The velocity stages are kept pre-multiplied by ``dt/2``,
+    which saves the products of the stage updates; the four stages are written out by hand
+    because a helper call per stage costs more than its arithmetic. No value is updated in place
+    (``x = x + ...``), so the arrays of a batch's state are never aliased.
     """
     x, y, psi, u, v, r = state
     h = 0.5 * dt
@@ -64,7 +103,6 @@ def _rk4_period(
     a_ruv, a_rr = (p.m11 - p.m22) * im33, p.d33 * im33
     tu, tr = tau_u * im11, tau_r * im33  # tau is held over the period
     d11, d22 = p.d11 * im11, p.d22 * im22  # damping of the current (relative velocity)
-    cos, sin = math.cos, math.sin
     h6, third = dt / 6.0, 1.0 / 3.0
     # walk the half steps; a step's last stage time is the next step's first
     fit = iter(forcing)
@@ -82,8 +120,8 @@ def _rk4_period(
         c, s = cos(psi), sin(psi)
         g1, g2, g3 = fu0 + tu, fv0, fr0 + tr
         if cur:
-            g1 += d11 * (c * cx0 + s * cy0)
-            g2 += d22 * (c * cy0 - s * cx0)
+            g1 = g1 + d11 * (c * cx0 + s * cy0)
+            g2 = g2 + d22 * (c * cy0 - s * cx0)
         dx1, dy1 = u * c - v * s, u * s + v * c  # (1a), (1b)
         du1 = a_uvr * v * r - a_uu * u + g1  # (2a), (3a)
         dv1 = a_vur * u * r - a_vv * v + g2  # (2b), (3b)
@@ -94,8 +132,8 @@ def _rk4_period(
         g1, g2, g3 = fum + tu, fvm, frm + tr
         if cur:
             g1m, g2m = g1, g2  # stage 3 shares the stage time, not the heading
-            g1 += d11 * (c * cxm + s * cym)
-            g2 += d22 * (c * cym - s * cxm)
+            g1 = g1 + d11 * (c * cxm + s * cym)
+            g2 = g2 + d22 * (c * cym - s * cxm)
         dx2, dy2 = us * c - vs * s, us * s + vs * c
         du2 = a_uvr * vs * rs2 - a_uu * us + g1
         dv2 = a_vur * us * rs2 - a_vv * vs + g2
@@ -115,22 +153,41 @@ def _rk4_period(
         c, s = cos(ps), sin(ps)
         g1, g2, g3 = fu1 + tu, fv1, fr1 + tr
         if cur:
-            g1 += d11 * (c * cx1 + s * cy1)
-            g2 += d22 * (c * cy1 - s * cx1)
+            g1 = g1 + d11 * (c * cx1 + s * cy1)
+            g2 = g2 + d22 * (c * cy1 - s * cx1)
         dx4, dy4 = us * c - vs * s, us * s + vs * c
         du4 = a_uvr * vs * rs4 - a_uu * us + g1
         dv4 = a_vur * us * rs4 - a_vv * vs + g2
         dr4 = a_ruv * us * vs - a_rr * rs4 + g3
-        x += h6 * (dx1 + 2.0 * (dx2 + dx3) + dx4)
-        y += h6 * (dy1 + 2.0 * (dy2 + dy3) + dy4)
-        psi += h6 * (r + 2.0 * (rs2 + rs3) + rs4)
-        u += third * (du1 + 2.0 * (du2 + du3) + du4)
-        v += third * (dv1 + 2.0 * (dv2 + dv3) + dv4)
-        r += third * (dr1 + 2.0 * (dr2 + dr3) + dr4)
+        x = x + h6 * (dx1 + 2.0 * (dx2 + dx3) + dx4)
+        y = y + h6 * (dy1 + 2.0 * (dy2 + dy3) + dy4)
+        psi = psi + h6 * (r + 2.0 * (rs2 + rs3) + rs4)
+        u = u + third * (du1 + 2.0 * (du2 + du3) + du4)
+        v = v + third * (dv1 + 2.0 * (dv2 + dv3) + dv4)
+        r = r + third * (dr1 + 2.0 * (dr2 + dr3) + dr4)
         fu0, fv0, fr0 = fu1, fv1, fr1
         if cur:
             cx0, cy0 = cx1, cy1
     return [x, y, psi, u, v, r]
+
+
+def current_damping(
+    fu: Any,
+    fv: Any,
+    fr: Any,
+    cx: Any,
+    cy: Any,
+    psi: Any,
+    p: InertiaDamping,
+    cos: Callable[[Any], Any] = math.cos,
+    sin: Callable[[Any], Any] = math.sin,
+) -> tuple[Any, Any, Any]:
+    """The body-frame disturbance of forces ``fu, fv, fr`` plus the current ``(cx, cy)``'s
+    damping of the relative velocity at heading ``psi`` (what :func:`rk4_period` applies at its
+    first stage, unscaled); floats or arrays over runs, as :func:`rk4_period`.
+    """
+    c, s = cos(psi), sin(psi)
+    return fu + p.d11 * (c * cx + s * cy), fv + p.d22 * (c * cy - s * cx), fr
 
 
 class PlantSimulator:
@@ -226,7 +283,7 @@ class PlantSimulator:
         forcing, current = self._forcing(self._steps, n)
         self.last_disturbance = self._body_disturbance(self._steps, self._state[2])
         try:
-            new = _rk4_period(self._state, tau_u, tau_r, forcing, current, self.dt, self.params)
+            new = rk4_period(self._state, tau_u, tau_r, forcing, current, self.dt, self.params)
         except (ValueError, OverflowError) as exc:  # math.cos(inf), float overflow
             raise SimulationDiverged(
                 t0,
@@ -254,7 +311,7 @@ class PlantSimulator:
     CHUNK_STEPS = 2000
 
     def _forcing(self, first: int, count: int) -> tuple[list[float], list[float] | None]:
-        """Forcing of RK4 steps ``first .. first + count - 1`` in :func:`_rk4_period`'s layout.
+        """Forcing of RK4 steps ``first .. first + count - 1`` in :func:`rk4_period`'s layout.
 
         The disturbance is sampled vectorised at the half steps of :attr:`CHUNK_STEPS` steps at
         a time (a numpy call per period cost more than the integration), into flat lists: one
@@ -279,7 +336,7 @@ class PlantSimulator:
 
     def _body_disturbance(self, step: int, psi: float) -> tuple[float, float, float]:
         """Body-frame disturbance at the start of ``step``: the forces plus the current's damping
-        of the relative velocity (what :func:`_rk4_period` applies at its first stage).
+        of the relative velocity (:func:`current_damping`).
         """
         forces, current = self._chunk_body
         k = step - self._chunk_start
@@ -287,9 +344,7 @@ class PlantSimulator:
         if current is None:
             return fu, fv, fr
         cx, cy = current[k].tolist()
-        c, s = math.cos(psi), math.sin(psi)
-        p = self.params
-        return fu + p.d11 * (c * cx + s * cy), fv + p.d22 * (c * cy - s * cx), fr
+        return current_damping(fu, fv, fr, cx, cy, psi, self.params)
 
     def _check(self, new: list[float], t0: float, tau_u: float, tau_r: float) -> None:
         reason = limit_violation(new, self.limits)

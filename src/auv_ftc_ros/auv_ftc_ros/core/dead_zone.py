@@ -9,6 +9,9 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
+
+from auv_ftc_ros.core.ops import SCALAR, Ops
 
 
 @dataclass(frozen=True)
@@ -39,13 +42,13 @@ class DeadZone:
                 "(the dead band runs from b_left to b_right: b_P <= b_A in eq. (11))"
             )
 
-    def __call__(self, j: float) -> float:
-        """``H(J)``, eq. (11)."""
-        if j >= self.b_right:
-            return self.a_right * (j - self.b_right)
-        if j <= self.b_left:
-            return self.a_left * (j - self.b_left)
-        return 0.0
+    def __call__(self, j: Any, ops: Ops = SCALAR) -> Any:
+        """``H(J)``, eq. (11): of one run (floats), or of a batch (``ops`` of arrays, and this
+        dead zone's fields holding the runs' values: ``core/batch/stacking.py``).
+        """
+        right = self.a_right * (j - self.b_right)
+        left = ops.where(j <= self.b_left, self.a_left * (j - self.b_left), 0.0)
+        return ops.where(j >= self.b_right, right, left)
 
     def decomposition(self, j: float, a: float | None = None) -> tuple[float, float]:
         """``H(J) = a J + L(J)``, eqs. (12)-(13); returns ``(a, L)``.

@@ -13,7 +13,9 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import NamedTuple
+from typing import Any, NamedTuple
+
+from auv_ftc_ros.core.ops import SCALAR, Ops
 
 FAULT_PROFILES = ("step", "ramp", "intermittent")
 
@@ -52,16 +54,57 @@ class FaultSpec:
         if not math.isfinite(self.lock_value):
             raise ValueError(f"lock_value must be finite, got {self.lock_value!r}")
 
+    @property
+    def is_ramp(self) -> bool:
+        """The ``ramp`` profile."""
+        return self.profile == "ramp"
+
+    @property
+    def is_intermittent(self) -> bool:
+        """The ``intermittent`` profile."""
+        return self.profile == "intermittent"
+
     def activation(self, t: float) -> float:
         """``a(t)`` in [0, 1]."""
-        if not self.enabled or t < self.start:
-            return 0.0
-        since = t - self.start
-        if self.profile == "ramp":
-            return min(1.0, since / self.ramp_duration)
-        if self.profile == "intermittent":
-            return 1.0 if (since % self.period) < self.duty * self.period else 0.0
-        return 1.0
+        return float(fault_activation(SCALAR, self, t))
+
+
+def fault_activation(ops: Ops, f: FaultSpec, t: float) -> Any:
+    """``a(t)`` of the fault ``f`` (a :class:`FaultSpec`, or one whose fields hold arrays over
+    the runs of a batch: ``auv_ftc_ros.core.batch.chain``): 0 before ``start``, then 1 (step),
+    ``min(1, (t - start) / ramp_duration)`` (ramp), or 1 for the first ``duty`` of each
+    ``period`` and 0 after it (intermittent).
+    """
+    since = t - f.start
+    a = ops.where(f.is_ramp, ops.minimum(1.0, since / f.ramp_duration), 1.0)
+    pulse = ops.where(since % f.period < f.duty * f.period, 1.0, 0.0)
+    a = ops.where(f.is_intermittent, pulse, a)
+    return ops.where(f.enabled & (t >= f.start), a, 0.0)
+
+
+def fault_law(
+    ops: Ops, f: FaultSpec, t: float, tau_f: Any, held: Any, has_held: Any, active: Any = True
+) -> tuple[Any, Any, Any, Any, Any, Any, Any]:
+    """Eq. (10) with lock-in-place, one sample: ``tau = gamma (locked or live tau_f) + chi``.
+
+    ``held`` is the value a lock holds once ``has_held``; only ``active`` runs capture one (a
+    batch's ended runs keep their state). Written once for one run (floats, :data:`SCALAR`) and a
+    batch (arrays, ``f`` a :class:`FaultSpec` whose fields hold the runs' values).
+
+    Returns:
+        ``(tau, gamma, chi, locked, activation, held, has_held)``.
+
+    """
+    a = fault_activation(ops, f, t)
+    on = f.enabled & (t >= f.start)
+    gamma = 1.0 - a * (1.0 - f.loe)
+    chi = a * f.bias
+    locked = on & f.lock & (a >= 1.0)
+    capture = ops.where(has_held, False, locked & active)
+    held = ops.where(capture, ops.where(f.lock_hold, tau_f, f.lock_value), held)
+    has_held = ops.where(active, locked, has_held)
+    tau = ops.where(on, gamma * ops.where(locked, held, tau_f) + chi, tau_f)
+    return tau, ops.where(on, gamma, 1.0), ops.where(on, chi, 0.0), locked, a, held, has_held
 
 
 class FaultState(NamedTuple):
@@ -78,46 +121,36 @@ HEALTHY = FaultState(gamma=1.0, chi=0.0, locked=False, activation=0.0)
 
 @dataclass
 class ChannelFault:
-    """Applies eq. (10) and lock-in-place to one channel; holds the lock's captured value."""
+    """Applies eq. (10) and lock-in-place to one channel (:func:`fault_law`); holds the lock's
+    captured value.
+    """
 
     spec: FaultSpec = field(default_factory=FaultSpec)
-    _held: float | None = field(default=None, init=False)
+    _held: float = field(default=0.0, init=False)
+    _has_held: bool = field(default=False, init=False)
     _last: FaultState = field(default=HEALTHY, init=False)  # the last state (mostly constant)
 
     def reset(self) -> None:
         """Release any lock."""
-        self._held = None
+        self._has_held = False
 
     def set_spec(self, spec: FaultSpec) -> None:
         """Replace the fault description; takes effect at the next :meth:`apply`."""
         if not (spec.lock and spec.enabled):
-            self._held = None
+            self._has_held = False
         self.spec = spec
         self._last = HEALTHY
 
-    def state(self, t: float) -> FaultState:
-        """Ground truth at time ``t``."""
-        a = self.spec.activation(t)
-        if a == self._last.activation:  # a step stays at a = 1: no new object per sample
-            return self._last
-        self._last = FaultState(
-            gamma=1.0 - a * (1.0 - self.spec.loe),
-            chi=a * self.spec.bias,
-            locked=self.spec.lock and a >= 1.0,
-            activation=a,
-        )
-        return self._last
-
     def apply(self, t: float, tau_f: float) -> tuple[float, FaultState]:
         """``tau = gamma (locked or live tau_f) + chi``, eq. (10); returns ``(tau, truth)``."""
-        if not self.spec.enabled or t < self.spec.start:
-            self._held = None
+        spec = self.spec
+        if not spec.enabled or t < spec.start:  # healthy: the law's answer, without its work
+            self._has_held = False
             return tau_f, HEALTHY
-        st = self.state(t)
-        if st.locked:
-            if self._held is None:
-                self._held = tau_f if self.spec.lock_hold else self.spec.lock_value
-            tau_f = self._held
-        else:
-            self._held = None
-        return st.gamma * tau_f + st.chi, st
+        tau, gamma, chi, locked, a, self._held, self._has_held = fault_law(
+            SCALAR, spec, t, tau_f, self._held, self._has_held
+        )
+        last = self._last
+        if a != last.activation or locked != last.locked:  # a step: no new object per sample
+            self._last = FaultState(gamma, chi, locked, a)
+        return tau, self._last

@@ -35,9 +35,11 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field, fields
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
+
+from auv_ftc_ros.core.ops import SCALAR, Ops
 
 LINK_POLICIES = ("hold", "zero", "failsafe")
 DRAW_BLOCK = 256  # rows of draws per refill (a constant of the stream: scalar and batch share it)
@@ -97,14 +99,14 @@ class LinkSpec:
         return lossless and self.delay == self.jitter == self.duplicate == self.reorder == 0.0
 
 
-def delay_samples(seconds: float, control_period: float) -> int:
+def delay_samples(seconds: Any, control_period: float, ops: Ops = SCALAR) -> Any:
     """``seconds`` as whole control periods, rounded up (``0.03 / 0.01`` is 3)."""
-    return max(0, math.ceil(seconds / control_period - GRID_EPS))
+    return ops.maximum(0, ops.ceil(seconds / control_period - GRID_EPS))
 
 
 def max_delay_samples(spec: LinkSpec, control_period: float) -> int:
     """The longest a copy can be in flight (samples): delay, jitter, reorder and duplicate."""
-    return (
+    return int(
         delay_samples(spec.delay, control_period)
         + delay_samples(spec.jitter, control_period)
         + REORDER_SAMPLES
@@ -120,21 +122,103 @@ def ideal_record(k: int) -> tuple[float, float, float, float, float, float]:
 
 
 class LinkOutput(NamedTuple):
-    """The receive side's decision at one sample."""
+    """The receive side's decision at one sample (floats, or arrays over a batch's runs)."""
 
-    mu: tuple[float, float]  # the command to run through the chain (unless failsafe)
-    failsafe: bool  # apply the channel's failsafe.tau instead
-    age: int  # samples since the applied (held) command was sent; k + 1 before the first
+    mu: tuple[Any, Any]  # the command to run through the chain (unless failsafe)
+    failsafe: Any  # apply the channel's failsafe.tau instead
+    age: Any  # samples since the applied (held) command was sent; k + 1 before the first
 
 
 class LinkStats(NamedTuple):
-    """Cumulative counts and the current age (samples)."""
+    """Cumulative counts (ints, or arrays over a batch's runs)."""
 
-    sent: int
-    delivered: int
-    lost: int
-    late: int
-    duplicated: int
+    sent: Any
+    delivered: Any
+    lost: Any
+    late: Any
+    duplicated: Any
+
+
+class LinkLaw:
+    """The link's decisions (see the module docstring), written once for one run (floats,
+    :data:`SCALAR`) and for a batch of runs (arrays; ``spec``'s fields hold the runs' values).
+
+    What differs between the two is below the law: where the draws come from (:meth:`_draws`)
+    and where the messages in flight wait (:meth:`_put`, :meth:`_take`): a dict for one run, whose
+    delays may change live; a ring per run for a batch (:mod:`auv_ftc_ros.core.batch.link`).
+    """
+
+    ops: Ops
+    spec: LinkSpec
+    control_period: float
+
+    def _fill(self, value: float | int) -> Any:
+        """A state's initial value (one run: ``value``; a batch: one per run)."""
+        raise NotImplementedError
+
+    def _draws(self) -> tuple[Any, Any, Any, Any, Any]:
+        """The next row of draws ``(loss, state, jitter, duplicate, reorder)``."""
+        raise NotImplementedError
+
+    def _put(self, send: Any, arrival: Any, stamp: int, mu: tuple[Any, Any], copy: bool) -> None:
+        """Where ``send`` holds, the message ``stamp`` waits for sample ``arrival``; one it
+        supersedes there (not a copy) counts as ``late``.
+        """
+        raise NotImplementedError
+
+    def _take(self, k: int) -> tuple[Any, Any, tuple[Any, Any], Any]:
+        """``(have, stamp, mu, copy)`` of the message arriving at ``k`` (removed); older ones
+        are forgotten (samples a node graph skipped).
+        """
+        raise NotImplementedError
+
+    def reset_state(self) -> None:
+        """No message in flight, nothing applied, the Gilbert-Elliott chain in its good state."""
+        fill = self._fill
+        self.bad = fill(False)
+        self.last_stamp = fill(-1)
+        self.last_mu = (fill(0.0), fill(0.0))
+        self.missing = fill(0)
+        self.sent, self.delivered, self.lost = fill(0), fill(0), fill(0)
+        self.late, self.duplicated = fill(0), fill(0)
+
+    @property
+    def stats(self) -> LinkStats:
+        """The cumulative counts."""
+        return LinkStats(self.sent, self.delivered, self.lost, self.late, self.duplicated)
+
+    def transfer(self, k: int, mu: tuple[Any, Any]) -> LinkOutput:
+        """Send the command of sample ``k`` and decide what the channel applies at ``k``."""
+        ops, s, ts = self.ops, self.spec, self.control_period
+        b = s.burst
+        r_loss, r_state, r_jitter, r_dup, r_reorder = self._draws()
+        self.sent += 1
+        moved = ops.where(self.bad, r_state >= b.p_bad_good, r_state < b.p_good_bad)
+        self.bad = ops.where(b.enabled, moved, self.bad)
+        p_loss = ops.where(b.enabled, ops.where(self.bad, b.loss_bad, b.loss_good), s.loss)
+        sent = r_loss >= p_loss
+        self.lost += ops.logical_not(sent)
+        d = delay_samples(s.delay, ts, ops) + delay_samples(r_jitter * s.jitter, ts, ops)
+        d = d + ops.where(r_reorder < s.reorder, REORDER_SAMPLES, 0)
+        self._put(sent, k + d, k, mu, False)
+        dup = sent & (r_dup < s.duplicate)
+        self.duplicated += dup
+        self._put(dup, k + d + 1, k, mu, True)
+        have, stamp, got, copy = self._take(k)
+        fresh = have & (stamp > self.last_stamp)
+        # a stale original is late; a stale copy of a duplicate is dropped silently
+        self.late += have & ops.logical_not(fresh | copy)
+        self.delivered += fresh
+        self.last_stamp = ops.where(fresh, stamp, self.last_stamp)
+        last_u = ops.where(fresh, got[0], self.last_mu[0])
+        last_r = ops.where(fresh, got[1], self.last_mu[1])
+        self.last_mu = (last_u, last_r)
+        self.missing = ops.where(fresh, 0, self.missing + 1)
+        quiet = ops.logical_not(fresh)
+        zero = quiet & (s.policy == "zero")
+        failsafe = quiet & (s.policy == "failsafe") & (self.missing >= s.failsafe_samples)
+        out = (ops.where(zero, 0.0, last_u), ops.where(zero, 0.0, last_r))
+        return LinkOutput(out, failsafe, k - self.last_stamp)
 
 
 class _Pending(NamedTuple):
@@ -143,8 +227,13 @@ class _Pending(NamedTuple):
     copy: bool
 
 
-class LinkModel:
+NOTHING = (False, -1, (0.0, 0.0), False)  # _take: no message arrives
+
+
+class LinkModel(LinkLaw):
     """The link of one run (see the module docstring)."""
+
+    ops = SCALAR
 
     def __init__(self, spec: LinkSpec, control_period: float) -> None:
         if not control_period > 0.0:
@@ -159,11 +248,7 @@ class LinkModel:
     def reset_state(self) -> None:
         """No message in flight, nothing applied, the Gilbert-Elliott chain in its good state."""
         self._pending: dict[int, _Pending] = {}
-        self._bad = False
-        self._last_stamp = -1
-        self._last_mu = (0.0, 0.0)
-        self._missing = 0
-        self.sent = self.delivered = self.lost = self.late = self.duplicated = 0
+        super().reset_state()
 
     def retune(self, spec: LinkSpec) -> None:
         """New parameters mid-run, keeping what is in flight and the random stream (the seed
@@ -171,15 +256,8 @@ class LinkModel:
         """
         self.spec = spec
 
-    @property
-    def last_stamp(self) -> int:
-        """Stamp (sample) of the last applied command, -1 before the first."""
-        return self._last_stamp
-
-    @property
-    def stats(self) -> LinkStats:
-        """The cumulative counts."""
-        return LinkStats(self.sent, self.delivered, self.lost, self.late, self.duplicated)
+    def _fill(self, value: float | int) -> Any:
+        return value
 
     def _draws(self) -> tuple[float, float, float, float, float]:
         if self._row == len(self._block):
@@ -189,49 +267,18 @@ class LinkModel:
         self._row += 1
         return float(r[0]), float(r[1]), float(r[2]), float(r[3]), float(r[4])
 
-    def _put(self, arrival: int, item: _Pending) -> None:
+    def _put(self, send: Any, arrival: Any, stamp: int, mu: tuple[Any, Any], copy: bool) -> None:
+        if not send:
+            return
         old = self._pending.get(arrival)
         if old is not None and not old.copy:
             self.late += 1  # superseded in its arrival sample by a newer command
-        self._pending[arrival] = item
+        self._pending[arrival] = _Pending(stamp, mu, copy)
 
-    def transfer(self, k: int, mu: tuple[float, float]) -> LinkOutput:
-        """Send the command of sample ``k`` and decide what the channel applies at ``k``."""
-        s, b, ts = self.spec, self.spec.burst, self.control_period
-        r_loss, r_state, r_jitter, r_dup, r_reorder = self._draws()
-        self.sent += 1
-        if b.enabled:
-            self._bad = (r_state >= b.p_bad_good) if self._bad else (r_state < b.p_good_bad)
-            p_loss = b.loss_bad if self._bad else b.loss_good
-        else:
-            p_loss = s.loss
-        if r_loss < p_loss:
-            self.lost += 1
-        else:
-            d = delay_samples(s.delay, ts) + delay_samples(r_jitter * s.jitter, ts)
-            if r_reorder < s.reorder:
-                d += REORDER_SAMPLES
-            self._put(k + d, _Pending(k, mu, False))
-            if r_dup < s.duplicate:
-                self.duplicated += 1
-                self._put(k + d + 1, _Pending(k, mu, True))
-        if len(self._pending) > 1 and min(self._pending) < k:  # samples skipped (node graph)
-            for a in [a for a in self._pending if a < k]:
-                del self._pending[a]
-        got = self._pending.pop(k, None)
-        fresh = got is not None and got.stamp > self._last_stamp
-        if fresh:
-            assert got is not None
-            self.delivered += 1
-            self._last_stamp, self._last_mu = got.stamp, got.mu
-            self._missing = 0
-        else:
-            if got is not None and not got.copy:
-                self.late += 1
-            self._missing += 1
-        age = k - self._last_stamp
-        if fresh or s.policy == "hold":
-            return LinkOutput(self._last_mu, False, age)
-        if s.policy == "zero":
-            return LinkOutput((0.0, 0.0), False, age)
-        return LinkOutput(self._last_mu, self._missing >= s.failsafe_samples, age)
+    def _take(self, k: int) -> tuple[Any, Any, tuple[Any, Any], Any]:
+        pending = self._pending
+        if len(pending) > 1 and min(pending) < k:  # samples skipped (node graph)
+            for a in [a for a in pending if a < k]:
+                del pending[a]
+        got = pending.pop(k, None)
+        return NOTHING if got is None else (True, got.stamp, got.mu, got.copy)

@@ -17,6 +17,7 @@ multiplies such an array is :meth:`Ops.per_run`. ``math`` and numpy agree to the
 from __future__ import annotations
 
 import math
+import operator
 from collections.abc import Sequence
 from typing import Any, Protocol
 
@@ -40,7 +41,10 @@ class Ops(Protocol):
       of a pair and a vector written into ``out``, the Euclidean norm of a vector, each per run
       in a batch;
     - ``per_run(x, dims)``: a per-run constant ready to multiply an array of ``dims`` more axes
-      (one run: ``x`` itself).
+      (one run: ``x`` itself);
+    - ``floor``, ``ceil``, ``copysign``, ``logical_not``;
+    - ``lookup(table, k)`` and ``relay(k, a, up, down)``: a table's entry and a relay's move over
+      increasing threshold tables (the quantizer of eq. (15)).
     """
 
     @property
@@ -110,6 +114,27 @@ class Ops(Protocol):
     def per_run(self, x: Any, dims: int, /) -> Any:
         """``x`` shaped to multiply an array with ``dims`` axes beyond the runs' axis."""
 
+    def floor(self, x: Any, /) -> Any:
+        """The largest integer not above ``x``."""
+
+    def ceil(self, x: Any, /) -> Any:
+        """The smallest integer not below ``x``."""
+
+    def logical_not(self, x: Any, /) -> Any:
+        """``not x`` (of a flag, or of each run's flag)."""
+
+    def copysign(self, x: Any, y: Any, /) -> Any:
+        """``|x|`` with the sign of ``y``."""
+
+    def lookup(self, table: Any, index: Any, /) -> Any:
+        """``table[index]`` (a batch: one table for every run, or a row per run)."""
+
+    def relay(self, k: Any, a: Any, up: Any, down: Any, /) -> Any:
+        """The state a relay reaches from ``k`` for the input ``a``: up while ``a > up[k]``, then
+        down while ``a <= down[k]``; both tables increase with the state, ``up[-1]`` is ``inf`` and
+        ``down[0]`` is ``-inf`` (a batch: one pair of tables for every run, or a row per run).
+        """
+
 
 class ScalarOps:
     """:class:`Ops` of one run: ``math`` on floats."""
@@ -152,6 +177,25 @@ class ScalarOps:
     def per_run(x: Any, dims: int) -> Any:
         """``x``."""
         return x
+
+    floor, ceil = staticmethod(math.floor), staticmethod(math.ceil)
+    copysign, logical_not = staticmethod(math.copysign), staticmethod(operator.not_)
+
+    @staticmethod
+    def lookup(table: Any, index: Any) -> Any:
+        """``table[index]``."""
+        return table[index]
+
+    @staticmethod
+    def relay(k: Any, a: Any, up: Any, down: Any) -> Any:
+        """The relay's moves one threshold at a time (usually none or one: cheaper than a search
+        on a list of floats).
+        """
+        while a > up[k]:
+            k += 1
+        while a <= down[k]:
+            k -= 1
+        return k
 
 
 SCALAR = ScalarOps()
@@ -213,6 +257,30 @@ class ArrayOps:
     def per_run(x: Any, dims: int) -> Any:
         """``x`` with ``dims`` axes of length 1 appended."""
         return np.reshape(x, np.shape(x) + (1,) * dims)
+
+    floor, ceil = staticmethod(np.floor), staticmethod(np.ceil)
+    copysign, logical_not = staticmethod(np.copysign), staticmethod(np.logical_not)
+
+    @staticmethod
+    def lookup(table: Any, index: Any) -> Any:
+        """``table[index]`` of a shared table, ``table[k, index[k]]`` of a row per run ``k``."""
+        if table.ndim == 1:
+            return table[index]
+        return np.take_along_axis(table, index[:, None], axis=1)[:, 0]
+
+    @staticmethod
+    def relay(k: Any, a: Any, up: Any, down: Any) -> Any:
+        """The relay's moves in closed form: "up while ``a > up[k]``" ends at the first ``j >= k``
+        with ``up[j] >= a`` and "down while ``a <= down[k]``" at the last ``j`` at or below that
+        with ``down[j] < a`` (increasing tables), i.e. a sorted search of each table.
+        """
+        if up.ndim == 1:  # the usual case: one table for every run
+            up_to = np.searchsorted(up, a, side="left")
+            down_to = np.searchsorted(down, a, side="left") - 1
+        else:  # a row per run: count the thresholds below a (the search, per row)
+            up_to = np.sum(up < a[:, None], axis=1)
+            down_to = np.sum(down < a[:, None], axis=1) - 1
+        return np.minimum(np.maximum(k, up_to), down_to)
 
 
 ARRAY = ArrayOps(0)  # for a function of arrays that starts no state (no zeros())

@@ -10,7 +10,9 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Protocol
+from typing import Any, Protocol
+
+from auv_ftc_ros.core.ops import SCALAR, Ops
 
 
 class Quantizer(Protocol):
@@ -68,9 +70,9 @@ class HysteresisQuantizer:
         self._u = [self.u_min * self.rho ** (1 - i) for i in range(1, self.levels + 1)]
         # per state k: output, |mu| above which it moves up, |mu| at or below which it moves down
         top = 2 * self.levels
-        self._out = [self._output(k) for k in range(top + 1)]
-        self._up = [self._up_threshold(k) for k in range(top)] + [math.inf]
-        self._down = [-math.inf] + [self._down_threshold(k) for k in range(1, top + 1)]
+        self.outputs = [self._output(k) for k in range(top + 1)]
+        self.up_thresholds = [self._up_threshold(k) for k in range(top)] + [math.inf]
+        self.down_thresholds = [-math.inf] + [self._down_threshold(k) for k in range(1, top + 1)]
 
     def reset(self) -> None:
         """Output 0, no switches counted."""
@@ -108,22 +110,40 @@ class HysteresisQuantizer:
         """Relay step of eq. (15); returns ``Q(mu)``."""
         if not math.isfinite(mu):
             raise ValueError(f"non-finite quantizer input {mu!r}")
-        a = abs(mu)
-        sign = 1.0 if mu > 0.0 else (-1.0 if mu < 0.0 else self._sign)
-        k = self._k
-        if sign != self._sign and k != 0:
-            k = 0  # the output must follow the sign: restart from 0 on the other side
-        up, down = self._up, self._down
-        while a > up[k]:  # up[top] is inf
-            k += 1
-        while a <= down[k]:  # down[0] is -inf
-            k -= 1
-        out_old = self._out[self._k] * self._sign
-        self._k, self._sign = k, sign
-        out = self._out[k] * sign
+        out_old = self.outputs[self._k] * self._sign
+        out: float
+        self._k, self._sign, out = relay_step(
+            SCALAR, self._k, self._sign, mu, self.outputs, self.up_thresholds, self.down_thresholds
+        )
         if out != out_old:
             self.switches += 1
         return out
+
+
+def relay_step(
+    ops: Ops, k: Any, sign: Any, mu: Any, outputs: Any, up: Any, down: Any
+) -> tuple[Any, Any, Any]:
+    """One sample of the relay of eq. (15) (:class:`HysteresisQuantizer`), for one run (floats)
+    or a batch (arrays, the tables shared or a row per run).
+
+    Args:
+        ops: what it computes with.
+        k: the relay's state (see :class:`HysteresisQuantizer`).
+        sign: the sign of the last output (0.0 before the first nonzero input).
+        mu: the input.
+        outputs: per state, the output magnitude.
+        up: per state, the ``|mu|`` above which it moves up (``inf`` at the top).
+        down: per state, the ``|mu|`` at or below which it moves down (``-inf`` at 0).
+
+    Returns:
+        ``(k, sign, Q(mu))``: the new state and the output.
+
+    """
+    new_sign = ops.where(mu > 0.0, 1.0, ops.where(mu < 0.0, -1.0, sign))
+    # the output must follow the sign: restart from 0 on the other side
+    k = ops.where((new_sign != sign) & (k != 0), 0, k)
+    k = ops.relay(k, ops.abs(mu), up, down)
+    return k, new_sign, ops.lookup(outputs, k) * new_sign
 
 
 class _StaticQuantizer:
@@ -196,7 +216,13 @@ class UniformQuantizer(_StaticQuantizer):
 
     def level(self, mu: float) -> float:
         """``step * round(mu / step)``, ties away from zero (odd symmetry)."""
-        return math.copysign(self.step * math.floor(abs(mu) / self.step + 0.5), mu)
+        level: float = uniform_level(SCALAR, mu, self.step)
+        return level
+
+
+def uniform_level(ops: Ops, mu: Any, step: Any) -> Any:
+    """:meth:`UniformQuantizer.level` of one run or of a batch (``step`` per run)."""
+    return ops.copysign(step * ops.floor(ops.abs(mu) / step + 0.5), mu)
 
 
 @dataclass

@@ -21,6 +21,7 @@ from typing import Any, Protocol
 import numpy as np
 from numpy.typing import NDArray
 
+from auv_ftc_ros.core.actuator_chain import failsafe_output
 from auv_ftc_ros.core.batch.chain import BatchChain, BatchChainOutput, BatchFaultState
 from auv_ftc_ros.core.batch.controllers import BatchController, BatchOutput, run_internals
 from auv_ftc_ros.core.batch.link import BatchLink
@@ -30,6 +31,7 @@ from auv_ftc_ros.core.controllers.base import ControlOutput
 from auv_ftc_ros.core.link import ideal_record
 from auv_ftc_ros.core.metrics import MetricsAccumulator
 from auv_msgs_py.contract import LINK_FIELDS, SERIES_SIGNALS, reported_internals
+from auv_msgs_py.frames import quaternion_from_yaw, yaw_from_quaternion
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
@@ -76,10 +78,13 @@ def _yaw_through_quaternion(psi: FloatArray) -> FloatArray:
     """:func:`auv_msgs_py.state.measured_state`'s heading: through the quaternion and back
     (``math.atan2`` per run: numpy's differs in the last bit).
     """
-    z, w = np.sin(0.5 * psi), np.cos(0.5 * psi)
-    num = 2.0 * (w * z + 0.0 * 0.0)
-    den = 1.0 - 2.0 * (0.0 * 0.0 + z * z)
-    return np.fromiter(map(math.atan2, num.tolist(), den.tolist()), np.float64, len(psi))
+    quaternion = quaternion_from_yaw(psi, np.sin, np.cos)
+    yaw: FloatArray = yaw_from_quaternion(*quaternion, atan2=_atan2_per_run)
+    return yaw
+
+
+def _atan2_per_run(y: FloatArray, x: FloatArray) -> FloatArray:
+    return np.fromiter(map(math.atan2, y.tolist(), x.tolist()), np.float64, len(y))
 
 
 def simulate_batch(
@@ -233,18 +238,18 @@ def _failsafe(act: BatchChainOutput, failsafe: BoolArray, safe: FloatArray) -> B
     """
     if not failsafe.any():
         return act
+    fs = failsafe_output((0.0, 0.0))  # what the chain's signals read when it fails safe
 
-    def pick(value: FloatArray, other: Any) -> FloatArray:
-        out: FloatArray = np.where(failsafe, other, value)
-        return out
+    def pick(value: Any, other: Any) -> Any:
+        return np.where(failsafe, other, value)
 
     faults = tuple(
-        BatchFaultState(pick(f.gamma, 1.0), pick(f.chi, 0.0), np.where(failsafe, False, f.locked))
-        for f in act.faults
+        BatchFaultState(pick(f.gamma, h.gamma), pick(f.chi, h.chi), pick(f.locked, h.locked))
+        for f, h in zip(act.faults, fs.faults, strict=True)
     )
     return BatchChainOutput(
-        (pick(act.q[0], 0.0), pick(act.q[1], 0.0)),
-        (pick(act.dead_zone[0], 0.0), pick(act.dead_zone[1], 0.0)),
+        (pick(act.q[0], fs.q[0]), pick(act.q[1], fs.q[1])),
+        (pick(act.dead_zone[0], fs.dead_zone[0]), pick(act.dead_zone[1], fs.dead_zone[1])),
         (pick(act.tau[0], safe[:, 0]), pick(act.tau[1], safe[:, 1])),
         (faults[0], faults[1]),
     )

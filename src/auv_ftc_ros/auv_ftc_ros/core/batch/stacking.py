@@ -39,10 +39,12 @@ def shared(values: Iterable[Any], what: str) -> Any:
     return distinct.pop()
 
 
-def stacked(items: Sequence[Any]) -> Any:
+def stacked(items: Sequence[Any], flags_per_run: bool = False) -> Any:
     """One dataclass instance of ``items``' class whose every numeric field holds an ``(n,)``
     array of their values (a pair: a pair of arrays); a string, a flag or a count (``int``) is
-    structural and must be the same in every run. The dataclass's own checks are not run again.
+    structural and must be the same in every run, unless ``flags_per_run`` (then it is an array
+    too: a law that reads it through :meth:`~auv_ftc_ros.core.ops.Ops.where`, as a fault's
+    profile). The dataclass's own checks are not run again.
 
     Raises:
         ValueError: a structural field that differs between the runs.
@@ -51,13 +53,17 @@ def stacked(items: Sequence[Any]) -> Any:
     out = copy.copy(items[0])
     for f in dataclasses.fields(out):
         first = getattr(items[0], f.name)
-        if isinstance(first, tuple):
-            value: Any = tuple(
+        if dataclasses.is_dataclass(first):  # a nested part (a link's burst model)
+            value: Any = stacked([getattr(i, f.name) for i in items], flags_per_run)
+        elif isinstance(first, tuple):
+            value = tuple(
                 np.array([getattr(i, f.name)[j] for i in items], dtype=float)
                 for j in range(len(first))
             )
         elif isinstance(first, bool | str | int):
-            value = shared((getattr(i, f.name) for i in items), f"{f.name} (it is structural)")
+            values = [getattr(i, f.name) for i in items]
+            what = f"{f.name} (it is structural)"
+            value = np.array(values) if flags_per_run else shared(values, what)
         else:
             value = np.array([getattr(i, f.name) for i in items], dtype=float)
         object.__setattr__(out, f.name, value)
