@@ -15,12 +15,23 @@ import numpy as np
 from auv_ftc_ros.offline import configure, run_offline
 from auv_ftc_ros.scenario import Scenario, list_scenarios
 
-CASES = [(n, None) for n in list_scenarios()] + [
-    ("paper", "baseline"),
-    ("paper", "los_pid"),
-    ("paper", "open_loop"),
-    ("line", "los_pid"),
-]
+CHAIN = "actuator_channel"
+CASES: list[tuple[str, str | None, tuple[str, ...]]] = [(n, None, ()) for n in list_scenarios()] + [
+    ("paper", "baseline", ()),
+    ("paper", "los_pid", ()),
+    ("paper", "open_loop", ()),
+    ("line", "los_pid", ()),
+    # the actuator chain's and the link's options no packaged scenario uses
+    ("paper", None, (f"{CHAIN}.link.loss=0.1", f"{CHAIN}.link.delay=0.03",
+                     f"{CHAIN}.link.jitter=0.02", f"{CHAIN}.link.duplicate=0.05",
+                     f"{CHAIN}.link.reorder=0.05", f"{CHAIN}.link.seed=3")),
+    ("paper", None, (f"{CHAIN}.link.burst.enabled=true", f"{CHAIN}.link.policy=failsafe",
+                     f"{CHAIN}.link.failsafe_samples=3", f"{CHAIN}.link.seed=4")),
+    ("paper", None, (f"{CHAIN}.quantizer.type=uniform", f"{CHAIN}.fault.u.lock=true",
+                     f"{CHAIN}.fault.r.profile=intermittent")),
+    ("paper", None, (f"{CHAIN}.quantizer.type=logarithmic", f"{CHAIN}.fault.u.profile=ramp",
+                     f"{CHAIN}.fault.r.lock=true", f"{CHAIN}.fault.r.lock_hold=false")),
+]  # fmt: skip
 
 
 def main() -> int:
@@ -31,9 +42,10 @@ def main() -> int:
     args = ap.parse_args()
     args.out.mkdir(parents=True, exist_ok=True)
     differ = 0
-    for name, ctl in CASES:
-        series = run_offline(configure(Scenario.load(name), ctl)).result.series
-        path = args.out / f"{name}_{ctl or 'default'}.npz"
+    for i, (name, ctl, sets) in enumerate(CASES):
+        scenario = configure(Scenario.load(name), ctl, overrides=list(sets))
+        series = run_offline(scenario).result.series
+        path = args.out / f"{name}_{ctl or 'default'}{f'_options{i}' if sets else ''}.npz"
         np.savez(path, **series)
         verdict = ""
         if args.compare is not None:

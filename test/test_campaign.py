@@ -230,7 +230,10 @@ def _done(out: Path) -> list[int]:
 
 @pytest.mark.parametrize("where", ["local", "dask"])
 def test_a_killed_worker_loses_no_run(reference, tmp_path, dask_cluster, where):
-    spec = write_spec(tmp_path / "spec.yaml", chunk_size=2, duration=10.0)
+    # the reference's first 14 runs (a run's draws depend on the seed and its index only), in 7
+    # chunks: work is left when the first is done, and the test costs half the campaign
+    runs = 14
+    spec = write_spec(tmp_path / "spec.yaml", chunk_size=2, runs=runs)
     out = tmp_path / "c"
     extra = ["--scheduler", dask_cluster[0]] if where == "dask" else ["--workers", "2"]
     proc = subprocess.Popen(
@@ -250,8 +253,8 @@ def test_a_killed_worker_loses_no_run(reference, tmp_path, dask_cluster, where):
             proc.kill()
     assert proc.returncode == 0, err
     got = rows(out, drop=("chunk",))
-    assert [r["run"] for r in got] == [str(i) for i in range(30)]  # every run, once
-    assert got == rows(reference, drop=("chunk",))
+    assert [r["run"] for r in got] == [str(i) for i in range(runs)]  # every run, once
+    assert got == rows(reference, drop=("chunk",))[:runs]
 
 
 def test_resume_after_ctrl_c_computes_each_chunk_once(reference, tmp_path):

@@ -5,6 +5,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from auv_ftc_ros.core.ops import ARRAY, SCALAR, RowPerRun
 from auv_ftc_ros.core.quantizer import (
     HysteresisQuantizer,
     IdentityQuantizer,
@@ -129,3 +130,28 @@ def test_bad_parameters_refused(kwargs, match):
         HysteresisQuantizer(**kwargs)
     with pytest.raises(ValueError, match="unknown quantizer"):
         make_quantizer("fancy")
+
+
+def test_the_relay_move_is_the_same_for_one_run_and_for_a_batch():
+    """``Ops.relay``: one threshold at a time for one run, a sorted search for a batch (one
+    table for every run, or a row per run): the same state from every state and input.
+    """
+    rng = np.random.default_rng(20261217)
+    qs = [HysteresisQuantizer(u_min=u, delta=d, levels=12)
+          for u, d in ((5.0, 0.2), (2.0, 0.4), (9.0, 0.05))]  # fmt: skip
+    n = 4000
+    k = rng.integers(0, 25, n)
+    a = np.exp(rng.uniform(-1.0, 6.0, n))
+    a[:50] = [q.up_thresholds[i % 24] for q in qs for i in range(17)][:50]  # on a threshold
+    which = rng.integers(0, len(qs), n)
+    want = np.array([SCALAR.relay(int(k[i]), float(a[i]), qs[w].up_thresholds,
+                                  qs[w].down_thresholds) for i, w in enumerate(which)])  # fmt: skip
+    per_run = ARRAY.relay(k, a, RowPerRun(np.array([qs[w].up_thresholds for w in which])),
+                          RowPerRun(np.array([qs[w].down_thresholds for w in which])))  # fmt: skip
+    assert np.array_equal(per_run, want)
+    for j, q in enumerate(qs):
+        mine = which == j
+        shared = ARRAY.relay(k[mine], a[mine], np.array(q.up_thresholds),
+                             np.array(q.down_thresholds))  # fmt: skip
+        assert np.array_equal(shared, want[mine])
+    assert len(set(want - k)) > 3  # moves up, down and none were all exercised

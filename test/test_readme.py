@@ -8,8 +8,9 @@ written, with these changes only, so that the whole README takes a minute or two
 
 - ``.venv/bin/auv-ftc`` is this interpreter's ``auv-ftc``; ``results/...`` is under a
   temporary directory (the commands run from the repository root);
-- ``sim``, ``sil`` and ``bench sim/sil`` get ``--duration`` of a few seconds (and ``sil
-  --foxglove`` a free port); campaigns
+- ``sim``, ``sil`` and ``bench sim/sil`` get ``--duration`` of a few seconds, ``sim`` and ``sil``
+  ``--no-figures`` (drawing them cost 5-9 s a command; ``test_cli`` and ``test_bag`` check the
+  figures of ``sim --compare`` and of a graph's bag), ``sil --foxglove`` a free port; campaigns
   ``--runs 1 --workers 1 --engine scalar --no-figures``; ``bench sim`` and ``bench campaign``
   one repeat and a small batch.
 
@@ -75,6 +76,8 @@ def adapt(words: list[str], tmp: Path) -> list[str]:
     sub = words[0] if words[0] != "bench" else f"bench {words[1]}"
     if sub in ("sim", "sil", "bench sil"):
         words = _set(words, "--duration", SHORT.get(sub, "3"))
+    if sub in ("sim", "sil") and "--no-figures" not in words:
+        words.append("--no-figures")
     if sub == "sil" and "--foxglove" in words:  # any free port: 8765 may be taken on this host
         i = words.index("--foxglove")
         if i + 1 == len(words) or words[i + 1].startswith("--"):

@@ -46,9 +46,8 @@ class DeadZone:
         """``H(J)``, eq. (11): of one run (floats), or of a batch (``ops`` of arrays, and this
         dead zone's fields holding the runs' values: ``core/batch/stacking.py``).
         """
-        right = self.a_right * (j - self.b_right)
         left = ops.where(j <= self.b_left, self.a_left * (j - self.b_left), 0.0)
-        return ops.where(j >= self.b_right, right, left)
+        return ops.where(j >= self.b_right, self.a_right * (j - self.b_right), left)
 
     def decomposition(self, j: float, a: float | None = None) -> tuple[float, float]:
         """``H(J) = a J + L(J)``, eqs. (12)-(13); returns ``(a, L)``.

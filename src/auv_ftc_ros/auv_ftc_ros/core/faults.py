@@ -12,12 +12,11 @@ while ``a(t) = 1``; loss of effectiveness and bias still act on the locked value
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any, NamedTuple
 
 from auv_ftc_ros.core.ops import SCALAR, Ops
-
-FAULT_PROFILES = ("step", "ramp", "intermittent")
 
 
 @dataclass(frozen=True)
@@ -54,57 +53,94 @@ class FaultSpec:
         if not math.isfinite(self.lock_value):
             raise ValueError(f"lock_value must be finite, got {self.lock_value!r}")
 
-    @property
-    def is_ramp(self) -> bool:
-        """The ``ramp`` profile."""
-        return self.profile == "ramp"
-
-    @property
-    def is_intermittent(self) -> bool:
-        """The ``intermittent`` profile."""
-        return self.profile == "intermittent"
-
     def activation(self, t: float) -> float:
         """``a(t)`` in [0, 1]."""
         return float(fault_activation(SCALAR, self, t))
 
 
+def _step(ops: Ops, f: FaultSpec, since: Any) -> Any:
+    """Fully active from ``start`` on."""
+    return 1.0
+
+
+def _ramp(ops: Ops, f: FaultSpec, since: Any) -> Any:
+    """From healthy to fully active in ``ramp_duration``."""
+    return ops.minimum(1.0, since / f.ramp_duration)
+
+
+def _intermittent(ops: Ops, f: FaultSpec, since: Any) -> Any:
+    """Fully active for the first ``duty`` of each ``period``, healthy for the rest."""
+    return ops.where(since % f.period < f.duty * f.period, 1.0, 0.0)
+
+
+# a(t) of each profile, ``since`` = t - start >= 0 (one run calls its profile's; a batch each
+# profile its runs have)
+ACTIVATION_PROFILES: dict[str, Callable[[Ops, FaultSpec, Any], Any]] = {
+    "step": _step,
+    "ramp": _ramp,
+    "intermittent": _intermittent,
+}
+
+
+FAULT_PROFILES = tuple(ACTIVATION_PROFILES)
+
+
 def fault_activation(ops: Ops, f: FaultSpec, t: float) -> Any:
     """``a(t)`` of the fault ``f`` (a :class:`FaultSpec`, or one whose fields hold arrays over
-    the runs of a batch: ``auv_ftc_ros.core.batch.chain``): 0 before ``start``, then 1 (step),
-    ``min(1, (t - start) / ramp_duration)`` (ramp), or 1 for the first ``duty`` of each
-    ``period`` and 0 after it (intermittent).
+    the runs of a batch, profiles included): 0 before ``start``, then its profile's.
     """
     since = t - f.start
-    a = ops.where(f.is_ramp, ops.minimum(1.0, since / f.ramp_duration), 1.0)
-    pulse = ops.where(since % f.period < f.duty * f.period, 1.0, 0.0)
-    a = ops.where(f.is_intermittent, pulse, a)
+    a: Any = 0.0
+    for name, profile in ACTIVATION_PROFILES.items():
+        chosen = f.profile == name
+        if ops.any(chosen):
+            a = ops.where(chosen, profile(ops, f, since), a)
     return ops.where(f.enabled & (t >= f.start), a, 0.0)
+
+
+def fault_gains(f: FaultSpec, a: Any) -> tuple[Any, Any, Any]:
+    """Eq. (10)'s ``(gamma, chi)`` at activation ``a``, blended from healthy (``a = 0``) to the
+    fault's ``(loe, bias)`` (``a = 1``), and whether a lock holds (fully active, ``lock`` set).
+    """
+    return 1.0 - a * (1.0 - f.loe), a * f.bias, f.lock & (a >= 1.0)
+
+
+def fault_lock(
+    ops: Ops, f: FaultSpec, locked: Any, tau_f: Any, held: Any, has_held: Any, active: Any = True
+) -> tuple[Any, Any, Any]:
+    """Lock-in-place: the actuator output the fault acts on (the held value while ``locked``,
+    else the live ``tau_f``), and the new ``(held, has_held)``: a lock captures ``tau_f`` (or
+    ``lock_value``) when it engages; only ``active`` runs capture (a batch's ended runs keep
+    their state).
+
+    Returns:
+        ``(live, held, has_held)``.
+
+    """
+    capture = ops.where(has_held, False, locked & active)
+    held = ops.where(capture, ops.where(f.lock_hold, tau_f, f.lock_value), held)
+    has_held = ops.where(active, locked, has_held)
+    return ops.where(locked, held, tau_f), held, has_held
 
 
 def fault_law(
     ops: Ops, f: FaultSpec, t: float, tau_f: Any, held: Any, has_held: Any, active: Any = True
-) -> tuple[Any, Any, Any, Any, Any, Any, Any]:
-    """Eq. (10) with lock-in-place, one sample: ``tau = gamma (locked or live tau_f) + chi``.
-
-    ``held`` is the value a lock holds once ``has_held``; only ``active`` runs capture one (a
-    batch's ended runs keep their state). Written once for one run (floats, :data:`SCALAR`) and a
-    batch (arrays, ``f`` a :class:`FaultSpec` whose fields hold the runs' values).
+) -> tuple[Any, Any, Any, Any, Any, Any]:
+    """Eq. (10) with lock-in-place, one sample, every part of it: ``tau = gamma (locked or live
+    tau_f) + chi``, in a batch (arrays, ``f`` a :class:`FaultSpec` whose fields hold the runs'
+    values). One run (:class:`ChannelFault`) calls the same parts, each only when its answer
+    can have changed.
 
     Returns:
-        ``(tau, gamma, chi, locked, activation, held, has_held)``.
+        ``(tau, gamma, chi, locked, held, has_held)``.
 
     """
     a = fault_activation(ops, f, t)
     on = f.enabled & (t >= f.start)
-    gamma = 1.0 - a * (1.0 - f.loe)
-    chi = a * f.bias
-    locked = on & f.lock & (a >= 1.0)
-    capture = ops.where(has_held, False, locked & active)
-    held = ops.where(capture, ops.where(f.lock_hold, tau_f, f.lock_value), held)
-    has_held = ops.where(active, locked, has_held)
-    tau = ops.where(on, gamma * ops.where(locked, held, tau_f) + chi, tau_f)
-    return tau, ops.where(on, gamma, 1.0), ops.where(on, chi, 0.0), locked, a, held, has_held
+    gamma, chi, locked = fault_gains(f, a)
+    live, held, has_held = fault_lock(ops, f, locked, tau_f, held, has_held, active)
+    tau = ops.where(on, gamma * live + chi, tau_f)
+    return tau, ops.where(on, gamma, 1.0), ops.where(on, chi, 0.0), locked, held, has_held
 
 
 class FaultState(NamedTuple):
@@ -142,15 +178,21 @@ class ChannelFault:
         self._last = HEALTHY
 
     def apply(self, t: float, tau_f: float) -> tuple[float, FaultState]:
-        """``tau = gamma (locked or live tau_f) + chi``, eq. (10); returns ``(tau, truth)``."""
+        """``tau = gamma (locked or live tau_f) + chi``, eq. (10); returns ``(tau, truth)``.
+
+        The parts of :func:`fault_law`, each when its answer can change: none while healthy,
+        the gains when the activation moves (a step's stays at 1), the lock while it holds.
+        """
         spec = self.spec
-        if not spec.enabled or t < spec.start:  # healthy: the law's answer, without its work
+        if not spec.enabled or t < spec.start:
             self._has_held = False
             return tau_f, HEALTHY
-        tau, gamma, chi, locked, a, self._held, self._has_held = fault_law(
-            SCALAR, spec, t, tau_f, self._held, self._has_held
-        )
-        last = self._last
-        if a != last.activation or locked != last.locked:  # a step: no new object per sample
-            self._last = FaultState(gamma, chi, locked, a)
-        return tau, self._last
+        a = ACTIVATION_PROFILES[spec.profile](SCALAR, spec, t - spec.start)  # on: its profile's
+        st = self._last
+        if a != st.activation:
+            st = self._last = FaultState(*fault_gains(spec, a), a)
+        if st.locked or self._has_held:
+            tau_f, self._held, self._has_held = fault_lock(
+                SCALAR, spec, st.locked, tau_f, self._held, self._has_held
+            )
+        return st.gamma * tau_f + st.chi, st

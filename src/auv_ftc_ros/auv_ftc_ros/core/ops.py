@@ -43,8 +43,8 @@ class Ops(Protocol):
     - ``per_run(x, dims)``: a per-run constant ready to multiply an array of ``dims`` more axes
       (one run: ``x`` itself);
     - ``floor``, ``ceil``, ``copysign``, ``logical_not``;
-    - ``lookup(table, k)`` and ``relay(k, a, up, down)``: a table's entry and a relay's move over
-      increasing threshold tables (the quantizer of eq. (15)).
+    - ``relay(k, a, up, down)``: a relay's move over increasing threshold tables (the quantizer
+      of eq. (15)).
     """
 
     @property
@@ -126,9 +126,6 @@ class Ops(Protocol):
     def copysign(self, x: Any, y: Any, /) -> Any:
         """``|x|`` with the sign of ``y``."""
 
-    def lookup(self, table: Any, index: Any, /) -> Any:
-        """``table[index]`` (a batch: one table for every run, or a row per run)."""
-
     def relay(self, k: Any, a: Any, up: Any, down: Any, /) -> Any:
         """The state a relay reaches from ``k`` for the input ``a``: up while ``a > up[k]``, then
         down while ``a <= down[k]``; both tables increase with the state, ``up[-1]`` is ``inf`` and
@@ -180,11 +177,6 @@ class ScalarOps:
 
     floor, ceil = staticmethod(math.floor), staticmethod(math.ceil)
     copysign, logical_not = staticmethod(math.copysign), staticmethod(operator.not_)
-
-    @staticmethod
-    def lookup(table: Any, index: Any) -> Any:
-        """``table[index]``."""
-        return table[index]
 
     @staticmethod
     def relay(k: Any, a: Any, up: Any, down: Any) -> Any:
@@ -262,25 +254,32 @@ class ArrayOps:
     copysign, logical_not = staticmethod(np.copysign), staticmethod(np.logical_not)
 
     @staticmethod
-    def lookup(table: Any, index: Any) -> Any:
-        """``table[index]`` of a shared table, ``table[k, index[k]]`` of a row per run ``k``."""
-        if table.ndim == 1:
-            return table[index]
-        return np.take_along_axis(table, index[:, None], axis=1)[:, 0]
-
-    @staticmethod
     def relay(k: Any, a: Any, up: Any, down: Any) -> Any:
         """The relay's moves in closed form: "up while ``a > up[k]``" ends at the first ``j >= k``
         with ``up[j] >= a`` and "down while ``a <= down[k]``" at the last ``j`` at or below that
         with ``down[j] < a`` (increasing tables), i.e. a sorted search of each table.
         """
-        if up.ndim == 1:  # the usual case: one table for every run
+        if isinstance(up, RowPerRun):  # count the thresholds below a: the search, per row
+            up_to = np.sum(up.rows < a[:, None], axis=1)
+            down_to = np.sum(down.rows < a[:, None], axis=1) - 1
+        else:  # the usual case: one table for every run
             up_to = np.searchsorted(up, a, side="left")
             down_to = np.searchsorted(down, a, side="left") - 1
-        else:  # a row per run: count the thresholds below a (the search, per row)
-            up_to = np.sum(up < a[:, None], axis=1)
-            down_to = np.sum(down < a[:, None], axis=1) - 1
         return np.minimum(np.maximum(k, up_to), down_to)
+
+
+class RowPerRun:
+    """A table with a row per run of a batch, indexed by a state per run: ``table[k]`` is
+    ``rows[i, k[i]]`` for every run ``i`` (a table every run shares is a 1-D array, indexed the
+    same way), so a law's ``table[k]`` serves one run, a shared table and this alike.
+    """
+
+    def __init__(self, rows: Any) -> None:
+        self.rows = rows
+
+    def __getitem__(self, k: Any) -> Any:
+        """``rows[i, k[i]]`` for every run ``i``."""
+        return np.take_along_axis(self.rows, np.asarray(k)[:, None], axis=1)[:, 0]
 
 
 ARRAY = ArrayOps(0)  # for a function of arrays that starts no state (no zeros())

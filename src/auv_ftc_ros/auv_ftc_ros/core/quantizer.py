@@ -131,7 +131,8 @@ def relay_step(
         k: the relay's state (see :class:`HysteresisQuantizer`).
         sign: the sign of the last output (0.0 before the first nonzero input).
         mu: the input.
-        outputs: per state, the output magnitude.
+        outputs: per state, the output magnitude (indexed ``outputs[k]``: a list, an array, or
+            a table of a row per run that takes an index per run).
         up: per state, the ``|mu|`` above which it moves up (``inf`` at the top).
         down: per state, the ``|mu|`` at or below which it moves down (``-inf`` at 0).
 
@@ -141,9 +142,8 @@ def relay_step(
     """
     new_sign = ops.where(mu > 0.0, 1.0, ops.where(mu < 0.0, -1.0, sign))
     # the output must follow the sign: restart from 0 on the other side
-    k = ops.where((new_sign != sign) & (k != 0), 0, k)
-    k = ops.relay(k, ops.abs(mu), up, down)
-    return k, new_sign, ops.lookup(outputs, k) * new_sign
+    k = ops.relay(ops.where((new_sign != sign) & (k != 0), 0, k), ops.abs(mu), up, down)
+    return k, new_sign, outputs[k] * new_sign
 
 
 class _StaticQuantizer:

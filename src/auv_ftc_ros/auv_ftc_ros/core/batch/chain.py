@@ -8,7 +8,7 @@ parameters.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -16,7 +16,7 @@ from numpy.typing import NDArray
 from auv_ftc_ros.core.actuator_chain import ActuatorChain, ActuatorChannel
 from auv_ftc_ros.core.batch.stacking import shared, stacked
 from auv_ftc_ros.core.faults import FaultSpec, fault_law
-from auv_ftc_ros.core.ops import ARRAY
+from auv_ftc_ros.core.ops import ARRAY, RowPerRun
 from auv_ftc_ros.core.quantizer import (
     HysteresisQuantizer,
     IdentityQuantizer,
@@ -94,12 +94,12 @@ class BatchQuantizer:
         return out
 
 
-def _one_or_per_run(tables: list[list[float]]) -> FloatArray:
+def _one_or_per_run(tables: list[list[float]]) -> Any:
     """One table for every run when the runs' tables are equal (a sorted search moves every
     relay at once), else a row per run.
     """
     rows = np.array(tables)
-    return rows[0] if bool((rows == rows[0]).all()) else rows
+    return rows[0] if bool((rows == rows[0]).all()) else RowPerRun(rows)
 
 
 class BatchFaultState(NamedTuple):
@@ -129,7 +129,7 @@ class BatchFault:
         self, t: float, tau_f: FloatArray, active: BoolArray
     ) -> tuple[FloatArray, BatchFaultState]:
         """``tau = gamma (locked or live tau_f) + chi`` for every run."""
-        tau, gamma, chi, locked, _, self.held, self.has_held = fault_law(
+        tau, gamma, chi, locked, self.held, self.has_held = fault_law(
             ARRAY, self.spec, t, tau_f, self.held, self.has_held, active
         )
         return tau, BatchFaultState(gamma, chi, locked)
