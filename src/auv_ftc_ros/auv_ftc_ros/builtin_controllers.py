@@ -81,28 +81,6 @@ _BASELINE_DESCRIPTIONS = {
     "yaw_damping": "kappa (s) of the yaw-rate damping beyond the dead band; 0 = off",
     "yaw_damping_deadband": "its dead band r0 around the reference's turn rate (rad/s)",
 }
-_LOS_PID_DESCRIPTIONS = {
-    "l": "controlled point ahead of the centre (m), eq. (8)",
-    "lookahead_time": "LOS lookahead Delta as a time: U_ref times this (s)",
-    "lookahead_min": "smallest LOS lookahead (m)",
-    "along_gain": "along-track speed correction k_x (1/s)",
-    "u_min_share": "the surge command stays above this share of the reference speed",
-    "u_max": "surge speed command limit (m/s)",
-    "heading_gain": "yaw-rate command per rad of heading error (1/s)",
-    "yaw_rate_max": "yaw-rate command limit at low speed (rad/s)",
-    "turn_margin": "share of mu_max a steady turn may take, in (0, 1]",
-    "yaw_kp": "yaw-rate loop proportional gain (1/s)",
-    "yaw_ki": "yaw-rate loop integral gain (1/s^2)",
-    "surge_kp": "surge-speed loop proportional gain (1/s)",
-    "surge_ki": "surge-speed loop integral gain (1/s^2)",
-    "mu_max": "bound on |mu| per channel (N, N m)",
-    "m11": "nominal m11 (kg)",
-    "m22": "nominal m22 (kg)",
-    "m33": "nominal m33 (kg m^2)",
-    "d11": "nominal d11 (kg/s)",
-    "d22": "nominal d22 (kg/s)",
-    "d33": "nominal d33 (kg m^2/s)",
-}
 
 
 def fxtnn_specs(variant: str = "practical") -> list[ParamSpec]:
@@ -120,11 +98,6 @@ def baseline_specs(variant: str = "") -> list[ParamSpec]:
     return specs_from_dataclass(
         BaselineGains(), "baseline.", _BASELINE_DESCRIPTIONS, read_only=("nodes",)
     )
-
-
-def los_pid_specs(variant: str = "") -> list[ParamSpec]:
-    """LOS-PID's gains (``los_pid.``)."""
-    return specs_from_dataclass(LosPidGains(), "los_pid.", _LOS_PID_DESCRIPTIONS)
 
 
 def _ref_speed(ctx: ControllerContext) -> float:
@@ -154,12 +127,11 @@ BASELINE = ControllerPlugin(
     "baseline", BaselineGains, description="linear adaptive-NN backstepping (the comparison)",
     param_specs=baseline_specs, build=_baseline,
 )  # fmt: skip
-# written against the API's Law: no builder of their own (and open loop's parameter table from
-# its fields)
+# written against the API alone, as a plug-in is: a Law, gains made with gain() (the parameter
+# table comes from their fields), no hook
 LOS_PID = ControllerPlugin(
-    "los_pid", LosPidGains, LosPidLaw, description="LOS guidance with PI autopilots (Fossen)",
-    param_specs=los_pid_specs,
-)  # fmt: skip
+    "los_pid", LosPidGains, LosPidLaw, description="LOS guidance with PI autopilots (Fossen)"
+)
 OPEN_LOOP = ControllerPlugin(
     "open_loop", OpenLoopGains, OpenLoopLaw, description="constant commands"
-)  # its parameters come from its fields, as a plug-in's do
+)

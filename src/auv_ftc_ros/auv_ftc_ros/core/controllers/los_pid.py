@@ -4,8 +4,9 @@ along-track speed control, and PI autopilots with anti-windup on surge speed and
 Motion Control*, 2nd ed., 2021: LOS guidance and course control with sideslip compensation
 (ch. 12), PID autopilots with model feedforward (ch. 15).
 
-No knowledge of faults, dead zone or quantizer; the nominal hull model (Section IV values) is
-known, as from sea trials, and used for feedforward and for the turning limit. Per sample:
+No knowledge of faults, dead zone or quantizer; the nominal hull model (the context's, Section IV
+values) is known, as from sea trials, and used for feedforward and for the turning limit. Per
+sample:
 
 - guidance: the controlled point ``P = p + l e_psi`` (the scored point of eq. (8) by default) in
   the reference's path frame (tangent ``chi_p`` of ``eta_d'``): along-track ``x_e``, cross-track
@@ -32,35 +33,40 @@ from dataclasses import dataclass, fields
 from typing import Any
 
 from auv_ftc_ros.core.controllers.base import ControlOutput
-from auv_ftc_ros.core.controllers.plugin import ControllerContext
+from auv_ftc_ros.core.controllers.plugin import ControllerContext, gain
 from auv_ftc_ros.core.ops import SCALAR, Ops
 from auv_ftc_ros.core.yaw_damping import reference_turn_rate
 
 
 @dataclass(frozen=True)
 class LosPidGains:
-    """Guidance and autopilot gains (the tuning is explained in docs/controller.md, sec. 9)."""
+    """Guidance and autopilot gains; the nominal hull is the context's (:class:`NominalModel`)."""
 
-    l: float = 0.12  # m, the controlled point ahead of the centre (eq. (8))
-    lookahead_time: float = 3.0  # s, LOS lookahead Delta = U_ref * this (at least lookahead_min)
-    lookahead_min: float = 3.0  # m
-    along_gain: float = 0.3  # 1/s, along-track speed correction k_x
-    u_min_share: float = 0.5  # the surge command stays above this share of U_ref (keep steering)
-    u_max: float = 10.0  # m/s, surge speed command limit
-    heading_gain: float = 2.0  # 1/s, k_psi: yaw-rate command per rad of heading error
-    yaw_rate_max: float = 1.0  # rad/s, at low speed (the turning limit caps it at speed)
-    turn_margin: float = 0.6  # share of mu_max the steady turn may take (the rest corrects)
-    yaw_kp: float = 20.0  # 1/s, yaw-rate loop bandwidth
-    yaw_ki: float = 2.0  # 1/s^2
-    surge_kp: float = 4.0  # 1/s, surge-speed loop bandwidth (the along-track error: sec. 9)
-    surge_ki: float = 0.3  # 1/s^2
-    mu_max: tuple[float, float] = (2000.0, 1500.0)  # N, N m: the command bound
-    m11: float = 200.0  # the nominal hull model (Section IV)
-    m22: float = 250.0
-    m33: float = 80.0
-    d11: float = 70.0
-    d22: float = 100.0
-    d33: float = 50.0
+    # the tuning is explained in docs/controller.md, sec. 9
+    l: float = gain(
+        0.12, "controlled point ahead of the centre: the scored point of eq. (8)", unit="m"
+    )
+    lookahead_time: float = gain(
+        3.0, "LOS lookahead Delta as a time: U_ref times this", unit="s"
+    )  # at least lookahead_min
+    lookahead_min: float = gain(3.0, "smallest LOS lookahead", unit="m")
+    along_gain: float = gain(0.3, "along-track speed correction k_x", unit="1/s")
+    u_min_share: float = gain(
+        0.5, "the surge command stays above this share of the reference speed"
+    )  # keep steering
+    u_max: float = gain(10.0, "surge speed command limit", unit="m/s")
+    heading_gain: float = gain(2.0, "yaw-rate command per rad of heading error", unit="1/s")
+    yaw_rate_max: float = gain(
+        1.0, "yaw-rate command limit at low speed", unit="rad/s"
+    )  # the turning limit caps it at speed
+    turn_margin: float = gain(
+        0.6, "share of mu_max a steady turn may take, in (0, 1]"
+    )  # the rest corrects
+    yaw_kp: float = gain(20.0, "yaw-rate loop proportional gain", unit="1/s")
+    yaw_ki: float = gain(2.0, "yaw-rate loop integral gain", unit="1/s^2")
+    surge_kp: float = gain(4.0, "surge-speed loop proportional gain", unit="1/s")
+    surge_ki: float = gain(0.3, "surge-speed loop integral gain", unit="1/s^2")
+    mu_max: tuple[float, float] = gain((2000.0, 1500.0), "bound on |mu| per channel", unit="N, N m")
 
     def __post_init__(self) -> None:
         for f in fields(self):
@@ -94,6 +100,7 @@ class LosPidLaw:
             raise ValueError("control_period must be > 0")
         self.gains, self.ops = gains, ops
         self.control_period = context.control_period
+        self.hull = context.nominal  # the feedforward's and the turn limit's model
         self.reset()
 
     def reset(self) -> None:
@@ -109,8 +116,8 @@ class LosPidLaw:
         """The largest steady yaw rate (rad/s) the nominal hull sustains at surge speed ``u`` with
         ``turn_margin`` of the moment bound (linear sway-yaw model, eqs. (2b), (2c)).
         """
-        g, ops = self.gains, self.ops
-        per_rad = ops.abs(g.d33 - (g.m22 - g.m11) * (g.m11 / g.d22) * u * u)
+        g, h, ops = self.gains, self.hull, self.ops
+        per_rad = ops.abs(h.d33 - (h.m22 - h.m11) * (h.m11 / h.d22) * u * u)
         return g.turn_margin * g.mu_max[1] / ops.maximum(per_rad, 1e-9)
 
     def compute(self, t: float, state: Sequence[Any], ref: Any) -> ControlOutput:
@@ -139,9 +146,10 @@ class LosPidLaw:
             g.heading_gain * e_psi / r_max
         )
         e_r, e_u = r_d - r, u_d - u
-        tau_r = (g.m33 * (g.yaw_kp * e_r + g.yaw_ki * self.int_r) + g.d33 * r
-                 - (g.m11 - g.m22) * u * v)  # fmt: skip
-        tau_u = g.m11 * (g.surge_kp * e_u + g.surge_ki * self.int_u) + g.d11 * u_d - g.m22 * v * r
+        h = self.hull
+        tau_r = (h.m33 * (g.yaw_kp * e_r + g.yaw_ki * self.int_r) + h.d33 * r
+                 - (h.m11 - h.m22) * u * v)  # fmt: skip
+        tau_u = h.m11 * (g.surge_kp * e_u + g.surge_ki * self.int_u) + h.d11 * u_d - h.m22 * v * r
         mu_u, mu_r = ops.saturate(tau_u, g.mu_max[0]), ops.saturate(tau_r, g.mu_max[1])
         # conditional integration: not while the command is held at its bound by the error
         hold_r = (mu_r != tau_r) & ((mu_r > 0.0) == (e_r > 0.0))
