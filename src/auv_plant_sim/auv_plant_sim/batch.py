@@ -56,8 +56,12 @@ class BatchPlant:
         self.dt = plants[0].dt
         self.dt_ns = plants[0].dt_ns
         kinds = {type(p.disturbance) for p in plants}
-        if any(p.dt_ns != self.dt_ns for p in plants) or len(kinds) != 1:
-            raise ValueError("the plants of a batch share dt and the kind of disturbance")
+        if (
+            any((p.dt_ns, p.t0_ns) != (self.dt_ns, plants[0].t0_ns) for p in plants)
+            or len(kinds) != 1
+        ):
+            raise ValueError("the plants of a batch share dt, t0 and the kind of disturbance")
+        self.t0_ns = plants[0].t0_ns
         self.plants = list(plants)
         self.kind = kinds.pop()
         params = [p.params for p in plants]
@@ -76,7 +80,7 @@ class BatchPlant:
         x0 = np.array([p.initial_state for p in self.plants], dtype=float).T  # (6, n)
         self.state = [x0[i].copy() for i in range(6)]
         self.steps = 0
-        self.t_ns = self.plants[0]._t0_ns
+        self.t_ns = self.t0_ns
         self.t = seconds(self.t_ns)
         for p in self.plants:
             p.disturbance.reset()
@@ -95,7 +99,7 @@ class BatchPlant:
         """
         half = 0.5 * self.dt
         half_steps = np.arange(2 * first, 2 * (first + steps) + 1, dtype=np.float64)
-        times = seconds(self.plants[0]._t0_ns) + half * half_steps
+        times = seconds(self.t0_ns) + half * half_steps
         n_half = len(times)
         if self.kind is NoDisturbance:
             forces = np.zeros((n_half, 3, 1 if self._shared_forcing else self.n))
@@ -138,7 +142,7 @@ class BatchPlant:
             self.state, tau_u, tau_r, forcing, current, self.dt, self, np.cos, np.sin
         )
         self.steps += n_sub
-        self.t_ns = self.plants[0]._t0_ns + self.steps * self.dt_ns
+        self.t_ns = self.t0_ns + self.steps * self.dt_ns
         self.t = seconds(self.t_ns)
 
     def _body_disturbance(self, k: int) -> None:

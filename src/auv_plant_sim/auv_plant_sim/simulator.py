@@ -228,6 +228,11 @@ class PlantSimulator:
         self.reset()
 
     @property
+    def t0_ns(self) -> int:
+        """The time a :meth:`reset` returns to (ns)."""
+        return self._t0_ns
+
+    @property
     def initial_state(self) -> FloatArray:
         """The state ``[x, y, psi, u, v, r]`` a :meth:`reset` returns to (a copy)."""
         return self._x0.copy()
