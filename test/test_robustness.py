@@ -12,7 +12,8 @@ from typing import Any
 import numpy as np
 import pytest
 
-from auv_ftc_ros.campaign.batch_engine import batch_chunk
+from auv_ftc_ros.campaign.batch_engine import run_metrics, simulate_scenarios
+from auv_ftc_ros.campaign.rows import converged, flatten_metrics, run_scenario
 from auv_ftc_ros.campaign.spec import CampaignSpec
 from auv_ftc_ros.core.yaw_damping import lateral_damping, reference_turn_rate
 from auv_ftc_ros.offline import configure, run_offline
@@ -22,21 +23,35 @@ LATERAL_START = "plant.initial_state=[0.0, 103.0, 0.0, 0.0, 0.0, 0.0]"  # 3 m be
 NO_FAULT_BEFORE_80 = ["actuator_channel.fault.u.start=80.0", "actuator_channel.fault.r.start=80.0"]
 
 
-def start_campaign(**changes: Any) -> list[dict[str, Any]]:
-    """64 random starts (1-50 m, any bearing and heading) on the paper circle, 50 s, faults after
-    the run; converged = error <= 0.2 m over 40-50 s. One batch in this process.
+START_CAMPAIGN = {
+    "scenario": "paper", "duration": 50.0, "runs": 64, "seed": 11,
+    "set": NO_FAULT_BEFORE_80, "converge_tol": 0.2, "converge_window": [40.0, 50.0],
+    "vary": {"start_offset": {
+        "distance": {"loguniform": [1.0, 50.0]},
+        "bearing": {"uniform": [0.0, 6.283185307179586]},
+        "heading": {"uniform": [-3.141592653589793, 3.141592653589793]},
+    }},
+}  # fmt: skip
+
+
+def start_campaigns(*variants: list[str]) -> list[list[dict[str, Any]]]:
+    """The campaign's rows once per variant (extra ``--set``s), the same 64 random starts (1-50 m,
+    any bearing and heading) on the paper circle, 50 s, faults after the run; converged = error
+    <= 0.2 m over 40-50 s. Every variant's runs in one batch in this process (one of 128 runs
+    costs less than two of 64).
     """
-    doc = {
-        "scenario": "paper", "duration": 50.0, "runs": 64, "seed": 11,
-        "set": NO_FAULT_BEFORE_80, "converge_tol": 0.2, "converge_window": [40.0, 50.0],
-        "vary": {"start_offset": {
-            "distance": {"loguniform": [1.0, 50.0]},
-            "bearing": {"uniform": [0.0, 6.283185307179586]},
-            "heading": {"uniform": [-3.141592653589793, 3.141592653589793]},
-        }},
-    } | changes  # fmt: skip
-    spec = CampaignSpec.from_dict(doc)
-    return batch_chunk(spec, 0, list(range(spec.runs)))
+    spec = CampaignSpec.from_dict(START_CAMPAIGN)
+    base = spec.base_scenario()
+    starts = [spec.overrides(spec.draws(run), base) for run in range(spec.runs)]
+    scenarios = [run_scenario(spec, [*sets, *extra]) for extra in variants for sets in starts]
+    batch = simulate_scenarios(scenarios, spec.window, spec.converge_tol)
+    rows = []
+    for i in range(len(scenarios)):
+        row = {"run": i % spec.runs, **flatten_metrics(run_metrics(batch, i))}
+        row |= batch.result.metrics.convergence(i)
+        row["converged"] = converged(row, spec.converge_tol)
+        rows.append(row)
+    return [rows[k * spec.runs : (k + 1) * spec.runs] for k in range(len(variants))]
 
 
 def window_peak(series: dict[str, np.ndarray], key: str, t0: float, t1: float) -> float:
@@ -58,20 +73,22 @@ def test_lateral_start_of_the_issue_converges():
 
 
 @pytest.fixture(scope="module")
-def damped() -> list[dict[str, Any]]:
-    return start_campaign()
+def starts() -> list[list[dict[str, Any]]]:
+    """The start campaign with the practical variant's yaw damping, and without it."""
+    return start_campaigns([], ["controller.options.yaw_damping=0.0"])
 
 
-def test_small_start_campaign_converges_completely(damped):
+def test_small_start_campaign_converges_completely(starts):
+    damped = starts[0]
     assert len(damped) == 64
-    assert all(not r["refused"] and not r["diverged"] for r in damped)
+    assert all(not r["diverged"] for r in damped)
     assert [r["run"] for r in damped if not r["converged"]] == []
     assert max(r["window_error_max_m"] for r in damped) <= 0.2
 
 
-def test_ablation_yaw_damping_is_what_makes_the_starts_converge(damped):
+def test_ablation_yaw_damping_is_what_makes_the_starts_converge(starts):
     """The same 64 starts without the damping: the spinning limit cycle is back in most."""
-    bare = start_campaign(set=[*NO_FAULT_BEFORE_80, "controller.options.yaw_damping=0.0"])
+    bare = starts[1]
     n_bare = sum(r["converged"] for r in bare)
     assert n_bare <= 48, n_bare  # at most 75 % (10 of 40 in the issue's own test)
     spinning = [r for r in bare if not r["converged"]]
