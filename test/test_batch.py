@@ -1,5 +1,5 @@
-"""The batch simulator restates the single-run core on arrays: each part is held equal to its
-single-run twin, run for run, and a batch of whole runs to ``auv-ftc sim``'s loop.
+"""The batch simulator runs the single-run core's laws on arrays: each part is held equal to the
+single run, run for run, and a batch of whole runs to ``auv-ftc sim``'s loop.
 """
 
 import math
