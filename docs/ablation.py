@@ -14,15 +14,29 @@ from auv_ftc_ros.scenario import Scenario
 PAPER_STEPS = [
     ("paper (as printed)", "paper", []),
     ("paper + `integrator=implicit`", "paper", ["integrator=implicit"]),
-    ("paper + implicit + `mu_max=[2000,1500]`", "paper",
-     ["integrator=implicit", "mu_max=[2000.0,1500.0]"]),
-    ("... + `gain_scaling=output`", "paper",
-     ["integrator=implicit", "mu_max=[2000.0,1500.0]", "gain_scaling=output"]),
-    ("... + `nn_input=ref_velocity`, `nn_width=0.7`", "paper",
-     ["integrator=implicit", "mu_max=[2000.0,1500.0]", "gain_scaling=output",
-      "nn_input=ref_velocity", "nn_width=0.7"]),
+    (
+        "paper + implicit + `mu_max=[2000,1500]`",
+        "paper",
+        ["integrator=implicit", "mu_max=[2000.0,1500.0]"],
+    ),
+    (
+        "... + `gain_scaling=output`",
+        "paper",
+        ["integrator=implicit", "mu_max=[2000.0,1500.0]", "gain_scaling=output"],
+    ),
+    (
+        "... + `nn_input=ref_velocity`, `nn_width=0.7`",
+        "paper",
+        [
+            "integrator=implicit",
+            "mu_max=[2000.0,1500.0]",
+            "gain_scaling=output",
+            "nn_input=ref_velocity",
+            "nn_width=0.7",
+        ],
+    ),
     ("... + `alpha_bound=3.9` = **practical**", "practical", []),
-]  # fmt: skip
+]
 PRACTICAL_CHANGES = [
     ("practical, `integrator=euler`", ["integrator=euler"]),
     ("practical, `mu_max=[0,0]`", ["mu_max=[0.0,0.0]"]),
@@ -64,8 +78,10 @@ def row(
 
 def main() -> None:
     """Print the table."""
-    print("| run | rms (m) | settle (s) | max post-fault (m) | peak u (m/s) | peak r (rad/s) "
-          "| switches u/r |")  # fmt: skip
+    print(
+        "| run | rms (m) | settle (s) | max post-fault (m) | peak u (m/s) | peak r (rad/s) "
+        "| switches u/r |"
+    )
     print("|---|---|---|---|---|---|---|")
     for label, variant, options in PAPER_STEPS:
         print(row(label, variant, options))

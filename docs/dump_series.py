@@ -22,16 +22,48 @@ CASES: list[tuple[str, str | None, tuple[str, ...]]] = [(n, None, ()) for n in l
     ("paper", "open_loop", ()),
     ("line", "los_pid", ()),
     # the actuator chain's and the link's options no packaged scenario uses
-    ("paper", None, (f"{CHAIN}.link.loss=0.1", f"{CHAIN}.link.delay=0.03",
-                     f"{CHAIN}.link.jitter=0.02", f"{CHAIN}.link.duplicate=0.05",
-                     f"{CHAIN}.link.reorder=0.05", f"{CHAIN}.link.seed=3")),
-    ("paper", None, (f"{CHAIN}.link.burst.enabled=true", f"{CHAIN}.link.policy=failsafe",
-                     f"{CHAIN}.link.failsafe_samples=3", f"{CHAIN}.link.seed=4")),
-    ("paper", None, (f"{CHAIN}.quantizer.type=uniform", f"{CHAIN}.fault.u.lock=true",
-                     f"{CHAIN}.fault.r.profile=intermittent")),
-    ("paper", None, (f"{CHAIN}.quantizer.type=logarithmic", f"{CHAIN}.fault.u.profile=ramp",
-                     f"{CHAIN}.fault.r.lock=true", f"{CHAIN}.fault.r.lock_hold=false")),
-]  # fmt: skip
+    (
+        "paper",
+        None,
+        (
+            f"{CHAIN}.link.loss=0.1",
+            f"{CHAIN}.link.delay=0.03",
+            f"{CHAIN}.link.jitter=0.02",
+            f"{CHAIN}.link.duplicate=0.05",
+            f"{CHAIN}.link.reorder=0.05",
+            f"{CHAIN}.link.seed=3",
+        ),
+    ),
+    (
+        "paper",
+        None,
+        (
+            f"{CHAIN}.link.burst.enabled=true",
+            f"{CHAIN}.link.policy=failsafe",
+            f"{CHAIN}.link.failsafe_samples=3",
+            f"{CHAIN}.link.seed=4",
+        ),
+    ),
+    (
+        "paper",
+        None,
+        (
+            f"{CHAIN}.quantizer.type=uniform",
+            f"{CHAIN}.fault.u.lock=true",
+            f"{CHAIN}.fault.r.profile=intermittent",
+        ),
+    ),
+    (
+        "paper",
+        None,
+        (
+            f"{CHAIN}.quantizer.type=logarithmic",
+            f"{CHAIN}.fault.u.profile=ramp",
+            f"{CHAIN}.fault.r.lock=true",
+            f"{CHAIN}.fault.r.lock_hold=false",
+        ),
+    ),
+]
 
 
 def main() -> int:

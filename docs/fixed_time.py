@@ -191,15 +191,31 @@ def figure(
             d = np.array([r["start_offset.distance"] for r in rows], dtype=float)
             st = np.array([r.get(key) if r.get(key) is not None else math.nan for r in rows], float)
             ok = np.array([bool(r["converged"]) for r in rows]) & np.isfinite(st)
-            ax.scatter(d[ok], st[ok], s=8, alpha=0.6, color=color,
-                       label=f"{label}, {band:g} m band ({ok.sum()}/{len(rows)})")  # fmt: skip
+            ax.scatter(
+                d[ok],
+                st[ok],
+                s=8,
+                alpha=0.6,
+                color=color,
+                label=f"{label}, {band:g} m band ({ok.sum()}/{len(rows)})",
+            )
             if (~ok).any():
                 ax.scatter(d[~ok], np.full((~ok).sum(), horizon), marker="x", s=20, color=color)
         lower = physical_lower_bound(d_line, u_top, tau_s, speed, reach, SETTLE_BAND_M)
-        ax.plot(d_line, lower, "k-", lw=1.2,
-                label=f"physical lower bound, 1 m ({u_top:.1f} m/s top speed)")  # fmt: skip
-        ax.axhline(bound, color="k", ls="--", lw=1.0,
-                   label=f"Remark 6 bound {bound:.1f} s (unsaturated analysis)")  # fmt: skip
+        ax.plot(
+            d_line,
+            lower,
+            "k-",
+            lw=1.2,
+            label=f"physical lower bound, 1 m ({u_top:.1f} m/s top speed)",
+        )
+        ax.axhline(
+            bound,
+            color="k",
+            ls="--",
+            lw=1.0,
+            label=f"Remark 6 bound {bound:.1f} s (unsaturated analysis)",
+        )
         ax.set_xscale("log")
         ax.set_yscale("log")
         ax.set_xlabel("initial distance of the scored point from eta_d(0) (m)")

@@ -56,8 +56,11 @@ def main(out: Path) -> None:
             for j, delay in enumerate(delays):
                 rs = by_cell[(loss, delay)]
                 ok = sum(bool(r["converged"]) for r in rs)
-                vals = [r["rms_error_m"] for r in rs if r.get("rms_error_m") is not None
-                        and not r.get("diverged")]  # fmt: skip
+                vals = [
+                    r["rms_error_m"]
+                    for r in rs
+                    if r.get("rms_error_m") is not None and not r.get("diverged")
+                ]
                 med = float(np.median(vals)) if vals else np.nan
                 conv[label][i, j] = ok / len(rs)
                 rms[label][i, j] = med
@@ -67,23 +70,34 @@ def main(out: Path) -> None:
         margins = []
         for i, loss in enumerate(losses):
             full = [d for j, d in enumerate(delays) if conv[label][i, : j + 1].min() == 1.0]
-            margins.append(f"{100 * loss:g} %: {1000 * full[-1]:g} ms" if full else
-                           f"{100 * loss:g} %: none")  # fmt: skip
+            margins.append(
+                f"{100 * loss:g} %: {1000 * full[-1]:g} ms" if full else f"{100 * loss:g} %: none"
+            )
         print(f"\ndelay margin (every seed converged up to): {'; '.join(margins)}")
     figure(conv, rms, losses, delays)
 
 
-def figure(conv: dict[str, np.ndarray], rms: dict[str, np.ndarray], losses: list[float],
-           delays: list[float]) -> None:  # fmt: skip
+def figure(
+    conv: dict[str, np.ndarray],
+    rms: dict[str, np.ndarray],
+    losses: list[float],
+    delays: list[float],
+) -> None:
     """Converged fraction and median RMS as heat maps, one column per controller."""
     labels = list(conv)
     fig, axes = plt.subplots(2, len(labels), figsize=(4.2 * len(labels), 7.0), squeeze=False)
     for j, label in enumerate(labels):
-        for i, (data, title, cmap, norm) in enumerate((
-            (conv[label], "converged fraction", "RdYlGn", matplotlib.colors.Normalize(0, 1)),
-            (rms[label], "median RMS error (m)", "viridis_r",
-             matplotlib.colors.LogNorm(0.02, 5.0)),
-        )):  # fmt: skip
+        for i, (data, title, cmap, norm) in enumerate(
+            (
+                (conv[label], "converged fraction", "RdYlGn", matplotlib.colors.Normalize(0, 1)),
+                (
+                    rms[label],
+                    "median RMS error (m)",
+                    "viridis_r",
+                    matplotlib.colors.LogNorm(0.02, 5.0),
+                ),
+            )
+        ):
             ax = axes[i, j]
             im = ax.imshow(data, origin="lower", cmap=cmap, norm=norm, aspect="auto")
             ax.set_xticks(range(len(delays)), [f"{1000 * d:g}" for d in delays])

@@ -136,8 +136,11 @@ def shared_sil_run(tmp_path_factory) -> SharedRun:
     env = dict(os.environ, ROS_DOMAIN_ID=str(fresh_domain()))
     res = subprocess.run(
         [sys.executable, "-m", "auv_ftc_ros.cli", "sil", "--duration", "3", "--out", str(out)],
-        env=env, capture_output=True, text=True, timeout=300,
-    )  # fmt: skip
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     return SharedRun(out, run_problem(res, out))
 
 
@@ -147,6 +150,8 @@ def sil_run(shared_sil_run: SharedRun) -> Path:
     run went wrong (``test_sil.py::test_the_shared_sil_run_is_complete`` fails then, with why).
     """
     if shared_sil_run.problem:
-        pytest.skip("the shared SIL run failed (test_the_shared_sil_run_is_complete says why): "
-                    + shared_sil_run.problem.splitlines()[0])  # fmt: skip
+        pytest.skip(
+            "the shared SIL run failed (test_the_shared_sil_run_is_complete says why): "
+            + shared_sil_run.problem.splitlines()[0]
+        )
     return shared_sil_run.out

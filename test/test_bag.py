@@ -139,8 +139,10 @@ def test_sim_bag_shares_the_analysis_path(tmp_path):
     series = np.load(tmp_path / "run" / "timeseries.npz")
     with AnyReader([tmp_path / "run" / "bag"]) as reader:
         tf = [c for c in reader.connections if c.topic == "/tf"]
-        frames = [(t, reader.deserialize(raw, c.msgtype).transforms[0])
-                  for c, t, raw in reader.messages(connections=tf)]  # fmt: skip
+        frames = [
+            (t, reader.deserialize(raw, c.msgtype).transforms[0])
+            for c, t, raw in reader.messages(connections=tf)
+        ]
         assert {c.msgtype for c in reader.connections if c.topic == "/auv/scene/markers"} == {
             "visualization_msgs/msg/MarkerArray"
         }
@@ -148,8 +150,9 @@ def test_sim_bag_shares_the_analysis_path(tmp_path):
     for t_ns, tr in frames[::50]:
         k = round(t_ns / 1e7)
         assert (tr.transform.translation.x, tr.transform.translation.y) == (
-            series["x"][k], series["y"][k]
-        )  # fmt: skip
+            series["x"][k],
+            series["y"][k],
+        )
     assert (tmp_path / "ana" / "figures" / "fig9_scene.png").stat().st_size > 10_000
 
 
@@ -157,8 +160,17 @@ def test_sim_bag_shares_the_analysis_path(tmp_path):
 def test_one_run_record_schema_from_sim_sil_and_analyze(sil_run, tmp_path, controller):
     """The same timeseries.npz keys whichever way the run was made (the contract's layout)."""
     run = tmp_path / "run"
-    res = cli("sim", "--controller", controller, "--duration", "1", "--bag", "--no-figures",
-              "--out", str(run))  # fmt: skip
+    res = cli(
+        "sim",
+        "--controller",
+        controller,
+        "--duration",
+        "1",
+        "--bag",
+        "--no-figures",
+        "--out",
+        str(run),
+    )
     assert res.returncode == 0, res.stderr
     res = cli("analyze", str(run / "bag"), "--out", str(tmp_path / "ana"))
     assert res.returncode == 0, res.stderr

@@ -63,14 +63,23 @@ def test_batch_plant_is_the_single_run_plant(name):
         (),  # hysteresis, the paper's faults
         ("actuator_channel.quantizer.type=logarithmic",),
         ("actuator_channel.quantizer.type=uniform", "actuator_channel.saturation=[300.0, 200.0]"),
-        ("actuator_channel.quantizer.type=none", "actuator_channel.fault.u.profile=ramp",
-         "actuator_channel.fault.r.profile=intermittent", "actuator_channel.fault.r.period=0.5",
-         "actuator_channel.fault.u.lock=true"),
+        (
+            "actuator_channel.quantizer.type=none",
+            "actuator_channel.fault.u.profile=ramp",
+            "actuator_channel.fault.r.profile=intermittent",
+            "actuator_channel.fault.r.period=0.5",
+            "actuator_channel.fault.u.lock=true",
+        ),
     ],
-)  # fmt: skip
+)
 def test_batch_chain_is_the_single_run_chain(sets):
-    scns = _scenarios("paper", 4, "actuator_channel.fault.u.start=0.3",
-                      "actuator_channel.fault.r.start=0.6", *sets)  # fmt: skip
+    scns = _scenarios(
+        "paper",
+        4,
+        "actuator_channel.fault.u.start=0.3",
+        "actuator_channel.fault.r.start=0.6",
+        *sets,
+    )
     scns[1] = scns[1].with_overrides(
         [
             "actuator_channel.quantizer.u_min=[7.0, 3.0]",
@@ -147,8 +156,11 @@ def test_batch_controllers_follow_the_single_run_controllers(controller):
 
 
 def test_metrics_accumulate_block_by_block_as_the_whole_series():
-    run = run_offline(configure(Scenario.load("paper"), duration=60.0,
-                                overrides=["actuator_channel.fault.u.start=30.0"]))  # fmt: skip
+    run = run_offline(
+        configure(
+            Scenario.load("paper"), duration=60.0, overrides=["actuator_channel.fault.u.start=30.0"]
+        )
+    )
     s, ft, sw = run.result.series, run.metrics["fault_time_s"], run.result.switches
     whole = compute_metrics(s, ft, sw)
     err = tracking_error(s)
@@ -156,8 +168,10 @@ def test_metrics_accumulate_block_by_block_as_the_whole_series():
         acc = MetricsAccumulator(2, ft)
         for a in range(0, len(err), block):
             sl = slice(a, a + block)
-            cols = [np.stack([v[sl], v[sl]], axis=1) for v in (err, s["u"], s["r"], s["tau_u"],
-                                                               s["tau_r"])]  # fmt: skip
+            cols = [
+                np.stack([v[sl], v[sl]], axis=1)
+                for v in (err, s["u"], s["r"], s["tau_u"], s["tau_r"])
+            ]
             link = np.stack([np.stack([s[k][sl], s[k][sl]], axis=1) for k in LINK_FIELDS])
             acc.update(s["t"][sl], *cols, link=link)
         for i in range(2):
@@ -212,8 +226,10 @@ _O = "controller.options."
 OPTION_CASES = {
     "practical": ("fxtnn", ()),
     "paper": ("fxtnn", ("controller.variant=paper",)),  # diverges at once, in both engines
-    "paper_bounded": ("fxtnn", ("controller.variant=paper", f"{_O}mu_max=[2000.0, 1500.0]",
-                                f"{_O}alpha_bound=3.9")),
+    "paper_bounded": (
+        "fxtnn",
+        ("controller.variant=paper", f"{_O}mu_max=[2000.0, 1500.0]", f"{_O}alpha_bound=3.9"),
+    ),
     "gain_scaling_none": ("fxtnn", (f"{_O}gain_scaling=none",)),
     "gain_scaling_output": ("fxtnn", (f"{_O}gain_scaling=output",)),
     "gain_scaling_estimate": ("fxtnn", (f"{_O}gain_scaling=estimate",)),
@@ -228,9 +244,11 @@ OPTION_CASES = {
     "baseline": ("baseline", ()),
     "baseline_no_yaw_damping": ("baseline", ("controller.baseline.yaw_damping=0.0",)),
     "los_pid": ("los_pid", ()),
-    "open_loop": ("open_loop", ("controller.open_loop.tau_u=50.0",
-                                "controller.open_loop.tau_r=-5.0")),
-}  # fmt: skip
+    "open_loop": (
+        "open_loop",
+        ("controller.open_loop.tau_u=50.0", "controller.open_loop.tau_r=-5.0"),
+    ),
+}
 
 
 @pytest.mark.parametrize("case", sorted(OPTION_CASES))

@@ -54,8 +54,10 @@ def write_spec(path: Path, **changes) -> Path:
 def cli(*args: str, timeout: float = 300) -> subprocess.CompletedProcess[str]:
     return subprocess.run(
         [sys.executable, "-m", "auv_ftc_ros.cli", *args],
-        capture_output=True, text=True, timeout=timeout,
-    )  # fmt: skip
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+    )
 
 
 def rows(out: Path, drop=()) -> list[dict[str, str]]:
@@ -81,19 +83,23 @@ def reference(tmp_path_factory) -> Path:
         ({"vary": {"controller.k21[0]": {"loguniform": [0.0, 1.0]}}}, "0 < low"),
         ({"vary": {"plant.dt": {"uniform": [0.001, 0.002]}}}, "plant.dt is structural"),
         ({"vary": {"actuator_channel.quantizer.type": {"choice": ["none"]}}}, "structural"),
-        ({"vary": {"controller.k2l[0]": {"uniform": [1, 2]}}},
-         r"unknown parameter.*k2l \(did you mean k2\d\?\)"),
+        (
+            {"vary": {"controller.k2l[0]": {"uniform": [1, 2]}}},
+            r"unknown parameter.*k2l \(did you mean k2\d\?\)",
+        ),
         ({"vary": {"controller.k21": {"uniform": [1, 2]}}}, r"vary one element"),
         ({"vary": {"controller.k21[5]": {"uniform": [1, 2]}}}, "no element 5"),
-        ({"vary": {"a.b": {"grid": [1, 2]}, "controller.k21[0]": {"uniform": [1, 2]}}},
-         "grid entries cannot mix"),
+        (
+            {"vary": {"a.b": {"grid": [1, 2]}, "controller.k21[0]": {"uniform": [1, 2]}}},
+            "grid entries cannot mix",
+        ),
         ({"converge_window": [8.0, 20.0]}, "ends after the runs"),
         ({"set": ["controller.k22=[0.4, 0.6]"]}, r"condition \(51\)"),
         ({"controller": "pid"}, "unknown controller 'pid'; installed: fxtnn"),
         ({"converge_tol_for": {"pid": 0.5}}, "converge_tol_for maps controllers"),
         ({"converge_tol_for": {"los_pid": -1.0}}, "los_pid must be > 0"),
     ],
-)  # fmt: skip
+)
 def test_a_bad_spec_is_refused_with_the_reason_and_nothing_written(tmp_path, changes, match):
     spec = write_spec(tmp_path / "spec.yaml", **changes)
     res = cli("campaign", str(spec), "--out", str(tmp_path / "out"))
@@ -110,9 +116,15 @@ def test_values_are_written_so_that_yaml_reads_them_back():
 
 def test_a_grid_is_a_full_factorial_sweep():
     spec = CampaignSpec.from_dict(
-        SPEC | {"runs": 1, "vary": {"controller.k21[0]": {"grid": [4.0, 6.0]},
-                                    "actuator_channel.fault.u.bias": {"grid": [0.0, 10.0, 20.0]}}}
-    )  # fmt: skip
+        SPEC
+        | {
+            "runs": 1,
+            "vary": {
+                "controller.k21[0]": {"grid": [4.0, 6.0]},
+                "actuator_channel.fault.u.bias": {"grid": [0.0, 10.0, 20.0]},
+            },
+        }
+    )
     assert spec.runs == 6
     combos = {tuple(spec.draws(i).values()) for i in range(6)}
     assert combos == {(a, b) for a in (4.0, 6.0) for b in (0.0, 10.0, 20.0)}
@@ -137,17 +149,32 @@ def test_every_run_reproduces_with_auv_ftc_sim(reference, tmp_path):
     table = rows(reference)
     spin = max(table, key=lambda r: float(r["peak_yaw_rate_rad_s"]))
     picks = [table[0], table[17], spin]
-    batch = simulate_scenarios([run_scenario(spec, json.loads(r["set"])) for r in picks],
-                               record=True)  # fmt: skip
+    batch = simulate_scenarios(
+        [run_scenario(spec, json.loads(r["set"])) for r in picks], record=True
+    )
     for i, row in enumerate(picks):
         sets = [a for s in json.loads(row["set"]) for a in ("--set", s)]
         out = tmp_path / f"run{row['run']}"
-        res = cli("sim", "--scenario", "paper", "--duration", "10.0", *sets, "--no-figures",
-                  "--out", str(out))  # fmt: skip
+        res = cli(
+            "sim",
+            "--scenario",
+            "paper",
+            "--duration",
+            "10.0",
+            *sets,
+            "--no-figures",
+            "--out",
+            str(out),
+        )
         assert res.returncode == 0, res.stderr
         m = json.loads((out / "metrics.json").read_text())
-        for key in ("rms_error_m", "settle_time_s", "max_error_post_fault_m",
-                    "peak_surge_speed_m_s", "peak_yaw_rate_rad_s"):  # fmt: skip
+        for key in (
+            "rms_error_m",
+            "settle_time_s",
+            "max_error_post_fault_m",
+            "peak_surge_speed_m_s",
+            "peak_yaw_rate_rad_s",
+        ):
             want, got = m[key], row[key]
             assert (want is None and got == "") or float(got) == pytest.approx(want, rel=1e-9)
         assert int(row["quantizer_switches.u"]) == m["quantizer_switches"]["u"]
@@ -173,20 +200,47 @@ def dask_cluster(tmp_path_factory):
     bindir = Path(sys.executable).parent
     where = tmp_path_factory.mktemp("dask")
     info = where / "scheduler.json"
-    procs = [subprocess.Popen(
-        [bindir / "dask", "scheduler", "--host", "127.0.0.1", "--port", "0", "--no-dashboard",
-         "--scheduler-file", str(info)], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-    )]  # fmt: skip
+    procs = [
+        subprocess.Popen(
+            [
+                bindir / "dask",
+                "scheduler",
+                "--host",
+                "127.0.0.1",
+                "--port",
+                "0",
+                "--no-dashboard",
+                "--scheduler-file",
+                str(info),
+            ],
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.DEVNULL,
+        )
+    ]
     deadline = time.monotonic() + 60
     while not info.exists() and time.monotonic() < deadline:
         time.sleep(0.2)
     address = json.loads(info.read_text())["address"]
     for i in range(2):
-        procs.append(subprocess.Popen(
-            [bindir / "dask", "worker", "--scheduler-file", str(info), "--nworkers", "1",
-             "--nthreads", "1", "--no-dashboard", "--name", f"w{i}"],
-            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-        ))  # fmt: skip
+        procs.append(
+            subprocess.Popen(
+                [
+                    bindir / "dask",
+                    "worker",
+                    "--scheduler-file",
+                    str(info),
+                    "--nworkers",
+                    "1",
+                    "--nthreads",
+                    "1",
+                    "--no-dashboard",
+                    "--name",
+                    f"w{i}",
+                ],
+                stdout=subprocess.DEVNULL,
+                stderr=subprocess.DEVNULL,
+            )
+        )
     from distributed import Client
 
     with Client(address, timeout="30s") as client:
@@ -205,8 +259,9 @@ def dask_cluster(tmp_path_factory):
 def test_a_dask_cluster_gives_the_same_runs(reference, tmp_path, dask_cluster):
     address, _ = dask_cluster
     spec = write_spec(tmp_path / "spec.yaml")
-    res = cli("campaign", str(spec), "--out", str(tmp_path / "d"), "--scheduler", address,
-              "--no-figures")  # fmt: skip
+    res = cli(
+        "campaign", str(spec), "--out", str(tmp_path / "d"), "--scheduler", address, "--no-figures"
+    )
     assert res.returncode == 0, res.stderr
     assert rows(tmp_path / "d") == rows(reference)
     assert json.loads((tmp_path / "d" / "summary.json").read_text())["execution"] == "dask"
@@ -237,9 +292,21 @@ def test_a_killed_worker_loses_no_run(reference, tmp_path, dask_cluster, where):
     out = tmp_path / "c"
     extra = ["--scheduler", dask_cluster[0]] if where == "dask" else ["--workers", "2"]
     proc = subprocess.Popen(
-        [sys.executable, "-m", "auv_ftc_ros.cli", "campaign", str(spec), "--out", str(out),
-         "--no-figures", *extra], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-    )  # fmt: skip
+        [
+            sys.executable,
+            "-m",
+            "auv_ftc_ros.cli",
+            "campaign",
+            str(spec),
+            "--out",
+            str(out),
+            "--no-figures",
+            *extra,
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     try:
         _wait_for_chunks(out, proc, 1)
         if where == "local":
@@ -263,8 +330,18 @@ def test_resume_after_ctrl_c_computes_each_chunk_once(reference, tmp_path):
     # many chunks were done when the signal went out, should it happen again)
     spec = write_spec(tmp_path / "spec.yaml", chunk_size=2)
     out = tmp_path / "c"
-    cmd = [sys.executable, "-m", "auv_ftc_ros.cli", "campaign", str(spec), "--out", str(out),
-           "--no-figures", "--workers", "2"]  # fmt: skip
+    cmd = [
+        sys.executable,
+        "-m",
+        "auv_ftc_ros.cli",
+        "campaign",
+        str(spec),
+        "--out",
+        str(out),
+        "--no-figures",
+        "--workers",
+        "2",
+    ]
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     _wait_for_chunks(out, proc, 1)
     at_signal = len(_done(out))

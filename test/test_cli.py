@@ -12,15 +12,44 @@ from auv_ftc_ros.benchmarks import breakdown
 from conftest import run_scenario
 
 REQUIRED_METRICS = {
-    "scenario", "controller", "variant", "diverged", "diverged_at_s", "duration_s",
-    "control_period_s", "rms_error_m", "settle_time_s", "max_error_post_fault_m",
-    "quantizer_switches", "tau_u_range", "tau_r_range", "peak_surge_speed_m_s",
-    "peak_yaw_rate_rad_s", "wall_time_s", "real_time_factor",
-}  # fmt: skip
+    "scenario",
+    "controller",
+    "variant",
+    "diverged",
+    "diverged_at_s",
+    "duration_s",
+    "control_period_s",
+    "rms_error_m",
+    "settle_time_s",
+    "max_error_post_fault_m",
+    "quantizer_switches",
+    "tau_u_range",
+    "tau_r_range",
+    "peak_surge_speed_m_s",
+    "peak_yaw_rate_rad_s",
+    "wall_time_s",
+    "real_time_factor",
+}
 REQUIRED_SERIES = {
-    "t", "x", "y", "psi", "u", "v", "r", "x_d", "y_d", "mu_u", "mu_r", "q_u", "q_r",
-    "tau_u", "tau_r", "d_u", "d_v", "d_r",
-}  # fmt: skip
+    "t",
+    "x",
+    "y",
+    "psi",
+    "u",
+    "v",
+    "r",
+    "x_d",
+    "y_d",
+    "mu_u",
+    "mu_r",
+    "q_u",
+    "q_r",
+    "tau_u",
+    "tau_r",
+    "d_u",
+    "d_v",
+    "d_r",
+}
 
 
 def cli(*args: str) -> subprocess.CompletedProcess[str]:
@@ -55,8 +84,9 @@ def test_sim_writes_metrics_series_and_figures(tmp_path):
 
 def test_sim_compare_takes_a_list_and_refuses_unknown_names_up_front(tmp_path):
     out = tmp_path / "run"
-    res = cli("sim", "--duration", "3", "--out", str(out), "--no-figures",
-              "--compare", "baseline,los_pid")  # fmt: skip
+    res = cli(
+        "sim", "--duration", "3", "--out", str(out), "--no-figures", "--compare", "baseline,los_pid"
+    )
     assert res.returncode == 0, res.stderr
     lines = [ln for ln in res.stdout.splitlines() if ln.strip()]
     assert len(lines) == 3 and "baseline" in lines[1] and "los_pid" in lines[2]

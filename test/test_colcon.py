@@ -28,10 +28,21 @@ def install(tmp_path_factory):
     assert colcon, "colcon-core and colcon-ros are pinned in requirements.txt"
     ws = tmp_path_factory.mktemp("ws")
     res = subprocess.run(
-        [colcon, "build", "--base-paths", str(ROOT / "src"), "--build-base", str(ws / "build"),
-         "--install-base", str(ws / "install")],
-        cwd=ws, capture_output=True, text=True, timeout=600,
-    )  # fmt: skip
+        [
+            colcon,
+            "build",
+            "--base-paths",
+            str(ROOT / "src"),
+            "--build-base",
+            str(ws / "build"),
+            "--install-base",
+            str(ws / "install"),
+        ],
+        cwd=ws,
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
     assert res.returncode == 0, res.stdout[-3000:] + res.stderr[-3000:]
     return ws / "install"
 
@@ -55,8 +66,11 @@ def test_installed_controller_runs_against_the_others(install, tmp_path, paper):
     pythonpath = os.pathsep.join(site)
     where = subprocess.run(
         [sys.executable, "-c", "import auv_ftc_ros.nodes.controller as m; print(m.__file__)"],
-        env=dict(os.environ, PYTHONPATH=pythonpath), capture_output=True, text=True, check=True,
-    )  # fmt: skip
+        env=dict(os.environ, PYTHONPATH=pythonpath),
+        capture_output=True,
+        text=True,
+        check=True,
+    )
     assert where.stdout.startswith(str(install))
     scenario = configure(paper, duration=2.0)
     res = run_sil(

@@ -31,8 +31,14 @@ FRAMES = ["", "a", "odom", "base_link", "a_longer_frame_name_17"]
 
 
 def _state(rng):
-    return [rng.uniform(-1e3, 1e3), rng.uniform(-1e3, 1e3), rng.uniform(-50, 50),
-            rng.uniform(-20, 20), rng.uniform(-5, 5), rng.uniform(-3, 3)]  # fmt: skip
+    return [
+        rng.uniform(-1e3, 1e3),
+        rng.uniform(-1e3, 1e3),
+        rng.uniform(-50, 50),
+        rng.uniform(-20, 20),
+        rng.uniform(-5, 5),
+        rng.uniform(-3, 3),
+    ]
 
 
 def test_stamps_carry_integer_nanoseconds_exactly():
@@ -128,8 +134,14 @@ def test_run_record_keys():
     assert keys[len(contract.SERIES_SIGNALS) :] == ["s1_1", "s1_2", "w_norm_1", "w_norm_2"]
     # a plug-in's own pairs follow the built-ins' ones, by name
     keys = contract.series_keys(["zeta", "s1", "gain"])
-    assert keys[len(contract.SERIES_SIGNALS) :] == ["s1_1", "s1_2", "gain_1", "gain_2", "zeta_1",
-                                                    "zeta_2"]  # fmt: skip
+    assert keys[len(contract.SERIES_SIGNALS) :] == [
+        "s1_1",
+        "s1_2",
+        "gain_1",
+        "gain_2",
+        "zeta_1",
+        "zeta_2",
+    ]
     for bad in ("not a name", "stamp_s"):
         with pytest.raises(ValueError, match="identifier that no recorded signal has"):
             contract.series_keys([bad])

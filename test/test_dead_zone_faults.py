@@ -72,9 +72,14 @@ def test_lock_in_place_hold_and_value():
 
 @pytest.mark.parametrize(
     ("kwargs", "match"),
-    [({"loe": 0.0}, "loe"), ({"loe": 1.5}, "loe"), ({"bias": math.inf}, "bias"),
-     ({"profile": "wobble"}, "profile"), ({"duty": 0.0}, "duty")],
-)  # fmt: skip
+    [
+        ({"loe": 0.0}, "loe"),
+        ({"loe": 1.5}, "loe"),
+        ({"bias": math.inf}, "bias"),
+        ({"profile": "wobble"}, "profile"),
+        ({"duty": 0.0}, "duty"),
+    ],
+)
 def test_fault_validation(kwargs, match):
     with pytest.raises(ValueError, match=match):
         FaultSpec(**kwargs)

@@ -58,17 +58,28 @@ def describe(node: str, obj: object) -> object:
     if node == "reference":
         return repr(obj)
     if node == "actuator_channel":
-        return [(repr(ch.quantizer), repr(ch.dead_zone), ch.tau_max, repr(ch.fault.spec))
-                for ch in obj.channels]  # fmt: skip
+        return [
+            (repr(ch.quantizer), repr(ch.dead_zone), ch.tau_max, repr(ch.fault.spec))
+            for ch in obj.channels
+        ]
     gains = repr(getattr(obj, "gains", None)), repr(getattr(obj, "options", None))
     context = repr(getattr(obj, "context", None))  # a law written against the API (plugin.py)
-    return (type(obj), gains, getattr(obj, "control_period", None), getattr(obj, "ref_speed", None),
-            context)  # fmt: skip
+    return (
+        type(obj),
+        gains,
+        getattr(obj, "control_period", None),
+        getattr(obj, "ref_speed", None),
+        context,
+    )
 
 
 def core_object(node_name: str, node: object) -> object:
-    return {"plant": "plant", "reference": "traj", "actuator_channel": "chain",
-            "controller": "ctl"}[node_name]  # fmt: skip
+    return {
+        "plant": "plant",
+        "reference": "traj",
+        "actuator_channel": "chain",
+        "controller": "ctl",
+    }[node_name]
 
 
 def offline_object(scenario: Scenario, node: str) -> object:

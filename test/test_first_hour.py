@@ -17,25 +17,33 @@ from auv_ftc_ros.scenario import Scenario
 ROOT = Path(__file__).resolve().parents[1]
 
 REFUSALS = [
-    (["--set", "plant.dt=0.02"],
-     "scenario.control_period = 0.01 s must be a whole multiple of plant.dt = 0.02 s"),
+    (
+        ["--set", "plant.dt=0.02"],
+        "scenario.control_period = 0.01 s must be a whole multiple of plant.dt = 0.02 s",
+    ),
     (["--duration", "0"], "scenario.duration must be > 0 s"),
     (["--duration", "-5"], "scenario.duration = -5.0 is outside"),
     (["--duration", "0.004"], "shorter than one control period"),
     (["--set", "scenario.control_period=0.0105"], "whole multiple of plant.dt"),
-    (["--set", "actuator_channel.dead_zone.b_left=[20.0,-5.0]"],
-     "dead_zone.b_left = 20.0 must be <= dead_zone.b_right = 10.0"),
+    (
+        ["--set", "actuator_channel.dead_zone.b_left=[20.0,-5.0]"],
+        "dead_zone.b_left = 20.0 must be <= dead_zone.b_right = 10.0",
+    ),
     (["--set", "actuator_channel.fault.u.duty=0.0"], "actuator_channel.fault.u: duty must lie in"),
-    (["--compare", "baseline", "--set", "controller.baseline.k1=[0.0,1.0]"],
-     "--compare baseline: controller: baseline k1 must be > 0"),
-]  # fmt: skip
+    (
+        ["--compare", "baseline", "--set", "controller.baseline.k1=[0.0,1.0]"],
+        "--compare baseline: controller: baseline k1 must be > 0",
+    ),
+]
 
 
 def cli(*args: str) -> subprocess.CompletedProcess[str]:
     return subprocess.run(
         [sys.executable, "-m", "auv_ftc_ros.cli", *args],
-        capture_output=True, text=True, timeout=120,
-    )  # fmt: skip
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
 
 
 @pytest.mark.parametrize("command", ["sim", "sil"])
@@ -92,7 +100,9 @@ def test_each_controller_has_one_colour_and_a_diverged_run_says_why():
     for name, colour in CONTROLLER_COLORS.items():
         for label in (name, f"{name}/practical (SIL)", f"{name} (offline)", f"{name} (bag)"):
             assert color_for(label) == colour
-    note = divergence_note("fxtnn/paper", {"diverged": True, "diverged_at_s": 0.01,
-                                           "divergence_reason": "RK4 overflowed"})  # fmt: skip
+    note = divergence_note(
+        "fxtnn/paper",
+        {"diverged": True, "diverged_at_s": 0.01, "divergence_reason": "RK4 overflowed"},
+    )
     assert note == "fxtnn/paper diverged at t = 0.010 s: RK4 overflowed"
     assert divergence_note("fxtnn/practical", {"diverged": False}) is None

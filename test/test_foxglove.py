@@ -41,8 +41,9 @@ class Client:
     def __init__(self, url: str) -> None:
         # close_timeout: the tests close their clients after the server is gone; the default
         # (10 s) waits that long for a closing handshake that cannot come
-        self._connection = connect(url, subprotocols=[SUBPROTOCOL], max_size=None, open_timeout=20,
-                                   close_timeout=1)  # fmt: skip
+        self._connection = connect(
+            url, subprotocols=[SUBPROTOCOL], max_size=None, open_timeout=20, close_timeout=1
+        )
         self.ws = self._connection.__enter__()  # closed by close()
         assert self.ws.subprotocol == SUBPROTOCOL
         self.channels: dict[str, dict] = {}
@@ -76,8 +77,10 @@ class Client:
         self.ws.send(json.dumps(request))
 
     def set_parameters(self, request_id: str, **values: object) -> dict:
-        params = [{"name": f"/actuator_channel.{k.replace('__', '.')}", "value": v}
-                  for k, v in values.items()]  # fmt: skip
+        params = [
+            {"name": f"/actuator_channel.{k.replace('__', '.')}", "value": v}
+            for k, v in values.items()
+        ]
         self.ws.send(json.dumps({"op": "setParameters", "parameters": params, "id": request_id}))
         self.pump(20, lambda: any(t.get("id") == request_id for t in self.text))
         return next(t for t in self.text if t.get("id") == request_id)
@@ -102,11 +105,13 @@ def test_live_view_relays_the_graph_and_sets_parameters_through_the_nodes(tmp_pa
 
         good = a.set_parameters("good", fault__u__loe=0.5, fault__u__start=0.0)
         assert {p["name"]: p["value"] for p in good["parameters"]} == {
-            "/actuator_channel.fault.u.loe": 0.5, "/actuator_channel.fault.u.start": 0.0
-        }  # fmt: skip
+            "/actuator_channel.fault.u.loe": 0.5,
+            "/actuator_channel.fault.u.start": 0.0,
+        }
         bad = a.set_parameters("bad", fault__u__loe=1.5)
-        assert bad["parameters"] == [{"name": "/actuator_channel.fault.u.loe", "type": "float64",
-                                      "value": 0.5}]  # fmt: skip
+        assert bad["parameters"] == [
+            {"name": "/actuator_channel.fault.u.loe", "type": "float64", "value": 0.5}
+        ]
         status = [t for t in a.text if t["op"] == "status"]
         assert status and status[-1]["level"] == 2
         assert "fault.u.loe refused" in status[-1]["message"]
@@ -182,10 +187,20 @@ def test_a_busy_port_is_a_refused_configuration(tmp_path):
         busy.listen()
         port = busy.getsockname()[1]
         res = subprocess.run(
-            [sys.executable, "-m", "auv_ftc_ros.cli", "sil", "--out", str(tmp_path / "x"),
-             "--foxglove", f"127.0.0.1:{port}"],
-            capture_output=True, text=True, timeout=60,
-        )  # fmt: skip
+            [
+                sys.executable,
+                "-m",
+                "auv_ftc_ros.cli",
+                "sil",
+                "--out",
+                str(tmp_path / "x"),
+                "--foxglove",
+                f"127.0.0.1:{port}",
+            ],
+            capture_output=True,
+            text=True,
+            timeout=60,
+        )
     assert res.returncode == 2, res.stderr
     assert f"--foxglove 127.0.0.1:{port}: cannot listen there" in res.stderr
     assert not (tmp_path / "x").exists()
@@ -219,8 +234,10 @@ def test_the_standalone_foxglove_node_reads_a_running_graph(tmp_path):
         log = (tmp_path / "foxglove.log").open("w")
         node = subprocess.Popen(
             [sys.executable, "-m", "auv_ftc_ros.nodes.foxglove", "--ros-args", "-p", "port:=0"],
-            env=env, stdout=log, stderr=subprocess.STDOUT,
-        )  # fmt: skip
+            env=env,
+            stdout=log,
+            stderr=subprocess.STDOUT,
+        )
         try:
             deadline, url = time.monotonic() + 30, None
             while url is None and time.monotonic() < deadline:

@@ -15,13 +15,28 @@ SRC = Path(__file__).resolve().parents[1] / "src"
 PACKAGES = ("auv_msgs_py", "auv_plant_sim", "auv_ftc_ros")
 
 # docs/architecture.md, bottom to top; a module may import its own layer and the ones below
-BOTTOM = {"auv_msgs_py." + m for m in ("contract", "frames", "timebase", "state", "errors",
-                                       "params", "source_gate")}  # fmt: skip
+BOTTOM = {
+    "auv_msgs_py." + m
+    for m in ("contract", "frames", "timebase", "state", "errors", "params", "source_gate")
+}
 ADAPTERS = {"auv_msgs_py." + m for m in ("node_tools", "cdr", "convert", "pinned")}
 NODES = {"auv_plant_sim.plant_node"}
-ROS = {"rclpy", "builtin_interfaces", "diagnostic_msgs", "geometry_msgs", "nav_msgs",
-       "rcl_interfaces", "rosgraph_msgs", "std_msgs", "std_srvs", "trajectory_msgs",
-       "visualization_msgs", "tf2_msgs", "launch", "launch_ros"}  # fmt: skip
+ROS = {
+    "rclpy",
+    "builtin_interfaces",
+    "diagnostic_msgs",
+    "geometry_msgs",
+    "nav_msgs",
+    "rcl_interfaces",
+    "rosgraph_msgs",
+    "std_msgs",
+    "std_srvs",
+    "trajectory_msgs",
+    "visualization_msgs",
+    "tf2_msgs",
+    "launch",
+    "launch_ros",
+}
 # import name -> the package.xml key that provides it
 ROSDEP = {"numpy": "python3-numpy", "yaml": "python3-yaml", "matplotlib": "python3-matplotlib"}
 # PyPI-only (no rosdep key): documented in auv_ftc_ros/package.xml, installed by the pip route

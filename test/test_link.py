@@ -120,16 +120,18 @@ def test_accounting_holds_with_every_impairment():
 
 def test_parameters_are_refused_with_their_names():
     bad = [
-        (dict(loss=1.5), "link.loss"), (dict(delay=-1.0), "link.delay"),
+        (dict(loss=1.5), "link.loss"),
+        (dict(delay=-1.0), "link.delay"),
         (dict(policy="drop"), "link.policy"),
         (dict(burst=BurstSpec(p_bad_good=2.0)), "link.burst.p_bad_good"),
-    ]  # fmt: skip
+    ]
     for kw, match in bad:
         with pytest.raises(ValueError, match=match):
             LinkSpec(**kw)
     with pytest.raises(ScenarioError, match=r"actuator_channel\.link\.loss"):
-        run_offline(configure(Scenario.load("paper"), None, None, 1.0,
-                              ["actuator_channel.link.loss=1.5"]))  # fmt: skip
+        run_offline(
+            configure(Scenario.load("paper"), None, None, 1.0, ["actuator_channel.link.loss=1.5"])
+        )
 
 
 def test_batch_link_equals_the_single_run_model():
@@ -163,14 +165,23 @@ def test_batch_link_equals_the_single_run_model():
 
 def test_impaired_link_in_the_closed_loop_batch_equals_single_run():
     sets = [
-        ["actuator_channel.link.loss=0.2", "actuator_channel.link.delay=0.03",
-         "actuator_channel.link.jitter=0.02", "actuator_channel.link.duplicate=0.1",
-         "actuator_channel.link.reorder=0.1", "actuator_channel.link.seed=5"],
-        ["actuator_channel.link.burst.enabled=true", "actuator_channel.link.policy=failsafe",
-         "actuator_channel.link.failsafe_samples=2", "actuator_channel.link.seed=9",
-         "actuator_channel.failsafe.tau=[10.0, -5.0]"],
+        [
+            "actuator_channel.link.loss=0.2",
+            "actuator_channel.link.delay=0.03",
+            "actuator_channel.link.jitter=0.02",
+            "actuator_channel.link.duplicate=0.1",
+            "actuator_channel.link.reorder=0.1",
+            "actuator_channel.link.seed=5",
+        ],
+        [
+            "actuator_channel.link.burst.enabled=true",
+            "actuator_channel.link.policy=failsafe",
+            "actuator_channel.link.failsafe_samples=2",
+            "actuator_channel.link.seed=9",
+            "actuator_channel.failsafe.tau=[10.0, -5.0]",
+        ],
         [],
-    ]  # fmt: skip
+    ]
     scns = [configure(Scenario.load("paper"), None, None, 10.0, s) for s in sets]
     batch = simulate_scenarios(scns, record=True)
     for i, scn in enumerate(scns):
@@ -188,9 +199,15 @@ def test_impaired_link_in_the_closed_loop_batch_equals_single_run():
 
 def test_the_paper_scenario_through_a_lossy_delayed_link():
     """Issue 11: loss 10 %, delay 20 ms: no divergence, RMS <= 0.2 m, the loss rate as set."""
-    m = run_offline(configure(Scenario.load("paper"), None, None, None,
-                              ["actuator_channel.link.loss=0.1",
-                               "actuator_channel.link.delay=0.02"])).metrics  # fmt: skip
+    m = run_offline(
+        configure(
+            Scenario.load("paper"),
+            None,
+            None,
+            None,
+            ["actuator_channel.link.loss=0.1", "actuator_channel.link.delay=0.02"],
+        )
+    ).metrics
     assert not m["diverged"] and m["rms_error_m"] <= 0.2
     link = m["link"]
     se = math.sqrt(0.1 * 0.9 / link["sent"])

@@ -46,10 +46,22 @@ def plugin_env(tmp_path_factory) -> dict[str, str]:
     source = tmp_path_factory.mktemp("build") / EXAMPLE.name  # setuptools builds in the tree
     shutil.copytree(EXAMPLE, source, ignore=shutil.ignore_patterns("build", "*.egg-info"))
     res = subprocess.run(
-        [sys.executable, "-m", "pip", "install", "--quiet", "--no-deps", "--no-build-isolation",
-         "--target", str(target), str(source)],
-        capture_output=True, text=True, timeout=300,
-    )  # fmt: skip
+        [
+            sys.executable,
+            "-m",
+            "pip",
+            "install",
+            "--quiet",
+            "--no-deps",
+            "--no-build-isolation",
+            "--target",
+            str(target),
+            str(source),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert res.returncode == 0, res.stderr
     _dist(target, "broken_law", "broken_law", "raise ImportError('no module named scipy_fancy')\n")
     _dist(
@@ -86,15 +98,31 @@ def plugin_env(tmp_path_factory) -> dict[str, str]:
 
 
 def cli(env: dict[str, str], *args: str, timeout: float = 300) -> subprocess.CompletedProcess[str]:
-    return subprocess.run([sys.executable, "-m", "auv_ftc_ros.cli", *args], env=env,
-                          capture_output=True, text=True, timeout=timeout)  # fmt: skip
+    return subprocess.run(
+        [sys.executable, "-m", "auv_ftc_ros.cli", *args],
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+    )
 
 
 @pytest.fixture(scope="session")
 def hand_pd_sim(plugin_env, tmp_path_factory) -> Path:
     out = tmp_path_factory.mktemp("hand_pd_sim")
-    res = cli(plugin_env, "sim", "--controller", "hand_pd", "--duration", "3", "--out", str(out),
-              "--no-figures", "--compare", "fxtnn")  # fmt: skip
+    res = cli(
+        plugin_env,
+        "sim",
+        "--controller",
+        "hand_pd",
+        "--duration",
+        "3",
+        "--out",
+        str(out),
+        "--no-figures",
+        "--compare",
+        "fxtnn",
+    )
     assert res.returncode == 0, res.stderr
     return out
 
@@ -128,7 +156,8 @@ def test_unknown_and_broken_plug_ins_are_refused_up_front(plugin_env, tmp_path):
 
 def _campaign(tmp_path: Path, controller: str, runs: int = 8) -> Path:
     spec = tmp_path / f"{controller}.yaml"
-    spec.write_text(textwrap.dedent(f"""\
+    spec.write_text(
+        textwrap.dedent(f"""\
         scenario: paper
         controller: {controller}
         duration: 12.0
@@ -141,7 +170,8 @@ def _campaign(tmp_path: Path, controller: str, runs: int = 8) -> Path:
             bearing: {{uniform: [0.0, 6.283185307179586]}}
             heading: {{uniform: [-3.141592653589793, 3.141592653589793]}}
           controller.hand_pd.kp: {{uniform: [2.0, 6.0]}}
-    """))  # fmt: skip
+    """)
+    )
     return spec
 
 
@@ -155,24 +185,47 @@ def test_the_plug_in_runs_on_the_batch_engine_as_on_the_scalar_one(plugin_env, t
     outs = {}
     for engine in ("batch", "scalar"):
         outs[engine] = tmp_path / engine
-        res = cli(plugin_env, "campaign", str(spec), "--out", str(outs[engine]), "--engine",
-                  engine, "--workers", "1", "--no-figures")  # fmt: skip
+        res = cli(
+            plugin_env,
+            "campaign",
+            str(spec),
+            "--out",
+            str(outs[engine]),
+            "--engine",
+            engine,
+            "--workers",
+            "1",
+            "--no-figures",
+        )
         assert res.returncode == 0, res.stderr
     batch, scalar = _rows(outs["batch"]), _rows(outs["scalar"])
     assert len(batch) == len(scalar) == 8
     summary = json.loads((outs["batch"] / "summary.json").read_text())
     assert summary["engine"] == "batch"
     for a, b in zip(batch, scalar, strict=True):
-        for key in ("window_error_max_m", "peak_yaw_rate_rad_s", "peak_surge_speed_m_s",
-                    "tau_u_range_max", "settle_tol_time_s"):  # fmt: skip
+        for key in (
+            "window_error_max_m",
+            "peak_yaw_rate_rad_s",
+            "peak_surge_speed_m_s",
+            "tau_u_range_max",
+            "settle_tol_time_s",
+        ):
             if key in a and a[key] not in ("", "nan"):
                 assert float(a[key]) == pytest.approx(float(b[key]), rel=1e-9, abs=1e-12), key
 
 
 def test_a_law_that_branches_runs_on_the_scalar_engine_and_says_why(plugin_env, tmp_path):
     out = tmp_path / "c"
-    res = cli(plugin_env, "campaign", str(_campaign(tmp_path, "branching_law", runs=2)), "--out",
-              str(out), "--workers", "1", "--no-figures")  # fmt: skip
+    res = cli(
+        plugin_env,
+        "campaign",
+        str(_campaign(tmp_path, "branching_law", runs=2)),
+        "--out",
+        str(out),
+        "--workers",
+        "1",
+        "--no-figures",
+    )
     assert res.returncode == 0, res.stderr
     assert "branching_law: scalar engine (the batch engine cannot run it" in res.stderr
     assert json.loads((out / "summary.json").read_text())["engine"] == "scalar"
@@ -180,8 +233,17 @@ def test_a_law_that_branches_runs_on_the_scalar_engine_and_says_why(plugin_env, 
 
 def test_the_plug_in_in_the_lock_step_graph_equals_its_sim_run(plugin_env, hand_pd_sim, tmp_path):
     out = tmp_path / "sil"
-    res = cli(plugin_env, "sil", "--controller", "hand_pd", "--duration", "3", "--out", str(out),
-              "--no-figures")  # fmt: skip
+    res = cli(
+        plugin_env,
+        "sil",
+        "--controller",
+        "hand_pd",
+        "--duration",
+        "3",
+        "--out",
+        str(out),
+        "--no-figures",
+    )
     assert res.returncode == 0, res.stderr
     sil, sim = np.load(out / "timeseries.npz"), np.load(hand_pd_sim / "timeseries.npz")
     assert sorted(sil.files) == sorted(sim.files)
@@ -206,8 +268,13 @@ def test_the_plug_in_gains_are_live_parameters(plugin_env):
     ctx = rclpy.Context()
     rclpy.init(context=ctx, domain_id=fresh_domain())
     try:
-        node = ControllerNode(context=ctx, parameter_overrides=[
-            Parameter("type", value="hand_pd"), Parameter("ref_speed", value=6.28)])  # fmt: skip
+        node = ControllerNode(
+            context=ctx,
+            parameter_overrides=[
+                Parameter("type", value="hand_pd"),
+                Parameter("ref_speed", value=6.28),
+            ],
+        )
         assert node.ctl.name == "hand_pd" and node.get_parameter("hand_pd.kp").value == 4.0
         [ok] = node.set_parameters([Parameter("hand_pd.kp", value=6.0)])
         assert ok.successful and node.ctl.law.gains.kp == 6.0
@@ -231,8 +298,19 @@ def test_an_external_node_that_imports_nothing_of_auv_ftc_keeps_the_contract(
         ln for ln in EXTERNAL.read_text().splitlines() if ln.startswith(("import", "from"))
     )
     out = tmp_path / "ext"
-    res = cli(plugin_env, "sil", "--controller", "hand_pd", "--duration", "3", "--out", str(out),
-              "--no-figures", "--exec", f"controller={sys.executable} {EXTERNAL}")  # fmt: skip
+    res = cli(
+        plugin_env,
+        "sil",
+        "--controller",
+        "hand_pd",
+        "--duration",
+        "3",
+        "--out",
+        str(out),
+        "--no-figures",
+        "--exec",
+        f"controller={sys.executable} {EXTERNAL}",
+    )
     assert res.returncode == 0, res.stderr
     m = json.loads((out / "metrics.json").read_text())
     assert m["foreign_commands"] == 0 and m["failsafe_without_command"] == 0
@@ -254,8 +332,17 @@ def test_a_contract_violation_is_named_within_seconds(plugin_env, tmp_path):
     )
     assert text != EXTERNAL.read_text()
     wrong.write_text(text)
-    res = cli(plugin_env, "sil", "--duration", "60", "--out", str(tmp_path / "run"),
-              "--no-figures", "--exec", f"controller={sys.executable} {wrong}")  # fmt: skip
+    res = cli(
+        plugin_env,
+        "sil",
+        "--duration",
+        "60",
+        "--out",
+        str(tmp_path / "run"),
+        "--no-figures",
+        "--exec",
+        f"controller={sys.executable} {wrong}",
+    )
     assert res.returncode == 4, res.stderr
     assert "contract violation on /auv/control/mu: mu stamped 1000000000 ns" in res.stderr
     assert "the same stamp" in res.stderr

@@ -18,10 +18,28 @@ from auv_ftc_ros.core.quantizer import (
 # thresholds: 0->5 above 5; 5->6 above 6.25; 6->7.5 above 7.5; 7.5->9 above 9.375;
 #             9->7.5 at or below 7.5; 7.5->6 at or below 6.25; 6->5 at or below 5; 5->0 at 4.1667
 HAND_SEQUENCE = [
-    (0.0, 0.0), (4.5, 0.0), (5.1, 5.0), (6.0, 5.0), (6.3, 6.0), (7.0, 6.0), (7.6, 7.5),
-    (9.0, 7.5), (9.4, 9.0), (8.0, 9.0), (7.49, 7.5), (6.5, 7.5), (6.24, 6.0), (5.5, 6.0),
-    (4.99, 5.0), (4.5, 5.0), (4.1, 0.0), (3.0, 0.0), (-5.5, -5.0), (-7.6, -7.5), (-4.0, 0.0),
-]  # fmt: skip
+    (0.0, 0.0),
+    (4.5, 0.0),
+    (5.1, 5.0),
+    (6.0, 5.0),
+    (6.3, 6.0),
+    (7.0, 6.0),
+    (7.6, 7.5),
+    (9.0, 7.5),
+    (9.4, 9.0),
+    (8.0, 9.0),
+    (7.49, 7.5),
+    (6.5, 7.5),
+    (6.24, 6.0),
+    (5.5, 6.0),
+    (4.99, 5.0),
+    (4.5, 5.0),
+    (4.1, 0.0),
+    (3.0, 0.0),
+    (-5.5, -5.0),
+    (-7.6, -7.5),
+    (-4.0, 0.0),
+]
 
 
 def test_hysteresis_hand_computed_sequence():
@@ -137,21 +155,32 @@ def test_the_relay_move_is_the_same_for_one_run_and_for_a_batch():
     table for every run, or a row per run): the same state from every state and input.
     """
     rng = np.random.default_rng(20261217)
-    qs = [HysteresisQuantizer(u_min=u, delta=d, levels=12)
-          for u, d in ((5.0, 0.2), (2.0, 0.4), (9.0, 0.05))]  # fmt: skip
+    qs = [
+        HysteresisQuantizer(u_min=u, delta=d, levels=12)
+        for u, d in ((5.0, 0.2), (2.0, 0.4), (9.0, 0.05))
+    ]
     n = 4000
     k = rng.integers(0, 25, n)
     a = np.exp(rng.uniform(-1.0, 6.0, n))
     a[:50] = [q.up_thresholds[i % 24] for q in qs for i in range(17)][:50]  # on a threshold
     which = rng.integers(0, len(qs), n)
-    want = np.array([SCALAR.relay(int(k[i]), float(a[i]), qs[w].up_thresholds,
-                                  qs[w].down_thresholds) for i, w in enumerate(which)])  # fmt: skip
-    per_run = ARRAY.relay(k, a, RowPerRun(np.array([qs[w].up_thresholds for w in which])),
-                          RowPerRun(np.array([qs[w].down_thresholds for w in which])))  # fmt: skip
+    want = np.array(
+        [
+            SCALAR.relay(int(k[i]), float(a[i]), qs[w].up_thresholds, qs[w].down_thresholds)
+            for i, w in enumerate(which)
+        ]
+    )
+    per_run = ARRAY.relay(
+        k,
+        a,
+        RowPerRun(np.array([qs[w].up_thresholds for w in which])),
+        RowPerRun(np.array([qs[w].down_thresholds for w in which])),
+    )
     assert np.array_equal(per_run, want)
     for j, q in enumerate(qs):
         mine = which == j
-        shared = ARRAY.relay(k[mine], a[mine], np.array(q.up_thresholds),
-                             np.array(q.down_thresholds))  # fmt: skip
+        shared = ARRAY.relay(
+            k[mine], a[mine], np.array(q.up_thresholds), np.array(q.down_thresholds)
+        )
         assert np.array_equal(shared, want[mine])
     assert len(set(want - k)) > 3  # moves up, down and none were all exercised

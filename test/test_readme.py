@@ -89,8 +89,12 @@ def adapt(words: list[str], tmp: Path) -> list[str]:
         words = _set(_set(_set(words, "--runs", "1"), "--workers", "1"), "--engine", "scalar")
         words.append("--no-figures")
     elif sub == "bench campaign":
-        for flag, value in (("--runs", "4"), ("--repeat", "1"), ("--duration", "5"),
-                            ("--workers", "1")):  # fmt: skip
+        for flag, value in (
+            ("--runs", "4"),
+            ("--repeat", "1"),
+            ("--duration", "5"),
+            ("--workers", "1"),
+        ):
             words = _set(words, flag, value)
     return [sys.executable, "-m", "auv_ftc_ros.cli", *words]
 
@@ -188,11 +192,17 @@ def test_every_readme_command_runs(tmp_path):
     split = lanes([b for b in readme_blocks() if b.marker != "skip"])
     with ThreadPoolExecutor(max_workers=len(split)) as pool:
         futures = [
-            pool.submit(run_lane, lane, tmp_path, dict(
-                os.environ, ROS_DOMAIN_ID=str(fresh_domain()),
-                ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
-            ))
+            pool.submit(
+                run_lane,
+                lane,
+                tmp_path,
+                dict(
+                    os.environ,
+                    ROS_DOMAIN_ID=str(fresh_domain()),
+                    ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
+                ),
+            )
             for lane in split
-        ]  # fmt: skip
+        ]
         ran = sum(f.result() for f in futures)
     assert ran >= 20

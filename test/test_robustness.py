@@ -24,14 +24,21 @@ NO_FAULT_BEFORE_80 = ["actuator_channel.fault.u.start=80.0", "actuator_channel.f
 
 
 START_CAMPAIGN = {
-    "scenario": "paper", "duration": 50.0, "runs": 64, "seed": 11,
-    "set": NO_FAULT_BEFORE_80, "converge_tol": 0.2, "converge_window": [40.0, 50.0],
-    "vary": {"start_offset": {
-        "distance": {"loguniform": [1.0, 50.0]},
-        "bearing": {"uniform": [0.0, 6.283185307179586]},
-        "heading": {"uniform": [-3.141592653589793, 3.141592653589793]},
-    }},
-}  # fmt: skip
+    "scenario": "paper",
+    "duration": 50.0,
+    "runs": 64,
+    "seed": 11,
+    "set": NO_FAULT_BEFORE_80,
+    "converge_tol": 0.2,
+    "converge_window": [40.0, 50.0],
+    "vary": {
+        "start_offset": {
+            "distance": {"loguniform": [1.0, 50.0]},
+            "bearing": {"uniform": [0.0, 6.283185307179586]},
+            "heading": {"uniform": [-3.141592653589793, 3.141592653589793]},
+        }
+    },
+}
 
 
 def start_campaigns(*variants: list[str]) -> list[list[dict[str, Any]]]:
@@ -108,10 +115,17 @@ def test_no_yaw_limit_cycle_on_the_paper_scenario(controller):
 def test_ablation_baseline_without_damping_has_the_limit_cycle():
     """The baseline's yaw damping is what removes its cycle on the paper scenario itself."""
     runs = {
-        d: run_offline(configure(Scenario.load("paper"), "baseline", None, 80.0,
-                                 [f"controller.baseline.yaw_damping={d}"]))
+        d: run_offline(
+            configure(
+                Scenario.load("paper"),
+                "baseline",
+                None,
+                80.0,
+                [f"controller.baseline.yaw_damping={d}"],
+            )
+        )
         for d in (0.0, 1.0)
-    }  # fmt: skip
+    }
     assert window_peak(runs[0.0].result.series, "r", 50.0, 80.0) > 2.0
     assert window_peak(runs[1.0].result.series, "r", 50.0, 80.0) <= 0.5
     assert runs[0.0].metrics["rms_error_m"] > 3.0 * runs[1.0].metrics["rms_error_m"]

@@ -23,15 +23,31 @@ HERE = Path(__file__).parent
 def test_a_stray_commander_changes_nothing_and_is_named(tmp_path):
     env = dict(os.environ, ROS_DOMAIN_ID=str(fresh_domain()))
     out = tmp_path / "run"
-    stray = subprocess.Popen([sys.executable, str(HERE / "stray_publisher.py")], env=env,
-                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT)  # fmt: skip
+    stray = subprocess.Popen(
+        [sys.executable, str(HERE / "stray_publisher.py")],
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+    )
     try:
         time.sleep(1.0)  # on the domain before the graph: every forged sample has a target
         res = subprocess.run(
-            [sys.executable, "-m", "auv_ftc_ros.cli", "sil", "--duration", "6", "--out", str(out),
-             "--no-figures"],
-            env=env, capture_output=True, text=True, timeout=300,
-        )  # fmt: skip
+            [
+                sys.executable,
+                "-m",
+                "auv_ftc_ros.cli",
+                "sil",
+                "--duration",
+                "6",
+                "--out",
+                str(out),
+                "--no-figures",
+            ],
+            env=env,
+            capture_output=True,
+            text=True,
+            timeout=300,
+        )
     finally:
         stray.kill()
         stray.communicate()

@@ -75,15 +75,21 @@ def test_fault_injected_live_with_param_set(tmp_path):
         def cli(*args: str) -> subprocess.Popen[str]:
             return subprocess.Popen(
                 [sys.executable, "-m", "auv_ftc_ros.cli", "param", *args, "--timeout", "30"],
-                env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-            )  # fmt: skip
+                env=env,
+                stdout=subprocess.PIPE,
+                stderr=subprocess.PIPE,
+                text=True,
+            )
 
         # the fault's values at once (separate processes, as users would), then it is enabled
-        sets = [cli("set", "/actuator_channel", name, value) for name, value in (
-            ("fault.u.loe", "0.5"),
-            ("fault.u.bias", "20.0"),
-            ("fault.u.start", "0.0"),  # the scenario's 40 s may be ahead or behind: now
-        )]  # fmt: skip
+        sets = [
+            cli("set", "/actuator_channel", name, value)
+            for name, value in (
+                ("fault.u.loe", "0.5"),
+                ("fault.u.bias", "20.0"),
+                ("fault.u.start", "0.0"),  # the scenario's 40 s may be ahead or behind: now
+            )
+        ]
         typo = cli("get", "/actuator_channel", "fault.u.lo")
         for p in sets:
             _check_set(p)
@@ -203,16 +209,34 @@ def test_lockstep_with_an_impaired_link_equals_the_offline_run(tmp_path):
     """Loss 20 %, delay 30 ms, jitter, duplicates and reordering, seed fixed: the node graph
     makes the same link decisions as ``auv-ftc sim``, sample for sample and signal for signal.
     """
-    sets = ["actuator_channel.link.loss=0.2", "actuator_channel.link.delay=0.03",
-            "actuator_channel.link.jitter=0.02", "actuator_channel.link.duplicate=0.1",
-            "actuator_channel.link.reorder=0.1", "actuator_channel.link.seed=5"]  # fmt: skip
+    sets = [
+        "actuator_channel.link.loss=0.2",
+        "actuator_channel.link.delay=0.03",
+        "actuator_channel.link.jitter=0.02",
+        "actuator_channel.link.duplicate=0.1",
+        "actuator_channel.link.reorder=0.1",
+        "actuator_channel.link.seed=5",
+    ]
     out = tmp_path / "run"
     args = [a for s in sets for a in ("--set", s)]
     res = subprocess.run(
-        [sys.executable, "-m", "auv_ftc_ros.cli", "sil", "--duration", "3", "--out", str(out),
-         "--no-figures", *args],
-        env=env_for(fresh_domain()), capture_output=True, text=True, timeout=180,
-    )  # fmt: skip
+        [
+            sys.executable,
+            "-m",
+            "auv_ftc_ros.cli",
+            "sil",
+            "--duration",
+            "3",
+            "--out",
+            str(out),
+            "--no-figures",
+            *args,
+        ],
+        env=env_for(fresh_domain()),
+        capture_output=True,
+        text=True,
+        timeout=180,
+    )
     assert res.returncode == 0, res.stderr
     sil = np.load(out / "timeseries.npz")
     off = run_offline(configure(Scenario.load("paper"), None, None, 3.0, sets))

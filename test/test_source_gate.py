@@ -45,9 +45,15 @@ class Graph:
 def gate_for(graph: Graph, clock: list[float] | None = None, timeout: float = 5.0):
     got, dropped = [], []
     t = clock if clock is not None else [0.0]
-    gate = SourceGate(graph, "/", ["controller"], got.append,
-                      lambda data, gid, node: dropped.append((data, node)), timeout,
-                      clock=lambda: t[0])  # fmt: skip
+    gate = SourceGate(
+        graph,
+        "/",
+        ["controller"],
+        got.append,
+        lambda data, gid, node: dropped.append((data, node)),
+        timeout,
+        clock=lambda: t[0],
+    )
     return gate, got, dropped, t
 
 
@@ -125,8 +131,10 @@ def test_a_pinned_subscription_over_dds_survives_the_race(answer, delivered):
             infos = real(topic)
             lookups[0] += publishing[0]
             if lookups[0] <= 3:  # unnamed until the samples flow, and for 3 lookups after
-                return [_info(bytes(i.endpoint_gid), UNKNOWN_NODE_NAMESPACE, UNKNOWN_NODE_NAME)
-                        for i in infos]  # fmt: skip
+                return [
+                    _info(bytes(i.endpoint_gid), UNKNOWN_NODE_NAMESPACE, UNKNOWN_NODE_NAME)
+                    for i in infos
+                ]
             if answer == "impostor":
                 return [_info(bytes(i.endpoint_gid), "/", "impostor") for i in infos]
             return real(topic)

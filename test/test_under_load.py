@@ -40,10 +40,22 @@ def test_the_graph_is_right_with_every_core_busy(tmp_path):
             out = tmp_path / f"run{k}"
             env = dict(os.environ, ROS_DOMAIN_ID=str(fresh_domain()))
             res = subprocess.run(
-                [sys.executable, "-m", "auv_ftc_ros.cli", "sil", "--duration", str(DURATION_S),
-                 "--out", str(out), "--no-figures"],
-                env=env, capture_output=True, text=True, timeout=600,
-            )  # fmt: skip
+                [
+                    sys.executable,
+                    "-m",
+                    "auv_ftc_ros.cli",
+                    "sil",
+                    "--duration",
+                    str(DURATION_S),
+                    "--out",
+                    str(out),
+                    "--no-figures",
+                ],
+                env=env,
+                capture_output=True,
+                text=True,
+                timeout=600,
+            )
             assert res.returncode == 0, f"run {k}: {res.stderr}"
             m = json.loads((out / "metrics.json").read_text())
             assert m["foreign_commands"] == 0 and m["foreign_samples"] == {}, m

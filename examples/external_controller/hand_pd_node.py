@@ -33,8 +33,9 @@ from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
-QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
-                 reliability=ReliabilityPolicy.RELIABLE)  # fmt: skip
+QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST, depth=1000, reliability=ReliabilityPolicy.RELIABLE
+)
 NOMINAL = dict(m11=200.0, m22=250.0, m33=80.0, d11=70.0, d22=100.0, d33=50.0)  # Section IV
 GAINS = dict(kp=4.0, kd=4.0, width=2.0, yaw_damping=20.0)
 MU_MAX = (2000.0, 1500.0)
@@ -60,8 +61,11 @@ def hand_pd(g: dict[str, float], l: float, state: list[float], pos, vel, acc):
     ay = acc[1] - g["kp"] * g["width"] * math.tanh(ey / g["width"]) - g["kd"] * dy
     bu, bw = c * ax + s * ay, -s * ax + c * ay
     f1 = ((m["m22"] - m["m11"]) / m["m11"]) * v * r - (m["d11"] / m["m11"]) * u - l * r * r
-    f2 = (((m["m22"] - m["m11"]) / m["m22"]) * u * r - (m["d22"] / m["m22"]) * v
-          + (l / m["m33"]) * ((m["m11"] - m["m22"]) * u * v - m["d33"] * r))  # fmt: skip
+    f2 = (
+        ((m["m22"] - m["m11"]) / m["m22"]) * u * r
+        - (m["d22"] / m["m22"]) * v
+        + (l / m["m33"]) * ((m["m11"] - m["m22"]) * u * v - m["d33"] * r)
+    )
     tau_u = m["m11"] * (bu - f1)
     tau_r = (m["m33"] / l) * (bw - f2) - g["yaw_damping"] * r
     return (saturate(tau_u, MU_MAX[0]), saturate(tau_r, MU_MAX[1])), (ex, ey, ax, ay)

@@ -30,11 +30,13 @@ class HandPdGains:
 
     kp: float = gain(4.0, "position gain", unit="1/s^2", lo=0.0, hi=100.0)
     kd: float = gain(4.0, "velocity gain", unit="1/s", lo=0.0, hi=100.0)
-    width: float = gain(2.0, "position error beyond which the pull stops growing", unit="m",
-                        lo=1e-3, hi=1e3)  # fmt: skip
+    width: float = gain(
+        2.0, "position error beyond which the pull stops growing", unit="m", lo=1e-3, hi=1e3
+    )
     yaw_damping: float = gain(20.0, "yaw-rate damping", unit="N m s/rad", lo=0.0, hi=1e4)
-    mu_max: tuple[float, float] = gain((2000.0, 1500.0), "command bound", unit="N, N m",
-                                       lo=0.0, hi=1e5)  # fmt: skip
+    mu_max: tuple[float, float] = gain(
+        (2000.0, 1500.0), "command bound", unit="N, N m", lo=0.0, hi=1e5
+    )
 
 
 class HandPdLaw:
@@ -63,8 +65,11 @@ class HandPdLaw:
         ay = acc[1] - g.kp * g.width * ops.tanh(ey / g.width) - g.kd * dy
         bu, bw = c * ax + s * ay, -s * ax + c * ay  # R^T a
         f1 = ((m.m22 - m.m11) / m.m11) * v * r - (m.d11 / m.m11) * u - l * r * r
-        f2 = (((m.m22 - m.m11) / m.m22) * u * r - (m.d22 / m.m22) * v
-              + (l / m.m33) * ((m.m11 - m.m22) * u * v - m.d33 * r))  # fmt: skip
+        f2 = (
+            ((m.m22 - m.m11) / m.m22) * u * r
+            - (m.d22 / m.m22) * v
+            + (l / m.m33) * ((m.m11 - m.m22) * u * v - m.d33 * r)
+        )
         tau_u = m.m11 * (bu - f1)
         tau_r = (m.m33 / l) * (bw - f2) - g.yaw_damping * r
         mu = (ops.saturate(tau_u, g.mu_max[0]), ops.saturate(tau_r, g.mu_max[1]))

@@ -261,8 +261,9 @@ def _bench_sil_foxglove(args: argparse.Namespace, scenario: Any) -> int:
             if with_view:
                 reader = threading.Thread(target=_layout_client, args=(Path(tmp), stop, counts))
                 reader.start()
-            res = run_sil(scenario, Path(tmp), args.mode,
-                          foxglove=("127.0.0.1", 0) if with_view else None)  # fmt: skip
+            res = run_sil(
+                scenario, Path(tmp), args.mode, foxglove=("127.0.0.1", 0) if with_view else None
+            )
             stop.set()
             if with_view:
                 reader.join(timeout=30)
@@ -271,9 +272,11 @@ def _bench_sil_foxglove(args: argparse.Namespace, scenario: Any) -> int:
             print(f"bench sil: no data ({res.message})", file=sys.stderr)
             return 1
         rates.append(float(res.metrics["real_time_factor"]))
-    print(f"bench sil {args.mode} {scenario.name}: real-time factor {rates[0]:.2f} without the "
-          f"live view, {rates[1]:.2f} with --foxglove and one client ({received} messages "
-          f"received): {100 * (rates[1] / rates[0] - 1):+.1f} %")  # fmt: skip
+    print(
+        f"bench sil {args.mode} {scenario.name}: real-time factor {rates[0]:.2f} without the "
+        f"live view, {rates[1]:.2f} with --foxglove and one client ({received} messages "
+        f"received): {100 * (rates[1] / rates[0] - 1):+.1f} %"
+    )
     return 0
 
 
@@ -344,18 +347,37 @@ def bench_recorder(args: argparse.Namespace) -> int:
     env = child_environment(pick_domain_id())
     with tempfile.TemporaryDirectory(prefix="auv-ftc-bench-rec-") as tmp:
         bag = Path(tmp) / "bag"
-        _stage(f"bench recorder: {args.rate:g} samples/s x {args.topics} topics for "
-               f"{args.seconds:g} s into a recorder node")  # fmt: skip
+        _stage(
+            f"bench recorder: {args.rate:g} samples/s x {args.topics} topics for "
+            f"{args.seconds:g} s into a recorder node"
+        )
         rec = subprocess.Popen(
-            [sys.executable, "-m", "auv_ftc_ros.nodes.recorder", "--ros-args", "-p",
-             f"output:={bag}"],
-            env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-        )  # fmt: skip
+            [
+                sys.executable,
+                "-m",
+                "auv_ftc_ros.nodes.recorder",
+                "--ros-args",
+                "-p",
+                f"output:={bag}",
+            ],
+            env=env,
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.DEVNULL,
+        )
         pub = subprocess.run(
-            [sys.executable, "-m", "auv_ftc_ros.recording.load_publisher", str(args.rate),
-             str(args.seconds), str(args.topics)],
-            env=env, capture_output=True, text=True, timeout=300,
-        )  # fmt: skip
+            [
+                sys.executable,
+                "-m",
+                "auv_ftc_ros.recording.load_publisher",
+                str(args.rate),
+                str(args.seconds),
+                str(args.topics),
+            ],
+            env=env,
+            capture_output=True,
+            text=True,
+            timeout=300,
+        )
         rec.send_signal(signal.SIGINT)
         rec.wait(timeout=60)
         if pub.returncode != 0 or "PUBLISHED" not in pub.stdout:
@@ -389,15 +411,28 @@ def bench_campaign(args: argparse.Namespace) -> int:
     _stage(f"bench campaign: the single-run loop, {args.repeat} x {scenario.duration:g} s")
     single = [run_offline(scenario).result for _ in range(args.repeat)]
     loop_rate = statistics.median(r.simulated_s / r.wall_time_s for r in single)
-    print(f"single-run loop ({scenario.name}, {scenario.duration:.0f} s): "
-          f"{loop_rate:.1f} simulated s per wall s (median of {args.repeat})")  # fmt: skip
-    spec = CampaignSpec.from_dict({
-        "scenario": args.scenario, "duration": scenario.duration, "runs": args.runs,
-        "seed": 1, "chunk_size": args.chunk_size, "set": list(args.overrides),
-        "vary": {"start_offset": {"distance": {"loguniform": [1.0, 50.0]},
-                                  "bearing": {"uniform": [0.0, 6.283185307179586]},
-                                  "heading": {"uniform": [-3.141592653589793, 3.141592653589793]}}},
-    } | ({"controller": args.controller} if args.controller else {}))  # fmt: skip
+    print(
+        f"single-run loop ({scenario.name}, {scenario.duration:.0f} s): "
+        f"{loop_rate:.1f} simulated s per wall s (median of {args.repeat})"
+    )
+    spec = CampaignSpec.from_dict(
+        {
+            "scenario": args.scenario,
+            "duration": scenario.duration,
+            "runs": args.runs,
+            "seed": 1,
+            "chunk_size": args.chunk_size,
+            "set": list(args.overrides),
+            "vary": {
+                "start_offset": {
+                    "distance": {"loguniform": [1.0, 50.0]},
+                    "bearing": {"uniform": [0.0, 6.283185307179586]},
+                    "heading": {"uniform": [-3.141592653589793, 3.141592653589793]},
+                }
+            },
+        }
+        | ({"controller": args.controller} if args.controller else {})
+    )
     with tempfile.TemporaryDirectory(prefix="auv-ftc-bench-campaign-") as tmp:
         summary = run_campaign(spec, Path(tmp) / "c", Execution(args.workers, None, args.engine))
     rate = args.runs * scenario.duration / summary["wall_time_s"]

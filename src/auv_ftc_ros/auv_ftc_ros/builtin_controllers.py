@@ -109,24 +109,33 @@ def _ref_speed(ctx: ControllerContext) -> float:
 def _fxtnn(p: Params, ctx: ControllerContext) -> Any:
     speed = _ref_speed(ctx)
     gains = dataclass_from(p, FxtnnGains)
-    return FxtnnController(gains, dataclass_from(p, FxtnnOptions, "options."),
-                           ctx.control_period, speed)  # fmt: skip
+    return FxtnnController(
+        gains, dataclass_from(p, FxtnnOptions, "options."), ctx.control_period, speed
+    )
 
 
 def _baseline(p: Params, ctx: ControllerContext) -> Any:
     speed = _ref_speed(ctx)
-    return BaselineController(dataclass_from(p, BaselineGains, "baseline."), ctx.control_period,
-                              speed)  # fmt: skip
+    return BaselineController(
+        dataclass_from(p, BaselineGains, "baseline."), ctx.control_period, speed
+    )
 
 
 FXTNN = ControllerPlugin(
-    "fxtnn", FxtnnGains, description="the paper's fixed-time adaptive NN FTC, (19)-(29)",
-    prefix="", param_specs=fxtnn_specs, build=_fxtnn,
-)  # fmt: skip
+    "fxtnn",
+    FxtnnGains,
+    description="the paper's fixed-time adaptive NN FTC, (19)-(29)",
+    prefix="",
+    param_specs=fxtnn_specs,
+    build=_fxtnn,
+)
 BASELINE = ControllerPlugin(
-    "baseline", BaselineGains, description="linear adaptive-NN backstepping (the comparison)",
-    param_specs=baseline_specs, build=_baseline,
-)  # fmt: skip
+    "baseline",
+    BaselineGains,
+    description="linear adaptive-NN backstepping (the comparison)",
+    param_specs=baseline_specs,
+    build=_baseline,
+)
 # written against the API alone, as a plug-in is: a Law, gains made with gain() (the parameter
 # table comes from their fields), no hook
 LOS_PID = ControllerPlugin(

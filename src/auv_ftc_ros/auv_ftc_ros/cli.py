@@ -144,8 +144,10 @@ def _cmd_analyze(args: argparse.Namespace) -> int:
     for r, s, m, _ in runs:
         print(f"{r.path}: {summary_line(m)}")
         if r.truncated:
-            print(f"  bag truncated ({r.note}); analysed {len(s['t'])} complete samples",
-                  file=sys.stderr)  # fmt: skip
+            print(
+                f"  bag truncated ({r.note}); analysed {len(s['t'])} complete samples",
+                file=sys.stderr,
+            )
     for ev in main.timeline:
         print(f"  t={ev['t']:9.3f} s  {ev['source']}: {ev['what']}")
     return 0
@@ -167,13 +169,21 @@ def _cmd_sil(args: argparse.Namespace) -> int:
         commands[name] = shlex.split(cmd)
     domain = pick_domain_id()
     where = f", namespace {args.namespace}" if args.namespace else ""
-    print(f"auv-ftc sil: {scenario.name}, mode {args.mode}, ROS_DOMAIN_ID={domain}{where}",
-          file=sys.stderr)  # fmt: skip
+    print(
+        f"auv-ftc sil: {scenario.name}, mode {args.mode}, ROS_DOMAIN_ID={domain}{where}",
+        file=sys.stderr,
+    )
     progress = Progress(f"sil {args.mode}", scenario.duration)
     res = run_sil(
-        scenario, Path(args.out), args.mode, progress=progress, commands=commands,
-        domain_id=domain, namespace=args.namespace, foxglove=foxglove,
-    )  # fmt: skip
+        scenario,
+        Path(args.out),
+        args.mode,
+        progress=progress,
+        commands=commands,
+        domain_id=domain,
+        namespace=args.namespace,
+        foxglove=foxglove,
+    )
     progress.done()
     if res.metrics is not None and res.series is not None:
         print(summary_line(res.metrics))
@@ -188,8 +198,12 @@ def _cmd_sil(args: argparse.Namespace) -> int:
         print(summary_line(cmp_run.metrics))
     if runs and not args.no_figures:
         fault = res.metrics.get("fault_time_s") if res.metrics else None
-        write_figures(runs, Path(args.out) / "figures", fault if isinstance(fault, float) else None,
-                      notes=_notes(metrics))  # fmt: skip
+        write_figures(
+            runs,
+            Path(args.out) / "figures",
+            fault if isinstance(fault, float) else None,
+            notes=_notes(metrics),
+        )
     if res.code != EXIT_OK:
         print(f"auv-ftc sil: {res.message}", file=sys.stderr)
     return res.code
@@ -378,9 +392,10 @@ def build_parser() -> argparse.ArgumentParser:
     _add_run_options(bsil)
     bsil.add_argument("--mode", choices=("lockstep", "realtime"), default="lockstep")
     bsil.add_argument(
-        "--foxglove", action="store_true",
+        "--foxglove",
+        action="store_true",
         help="the real-time factor without and with the live view and one connected client",
-    )  # fmt: skip
+    )
     bsil.set_defaults(func=_cmd_bench)
     brec = bench_sub.add_parser("recorder", help="recorder throughput: messages/s without loss")
     brec.add_argument(

@@ -203,14 +203,28 @@ class Graph:
         view = []  # the live view runs in the recorder, which reads every topic anyway
         if self.foxglove is not None:
             host, port = self.foxglove
-            view = ["-p", "foxglove.enabled:=true", "-p", f"foxglove.host:={host}",
-                    "-p", f"foxglove.port:={port}"]  # fmt: skip
+            view = [
+                "-p",
+                "foxglove.enabled:=true",
+                "-p",
+                f"foxglove.host:={host}",
+                "-p",
+                f"foxglove.port:={port}",
+            ]
         self.recorder = self._popen(
             c.RECORDER,
-            [sys.executable, "-m", RECORDER_MODULE, *self.ros_args(c.RECORDER),
-             "-p", f"output:={bag}", "-p", f"security.mu_sources:={json.dumps(self.mu_sources)}",
-             *view],
-        )  # fmt: skip
+            [
+                sys.executable,
+                "-m",
+                RECORDER_MODULE,
+                *self.ros_args(c.RECORDER),
+                "-p",
+                f"output:={bag}",
+                "-p",
+                f"security.mu_sources:={json.dumps(self.mu_sources)}",
+                *view,
+            ],
+        )
         for name, module in NODE_MODULES.items():
             exe = self.commands.get(name) or [sys.executable, "-m", module]
             try:
@@ -240,8 +254,9 @@ class Graph:
             if self.recorder is None or self.recorder.poll() is not None:
                 break
             time.sleep(0.1)
-        raise LaunchError(f"the foxglove server did not start{death_note(self, c.RECORDER)}",
-                          EXIT_NO_GRAPH)  # fmt: skip
+        raise LaunchError(
+            f"the foxglove server did not start{death_note(self, c.RECORDER)}", EXIT_NO_GRAPH
+        )
 
     @property
     def pinned(self) -> list[str]:
@@ -352,8 +367,9 @@ class Supervisor:
                 self.rec.violation = f"{st.name}: {st.message}"
                 self.rec.event("contract_violation", node=st.name, message=st.message)
             if st.message.startswith("foreign publisher"):  # any node's pinned reader
-                self.rec.event("foreign_publisher", reported_by=st.name, message=st.message,
-                               **values)  # fmt: skip
+                self.rec.event(
+                    "foreign_publisher", reported_by=st.name, message=st.message, **values
+                )
 
     def spin(self, seconds_: float) -> None:
         """Process callbacks for about ``seconds_``."""
@@ -417,9 +433,10 @@ class Supervisor:
             if time.monotonic() > deadline:
                 lacks = [
                     f"{n} lacks " + ", ".join(f"{t}: {w}" for t, w in self.rec.resolving[n].items())
-                    if self.rec.resolving.get(n) else f"{n} did not report its sources"
+                    if self.rec.resolving.get(n)
+                    else f"{n} did not report its sources"
                     for n in waiting
-                ]  # fmt: skip
+                ]
                 if not self.rec.recorder_ready:
                     lacks.insert(0, "the recorder did not match every topic")
                 elif not hears_us:
@@ -570,9 +587,11 @@ def supervise(
                     break
         elif time.monotonic() > grace_end:
             rc = graph.watched[dead].returncode
-            how = f"signal {signal.Signals(-rc).name}" if rc is not None and rc < 0 else (
-                f"exit code {rc}"
-            )  # fmt: skip
+            how = (
+                f"signal {signal.Signals(-rc).name}"
+                if rc is not None and rc < 0
+                else (f"exit code {rc}")
+            )
             raise LaunchError(
                 f"node '{dead}' died ({how}) at t={rec.sim_time:.2f} s{death_note(graph, dead)}",
                 EXIT_NODE_DIED,
@@ -635,8 +654,13 @@ def collect(
         notes.append(f"no usable bag: {exc}")
         code = code or EXIT_NODE_DIED
         # what the launcher itself knows, so the run still says how it ended and why
-        metrics = {"exit_code": code, "node_exit_codes": exits or {}, "wall_time_s": wall_time_s,
-                   "record_complete": False, "record_problem": f"no usable bag: {exc}"}  # fmt: skip
+        metrics = {
+            "exit_code": code,
+            "node_exit_codes": exits or {},
+            "wall_time_s": wall_time_s,
+            "record_complete": False,
+            "record_problem": f"no usable bag: {exc}",
+        }
     if metrics is not None:
         if code != metrics.get("exit_code"):
             metrics["exit_code"] = code
@@ -668,11 +692,15 @@ def record_problem(run: BagRun, events: Sequence[dict[str, Any]]) -> str:
     for e in events:
         if e.get("kind") == "foreign_publisher":
             node = str(e.get("reported_by", "?")).rsplit("/", 1)[-1]
-            causes.append(f"{node} dropped the samples of {e.get('node')} on {e.get('topic')} "
-                          f"as foreign (see logs/{node}.log)")  # fmt: skip
+            causes.append(
+                f"{node} dropped the samples of {e.get('node')} on {e.get('topic')} "
+                f"as foreign (see logs/{node}.log)"
+            )
     if not causes:
-        causes = ["no node reported a foreign publisher (see logs/controller.log and "
-                  "logs/actuator_channel.log)"]  # fmt: skip
+        causes = [
+            "no node reported a foreign publisher (see logs/controller.log and "
+            "logs/actuator_channel.log)"
+        ]
     if run.series is None:
         head += " (no sample has every topic: no timeseries.npz)"
     return f"{head}: " + "; ".join(causes)
@@ -706,8 +734,9 @@ def check_free_port(host: str, port: int) -> None:
         try:
             sock.bind((host, port))
         except OSError as exc:
-            raise ScenarioError(f"--foxglove {host}:{port}: cannot listen there ({exc.strerror})"
-                                ) from None  # fmt: skip
+            raise ScenarioError(
+                f"--foxglove {host}:{port}: cannot listen there ({exc.strerror})"
+            ) from None
 
 
 def run_info(scenario: Scenario, mode: str, namespace: str) -> dict[str, Any]:
@@ -766,8 +795,9 @@ def run_sil(
     params_file.write_text(node_scn.to_yaml(namespace))
     domain = pick_domain_id() if domain_id is None else domain_id
     sources = node_scn.params("actuator_channel").get("security.mu_sources")
-    graph = Graph(out, params_file, child_environment(domain), namespace, commands, sources,
-                  foxglove)  # fmt: skip
+    graph = Graph(
+        out, params_file, child_environment(domain), namespace, commands, sources, foxglove
+    )
     graph.start()
     rec = Recording()
     sup = None
@@ -808,8 +838,15 @@ def run_sil(
     wall = time.monotonic() - wall0
     exits = graph.stop_nodes()
     if sup is not None:
-        sup.publish_run(RUN_END, {"wall_time_s": wall, "exit_code": code, "node_exit_codes": exits,
-                                  "ros_domain_id": domain})  # fmt: skip
+        sup.publish_run(
+            RUN_END,
+            {
+                "wall_time_s": wall,
+                "exit_code": code,
+                "node_exit_codes": exits,
+                "ros_domain_id": domain,
+            },
+        )
         sup.close()
     rec_exit = graph.stop()[c.RECORDER]
     for s, handler in previous.items():

@@ -115,23 +115,35 @@ LINK_QOS = ("reliable", "best_effort")
 # the channel applies, and the recorder records as the command, only these publishers' mu; the
 # launcher gives the recorder the channel's value (docs/security.md)
 MU_SOURCES = ParamSpec(
-    "security.mu_sources", ["controller"], "node names (in the graph's namespace) whose mu is "
+    "security.mu_sources",
+    ["controller"],
+    "node names (in the graph's namespace) whose mu is "
     "applied; any other publisher's is dropped and reported (docs/security.md)",
     variable_length=True,
-)  # fmt: skip
+)
 
 
 def link_specs() -> list[ParamSpec]:
     """The link model's parameters (``link.*``, core/link.py), on the actuator channel."""
     ranges: dict[str, tuple[float, float]] = {
-        "loss": _PROB, "duplicate": _PROB, "reorder": _PROB, "delay": (0.0, 10.0),
-        "jitter": (0.0, 10.0), "failsafe_samples": (1, 100000), "seed": (0, 2**31 - 1),
-    }  # fmt: skip
+        "loss": _PROB,
+        "duplicate": _PROB,
+        "reorder": _PROB,
+        "delay": (0.0, 10.0),
+        "jitter": (0.0, 10.0),
+        "failsafe_samples": (1, 100000),
+        "seed": (0, 2**31 - 1),
+    }
     burst_ranges = dict.fromkeys(("p_good_bad", "p_bad_good", "loss_good", "loss_bad"), _PROB)
     link = specs_from_dataclass(
-        LinkSpec(), "link.", _LINK_DESCRIPTIONS, ranges, read_only=("seed",),
-        choices={"policy": LINK_POLICIES}, exclude=("burst",),
-    )  # fmt: skip
+        LinkSpec(),
+        "link.",
+        _LINK_DESCRIPTIONS,
+        ranges,
+        read_only=("seed",),
+        choices={"policy": LINK_POLICIES},
+        exclude=("burst",),
+    )
     burst = specs_from_dataclass(BurstSpec(), "link.burst.", _BURST_DESCRIPTIONS, burst_ranges)
     return [
         *link,
@@ -179,9 +191,12 @@ def channel_specs() -> list[ParamSpec]:
     ]
     for ch in CHANNELS:
         specs += specs_from_dataclass(
-            FaultSpec(), f"fault.{ch}.", _FAULT_DESCRIPTIONS, _FAULT_RANGES,
+            FaultSpec(),
+            f"fault.{ch}.",
+            _FAULT_DESCRIPTIONS,
+            _FAULT_RANGES,
             choices={"profile": FAULT_PROFILES},
-        )  # fmt: skip
+        )
     return specs
 
 

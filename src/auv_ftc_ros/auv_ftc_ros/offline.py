@@ -95,8 +95,16 @@ def build_all(scenario: Scenario) -> Parts:
     chain = build_chain(ap)
     controller = build_controller(cp, scenario.control_period, max(trajectory.max_speed, 1e-6))
     safe = ap.get("failsafe.tau")
-    return Parts(plant, trajectory, chain, controller, fault_time(ap), scenario.hand_offset,
-                 link_spec(ap), (safe[0], safe[1]))  # fmt: skip
+    return Parts(
+        plant,
+        trajectory,
+        chain,
+        controller,
+        fault_time(ap),
+        scenario.hand_offset,
+        link_spec(ap),
+        (safe[0], safe[1]),
+    )
 
 
 def comparison_scenario(

@@ -113,8 +113,11 @@ def run(args: argparse.Namespace) -> int:
             known = client.call(ListParameters, "list_parameters", ListParameters.Request())
             close = difflib.get_close_matches(args.name, list(known.result.names), n=3)
             hint = f" (did you mean {' or '.join(close)}?)" if close else ""
-            print(f"auv-ftc param: unknown parameter `{args.name}` on {client.target}{hint}; "
-                  f"`auv-ftc param list {client.target}` lists them", file=sys.stderr)  # fmt: skip
+            print(
+                f"auv-ftc param: unknown parameter `{args.name}` on {client.target}{hint}; "
+                f"`auv-ftc param list {client.target}` lists them",
+                file=sys.stderr,
+            )
             return 2
         current = got.values[0]
         if args.action == "get":

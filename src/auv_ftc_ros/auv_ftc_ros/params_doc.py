@@ -84,8 +84,13 @@ def render(nodes: Sequence[str], scenario: Scenario | None, markdown: bool) -> s
     head.append("description")
     sections: list[tuple[str, str, list[ParamSpec]]] = []
     if set(nodes) >= set(NODES):
-        sections.append(("scenario", "shared by every node (`/**` in a params file, "
-                         "`--set scenario.NAME=...`)", list(SCENARIO_SPECS)))  # fmt: skip
+        sections.append(
+            (
+                "scenario",
+                "shared by every node (`/**` in a params file, `--set scenario.NAME=...`)",
+                list(SCENARIO_SPECS),
+            )
+        )
     for node in nodes:
         how = {
             "recorder": "started by `auv-ftc sil`; not set from scenario files",

@@ -56,7 +56,7 @@ def registry(refresh: bool = False) -> Registry:
     for ep in entry_points(group=ENTRY_POINT_GROUP):
         origin = f"entry point {ep.name} = {ep.value}" + (
             f" of {ep.dist.name}" if ep.dist is not None else ""
-        )  # fmt: skip
+        )
         if ep.name in where:
             broken[ep.name] = f"two packages register it ({where[ep.name]}; {origin})"
             plugins.pop(ep.name, None)

@@ -18,8 +18,12 @@ from launch_ros.substitutions import FindPackageShare
 
 from launch import LaunchDescription
 
-NODES = (("auv_plant_sim", "plant"), ("auv_ftc_ros", "reference"),
-         ("auv_ftc_ros", "actuator_channel"), ("auv_ftc_ros", "controller"))  # fmt: skip
+NODES = (
+    ("auv_plant_sim", "plant"),
+    ("auv_ftc_ros", "reference"),
+    ("auv_ftc_ros", "actuator_channel"),
+    ("auv_ftc_ros", "controller"),
+)
 
 
 def _flatten(tree, prefix=""):

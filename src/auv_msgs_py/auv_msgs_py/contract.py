@@ -67,89 +67,166 @@ class Topic:
     description: str
 
 
-CLOCK = Topic("/clock", "rosgraph_msgs/msg/Clock", CLOCK_QOS, "plant",
-              ("reference", "actuator_channel"),
-              "simulated time; every node runs with use_sim_time")  # fmt: skip
+CLOCK = Topic(
+    "/clock",
+    "rosgraph_msgs/msg/Clock",
+    CLOCK_QOS,
+    "plant",
+    ("reference", "actuator_channel"),
+    "simulated time; every node runs with use_sim_time",
+)
 ODOMETRY = Topic(
-    "auv/odometry", "nav_msgs/msg/Odometry", DATA_QOS, "plant", ("controller",),
+    "auv/odometry",
+    "nav_msgs/msg/Odometry",
+    DATA_QOS,
+    "plant",
+    ("controller",),
     "state at the stamp: pose x, y (m), yaw psi (quaternion); body twist u, v (m/s), r (rad/s)",
-)  # fmt: skip
+)
 DISTURBANCE = Topic(
-    "auv/disturbance", "geometry_msgs/msg/WrenchStamped", DATA_QOS, "plant", (),
+    "auv/disturbance",
+    "geometry_msgs/msg/WrenchStamped",
+    DATA_QOS,
+    "plant",
+    (),
     "ground truth: body disturbance acting at the stamp, force.x d_eu, force.y d_ev (N), "
     "torque.z d_er (N m)",
-)  # fmt: skip
+)
 REFERENCE = Topic(
-    "auv/reference", "trajectory_msgs/msg/MultiDOFJointTrajectory", DATA_QOS, "reference",
+    "auv/reference",
+    "trajectory_msgs/msg/MultiDOFJointTrajectory",
+    DATA_QOS,
+    "reference",
     ("controller",),
     "eta_d, eta_d', eta_d'' at the stamp (one point, joint 'eta_d', world frame), published "
     "one control period ahead",
-)  # fmt: skip
+)
 MU = Topic(
-    "auv/control/mu", "geometry_msgs/msg/WrenchStamped", DATA_QOS, "controller",
+    "auv/control/mu",
+    "geometry_msgs/msg/WrenchStamped",
+    DATA_QOS,
+    "controller",
     ("actuator_channel",),
     "controller output to be quantized: force.x mu_u (N), torque.z mu_r (N m); the quantized link",
-)  # fmt: skip
+)
 INTERNALS = Topic(
-    "auv/controller/internals", "std_msgs/msg/Float64MultiArray", DATA_QOS, "controller", (),
+    "auv/controller/internals",
+    "std_msgs/msg/Float64MultiArray",
+    DATA_QOS,
+    "controller",
+    (),
     "labelled vector: stamp, then NAME_1, NAME_2 per pair the controller reports (the "
     "built-ins: s1, s2, alpha, beta, xi_hat, h_hat, |w|); optional: a controller may publish "
     "none",
-)  # fmt: skip
+)
 TAU = Topic(
-    "auv/actuator/tau", "geometry_msgs/msg/WrenchStamped", DATA_QOS, "actuator_channel",
+    "auv/actuator/tau",
+    "geometry_msgs/msg/WrenchStamped",
+    DATA_QOS,
+    "actuator_channel",
     ("plant",),
     "applied input after quantizer, dead zone, saturation and faults: force.x tau_u, "
     "torque.z tau_r",
-)  # fmt: skip
+)
 QUANTIZED = Topic(
-    "auv/actuator/quantized", "geometry_msgs/msg/WrenchStamped", DATA_QOS, "actuator_channel",
-    (), "quantizer output Q(mu): force.x, torque.z",
-)  # fmt: skip
+    "auv/actuator/quantized",
+    "geometry_msgs/msg/WrenchStamped",
+    DATA_QOS,
+    "actuator_channel",
+    (),
+    "quantizer output Q(mu): force.x, torque.z",
+)
 DEAD_ZONE = Topic(
-    "auv/actuator/dead_zone", "geometry_msgs/msg/WrenchStamped", DATA_QOS, "actuator_channel",
-    (), "dead-zone (and saturation) output tau_f: force.x, torque.z",
-)  # fmt: skip
+    "auv/actuator/dead_zone",
+    "geometry_msgs/msg/WrenchStamped",
+    DATA_QOS,
+    "actuator_channel",
+    (),
+    "dead-zone (and saturation) output tau_f: force.x, torque.z",
+)
 FAULT_TRUTH = Topic(
-    "auv/fault_truth", "std_msgs/msg/Float64MultiArray", DATA_QOS, "actuator_channel", (),
+    "auv/fault_truth",
+    "std_msgs/msg/Float64MultiArray",
+    DATA_QOS,
+    "actuator_channel",
+    (),
     "labelled vector: stamp, gamma_u, gamma_r, chi_u, chi_r, locked_u, locked_r, safe, and the "
     "link model's state: age of the applied command (s), cumulative sent, delivered, lost, late, "
     "duplicated",
-)  # fmt: skip
+)
 DIAGNOSTICS = Topic(
-    "diagnostics", "diagnostic_msgs/msg/DiagnosticArray", DATA_QOS, "all", (),
+    "diagnostics",
+    "diagnostic_msgs/msg/DiagnosticArray",
+    DATA_QOS,
+    "all",
+    (),
     "status of every node: run state, fail-safe events, link statistics, loop latency",
-)  # fmt: skip
+)
 
 # The 3D scene (standard types, recording/scene.py): written into every bag by the recorder
 # (and by sim --bag), sent to Foxglove clients by the live view; not published on DDS
 # (tf2_msgs has no Python wheel). Relative names: /tf in the default graph, /NAME/tf otherwise.
 SCENE_TF = Topic(
-    "tf", "tf2_msgs/msg/TFMessage", DATA_QOS, "recorder", (),
+    "tf",
+    "tf2_msgs/msg/TFMessage",
+    DATA_QOS,
+    "recorder",
+    (),
     "odom -> base_link at the scene rate (REP-105)",
-)  # fmt: skip
+)
 SCENE_MARKERS = Topic(
-    "auv/scene/markers", "visualization_msgs/msg/MarkerArray", DATA_QOS, "recorder", (),
+    "auv/scene/markers",
+    "visualization_msgs/msg/MarkerArray",
+    DATA_QOS,
+    "recorder",
+    (),
     "hull (coloured by fault state), heading, reference point, trails, tau against mu arrows",
-)  # fmt: skip
+)
 SCENE_TOPICS = (SCENE_TF, SCENE_MARKERS)
 DEFAULT_SCENE_RATE_HZ = 30.0  # a live view, of wall time
 # in a bag, of simulated time: 10 frames per simulated second costs about 1 ms each when the
 # bag is closed (a 200 s run: 2 s), and replays smoothly
 BAG_SCENE_RATE_HZ = 10.0
 
-TOPICS = (CLOCK, ODOMETRY, DISTURBANCE, REFERENCE, MU, INTERNALS, TAU, QUANTIZED, DEAD_ZONE,
-          FAULT_TRUTH, DIAGNOSTICS)  # fmt: skip
+TOPICS = (
+    CLOCK,
+    ODOMETRY,
+    DISTURBANCE,
+    REFERENCE,
+    MU,
+    INTERNALS,
+    TAU,
+    QUANTIZED,
+    DEAD_ZONE,
+    FAULT_TRUTH,
+    DIAGNOSTICS,
+)
 # published once per control sample by a node of the graph: a sample is complete when it has all
-PER_SAMPLE = (ODOMETRY, DISTURBANCE, REFERENCE, MU, INTERNALS, TAU, QUANTIZED, DEAD_ZONE,
-              FAULT_TRUTH)  # fmt: skip
+PER_SAMPLE = (
+    ODOMETRY,
+    DISTURBANCE,
+    REFERENCE,
+    MU,
+    INTERNALS,
+    TAU,
+    QUANTIZED,
+    DEAD_ZONE,
+    FAULT_TRUTH,
+)
 # of those, what a controller may leave out (an external one need not publish internals)
 OPTIONAL = (INTERNALS,)
 # rclpy's own global topics, recorded beside the contract's
-PARAMETER_EVENTS = Topic("/parameter_events", "rcl_interfaces/msg/ParameterEvent", DATA_QOS,
-                         "all", (), "parameter changes of every node (rclpy)")  # fmt: skip
-ROSOUT = Topic("/rosout", "rcl_interfaces/msg/Log", DATA_QOS, "all", (),
-               "log messages of every node (rclpy)")  # fmt: skip
+PARAMETER_EVENTS = Topic(
+    "/parameter_events",
+    "rcl_interfaces/msg/ParameterEvent",
+    DATA_QOS,
+    "all",
+    (),
+    "parameter changes of every node (rclpy)",
+)
+ROSOUT = Topic(
+    "/rosout", "rcl_interfaces/msg/Log", DATA_QOS, "all", (), "log messages of every node (rclpy)"
+)
 RECORDED = (*TOPICS, PARAMETER_EVENTS, ROSOUT)
 
 FOREIGN = "/_foreign"  # bag topic suffix for samples of publishers a pinned reader dropped
@@ -163,16 +240,33 @@ START_SERVICE = "plant/start"  # std_srvs/Trigger, the plant's: start once the g
 INTERNALS_PAIRS = ("s1", "s2", "alpha", "beta", "xi_hat", "h_hat", "w_norm")  # per channel _1, _2
 INTERNALS_FIELDS = ("stamp_s", *(f"{n}_{i}" for n in INTERNALS_PAIRS for i in (1, 2)))
 # the link model's state per sample (core/link.py): the applied command's age, cumulative counts
-LINK_FIELDS = ("link_age_s", "link_sent", "link_delivered", "link_lost", "link_late",
-               "link_duplicated")  # fmt: skip
-FAULT_TRUTH_FIELDS = ("stamp_s", "gamma_u", "gamma_r", "chi_u", "chi_r", "locked_u", "locked_r",
-                      "safe", *LINK_FIELDS)  # fmt: skip
+LINK_FIELDS = (
+    "link_age_s",
+    "link_sent",
+    "link_delivered",
+    "link_lost",
+    "link_late",
+    "link_duplicated",
+)
+FAULT_TRUTH_FIELDS = (
+    "stamp_s",
+    "gamma_u",
+    "gamma_r",
+    "chi_u",
+    "chi_r",
+    "locked_u",
+    "locked_r",
+    "safe",
+    *LINK_FIELDS,
+)
 INTERNALS_LABEL = ",".join(INTERNALS_FIELDS).encode()  # dim[0].label, as the CDR fast path packs it
 FAULT_TRUTH_LABEL = ",".join(FAULT_TRUTH_FIELDS).encode()
 
 # The run record (timeseries.npz of sim, sil and analyze): one array per signal per control
 # sample, these first, then NAME_1, NAME_2 for each pair of internals the controller reports
 # (reported_internals: the built-ins' INTERNALS_PAIRS first, then a plug-in's by name).
+# one line per group (time and state, hand point and reference, the chain's signals, disturbance,
+# fault truth, link): the grouping is the layout's meaning, so the formatter leaves it alone
 SERIES_SIGNALS = (
     "t", "x", "y", "psi", "u", "v", "r", "x1", "y1", "x_d", "y_d",
     "mu_u", "mu_r", "q_u", "q_r", "tau_f_u", "tau_f_r", "tau_u", "tau_r",
@@ -191,8 +285,10 @@ def reported_internals(names: Iterable[str]) -> list[str]:
     names = list(names)
     for name in names:
         if not name.isidentifier() or name == "stamp_s":
-            raise ValueError(f"internals {name!r}: a pair is named by an identifier that no "
-                             "recorded signal has (recorded as NAME_1, NAME_2)")  # fmt: skip
+            raise ValueError(
+                f"internals {name!r}: a pair is named by an identifier that no "
+                "recorded signal has (recorded as NAME_1, NAME_2)"
+            )
     standard = [n for n in INTERNALS_PAIRS if n in names]
     return [*standard, *sorted(n for n in set(names) if n not in INTERNALS_PAIRS)]
 

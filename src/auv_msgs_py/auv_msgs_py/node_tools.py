@@ -237,8 +237,10 @@ def run(factory: Callable[[], Node], args: Sequence[str] | None = None) -> int:
     # traceback in the log). Ours lets the callback finish, then the loop ends and the node is
     # destroyed on a valid context.
     stop: list[int] = []
-    rclpy.init(args=list(args) if args is not None else None,
-               signal_handler_options=SignalHandlerOptions.NO)  # fmt: skip
+    rclpy.init(
+        args=list(args) if args is not None else None,
+        signal_handler_options=SignalHandlerOptions.NO,
+    )
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, lambda signum, _frame: stop.append(signum))
     node = None
@@ -323,9 +325,17 @@ class SourceGuard:
 
         if self._tap_host is None:
             self._tap_host = tap_node(self.node)
-        pin = PinnedSubscription(self.node, self._tap_host, topic, callback,
-                                 sources or (topic.publisher,), self._report, subscription,
-                                 foreign_sample, self.resolve_timeout)  # fmt: skip
+        pin = PinnedSubscription(
+            self.node,
+            self._tap_host,
+            topic,
+            callback,
+            sources or (topic.publisher,),
+            self._report,
+            subscription,
+            foreign_sample,
+            self.resolve_timeout,
+        )
         self.subs[topic.name] = pin
         return pin
 
@@ -357,9 +367,10 @@ class SourceGuard:
         lacks = {name: pin.gate.waiting_for() for name, pin in self.subs.items()}
         optional = {t.name for t in OPTIONAL}
         return {
-            name: what for name, what in lacks.items()
+            name: what
+            for name, what in lacks.items()
             if what and not (name in optional and what == NO_PUBLISHER)
-        }  # fmt: skip
+        }
 
     def _tick(self) -> None:
         for pin in self.subs.values():
@@ -383,6 +394,10 @@ class SourceGuard:
     def _report(self, pub: Any) -> None:
         what = f"foreign publisher on {pub.topic}: {pub.node}"
         self.node.get_logger().error(f"{what} (gid {pub.gid}); its samples are dropped")
-        entries = {"topic": pub.topic, "node": pub.node, "gid": pub.gid,
-                   "first_wall_time": pub.first_wall_time}  # fmt: skip
+        entries = {
+            "topic": pub.topic,
+            "node": pub.node,
+            "gid": pub.gid,
+            "first_wall_time": pub.first_wall_time,
+        }
         self.diag.publish(diagnostic(self.node, LEVEL_ERROR, what, entries))

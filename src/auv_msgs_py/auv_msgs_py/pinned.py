@@ -54,8 +54,10 @@ MAX_UNMATCHED = 64  # tapped samples kept for a doorbell that may still ring
 
 
 class _Allocator(ctypes.Structure):
-    _fields_ = [(n, ctypes.c_void_p) for n in
-                ("allocate", "deallocate", "reallocate", "zero_allocate", "state")]  # fmt: skip
+    _fields_ = [
+        (n, ctypes.c_void_p)
+        for n in ("allocate", "deallocate", "reallocate", "zero_allocate", "state")
+    ]
 
 
 class _SerializedMessage(ctypes.Structure):  # rcutils_uint8_array_t
@@ -89,12 +91,16 @@ class _Rcl:
         rcl, rcutils = ctypes.CDLL("librcl.so"), ctypes.CDLL("librcutils.so")
         rcutils.rcutils_get_default_allocator.restype = _Allocator
         rcutils.rcutils_uint8_array_init.argtypes = [
-            ctypes.POINTER(_SerializedMessage), ctypes.c_size_t, ctypes.POINTER(_Allocator)
-        ]  # fmt: skip
+            ctypes.POINTER(_SerializedMessage),
+            ctypes.c_size_t,
+            ctypes.POINTER(_Allocator),
+        ]
         rcl.rcl_take_serialized_message.argtypes = [
-            ctypes.c_void_p, ctypes.POINTER(_SerializedMessage), ctypes.POINTER(_MessageInfo),
             ctypes.c_void_p,
-        ]  # fmt: skip
+            ctypes.POINTER(_SerializedMessage),
+            ctypes.POINTER(_MessageInfo),
+            ctypes.c_void_p,
+        ]
         self.take = rcl.rcl_take_serialized_message
         self.rcutils = rcutils
 
@@ -117,13 +123,21 @@ class Tap:
         self.sub = subscription  # kept alive: the handle's pointer is only valid while it is
         self.msg = _SerializedMessage()  # grown by rcl as needed; lives as long as the process
         allocator = self.rcl.rcutils.rcutils_get_default_allocator()
-        if self.rcl.rcutils.rcutils_uint8_array_init(ctypes.byref(self.msg), 4096,
-                                                     ctypes.byref(allocator)) != 0:  # fmt: skip
+        if (
+            self.rcl.rcutils.rcutils_uint8_array_init(
+                ctypes.byref(self.msg), 4096, ctypes.byref(allocator)
+            )
+            != 0
+        ):
             raise MemoryError("cannot allocate the source tap's buffer")
         self.info = _MessageInfo()
         self._take = self.rcl.take
-        self._args = (ctypes.c_void_p(subscription.handle.pointer), ctypes.byref(self.msg),
-                      ctypes.byref(self.info), None)  # fmt: skip
+        self._args = (
+            ctypes.c_void_p(subscription.handle.pointer),
+            ctypes.byref(self.msg),
+            ctypes.byref(self.info),
+            None,
+        )
 
     def take(self) -> tuple[bytes, bytes] | None:
         """The next sample's CDR bytes and publisher GID, or ``None`` when there is none."""
@@ -150,9 +164,12 @@ class ForeignPublisher:
 def tap_node(node: Node) -> Node:
     """A helper node for ``node``'s taps (same namespace and context; never spun)."""
     return Node(
-        f"{node.get_name()}_source_pin", namespace=node.get_namespace(), context=node.context,
-        start_parameter_services=False, enable_rosout=False,
-    )  # fmt: skip
+        f"{node.get_name()}_source_pin",
+        namespace=node.get_namespace(),
+        context=node.context,
+        start_parameter_services=False,
+        enable_rosout=False,
+    )
 
 
 class PinnedSubscription:
@@ -191,8 +208,9 @@ class PinnedSubscription:
         self.doorbell = make_subscription(node, topic, self._rung)
         self.tap = Tap(make_subscription(tap_host, topic, lambda _msg: None))
         self.resolved = self.doorbell.topic_name
-        self.gate = SourceGate(self.publishers, node.get_namespace(), sources, callback,
-                               self._drop, resolve_timeout)  # fmt: skip
+        self.gate = SourceGate(
+            self.publishers, node.get_namespace(), sources, callback, self._drop, resolve_timeout
+        )
         self.foreign: dict[bytes, ForeignPublisher] = {}
         # tapped samples the doorbell has not rung for (yet): each reader has its own delivery,
         # so one may lose a sample the other has (best effort, a full history) or see two

@@ -21,5 +21,11 @@ def measured_state(state: Sequence[float]) -> list[float]:
     this function, so they feed the controller bit-identical numbers.
     """
     x, y, psi, u, v, r = state
-    return [float(x), float(y), yaw_from_quaternion(*quaternion_from_yaw(float(psi))),
-            float(u), float(v), float(r)]  # fmt: skip
+    return [
+        float(x),
+        float(y),
+        yaw_from_quaternion(*quaternion_from_yaw(float(psi))),
+        float(u),
+        float(v),
+        float(r),
+    ]

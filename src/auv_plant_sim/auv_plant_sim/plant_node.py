@@ -69,8 +69,11 @@ class PlantNode(Node):
         self.state = "waiting"  # waiting | running | finished | diverged
         self.k = 0
         self.stats: dict[str, Any] = {
-            "duplicate_tau": 0, "unexpected_tau": 0, "deadline_misses": 0, "resent": 0
-        }  # fmt: skip
+            "duplicate_tau": 0,
+            "unexpected_tau": 0,
+            "deadline_misses": 0,
+            "resent": 0,
+        }
         self._tau = (0.0, 0.0)  # realtime: held input
         self._tau_for = -1  # realtime: stamp of the held tau
         self._sent_at: dict[int, int] = {}  # realtime: stamp -> steady ns of its odometry
@@ -198,8 +201,12 @@ class PlantNode(Node):
         self._advance(self._tau)
 
     def _summary(self) -> dict[str, Any]:
-        out: dict[str, Any] = {"t": self.plant.t, "samples": self.k, **self.stats,
-                               **self.guard.stats()}  # fmt: skip
+        out: dict[str, Any] = {
+            "t": self.plant.t,
+            "samples": self.k,
+            **self.stats,
+            **self.guard.stats(),
+        }
         if self.latencies_ms:
             lat = sorted(self.latencies_ms)
             out["latency_median_ms"] = statistics.median(lat)

@@ -373,5 +373,7 @@ def limit_violation(state: Sequence[float], lim: DivergenceLimits) -> str | None
 
 def period_detail(reason: str, tau_u: float, tau_r: float, t0: float) -> str:
     """The divergence reason with the input held over the period that produced it."""
-    return (f"{reason} under tau=[{tau_u:.6g}, {tau_r:.6g}] "
-            f"during the control period starting at t={t0:.4f} s")  # fmt: skip
+    return (
+        f"{reason} under tau=[{tau_u:.6g}, {tau_r:.6g}] "
+        f"during the control period starting at t={t0:.4f} s"
+    )

@@ -100,18 +100,26 @@ def fault_timeline(
 
         t = ev.stamp.sec + ev.stamp.nanosec * 1e-9
         events.append(
-            {"t": t, "source": f"{ev.node} parameters",
-             "what": ", ".join(f"{p.name}={parameter_value_to_python(p.value)}" for p in changed)}
-        )  # fmt: skip
+            {
+                "t": t,
+                "source": f"{ev.node} parameters",
+                "what": ", ".join(
+                    f"{p.name}={parameter_value_to_python(p.value)}" for p in changed
+                ),
+            }
+        )
     if series is not None and len(series["t"]):
         for ch in c.CHANNELS:
             g, x = series[f"gamma_{ch}"], series[f"chi_{ch}"]
             idx = np.nonzero((np.diff(g) != 0) | (np.diff(x) != 0))[0] + 1
             for i in idx:
                 events.append(
-                    {"t": float(series["t"][i]), "source": "fault truth",
-                     "what": f"{ch}: gamma={g[i]:g}, chi={x[i]:g}"}
-                )  # fmt: skip
+                    {
+                        "t": float(series["t"][i]),
+                        "source": "fault truth",
+                        "what": f"{ch}: gamma={g[i]:g}, chi={x[i]:g}",
+                    }
+                )
     return sorted(events, key=lambda e: e["t"])
 
 
@@ -167,15 +175,17 @@ def record_counts(
         for t in c.COMMAND_TOPICS
     )
     out["foreign_samples"] = {
-        t.removesuffix(c.FOREIGN): len(v) for t, v in contents.raw.items()
+        t.removesuffix(c.FOREIGN): len(v)
+        for t, v in contents.raw.items()
         if t.endswith(c.FOREIGN) and v
-    }  # fmt: skip
+    }
     out["recorded_messages"] = {t: len(v) for t, v in contents.raw.items() if v}
     if "samples" in plant_report:
         out["samples_published"] = int(plant_report["samples"])
     out["held_samples"] = sum(int(v.get("held_samples", 0)) for v in security.values())
-    out["longest_hold_s"] = max((float(v.get("longest_hold_s", 0.0)) for v in security.values()),
-                                default=0.0)  # fmt: skip
+    out["longest_hold_s"] = max(
+        (float(v.get("longest_hold_s", 0.0)) for v in security.values()), default=0.0
+    )
     for key in ("tap_missed", "tap_only", "tap_waits"):  # the pinned readers (pinned.py)
         out[f"{key}_samples"] = sum(int(v.get(key, 0)) for v in security.values())
     mu = contents.raw.get(c.resolve(c.MU.name, namespace), [])
@@ -257,6 +267,14 @@ def analyze_bag(path: Path | str) -> BagRun:
         if "samples_published" in counts:
             metrics["samples_recorded_complete"] = len(series["t"])
     return BagRun(
-        Path(path), info, end, series, metrics, fault_timeline(contents, series, namespace),
-        contents.truncated, contents.note, contents, counts,
-    )  # fmt: skip
+        Path(path),
+        info,
+        end,
+        series,
+        metrics,
+        fault_timeline(contents, series, namespace),
+        contents.truncated,
+        contents.note,
+        contents,
+        counts,
+    )

@@ -35,15 +35,23 @@ FIGURES = (
 )
 _STYLES = ("-", "--", "-.", ":")
 # one colour per controller in every figure of the project (campaigns included)
-CONTROLLER_COLORS = {"fxtnn": "tab:blue", "baseline": "tab:orange", "los_pid": "tab:green",
-                     "open_loop": "tab:purple"}  # fmt: skip
+CONTROLLER_COLORS = {
+    "fxtnn": "tab:blue",
+    "baseline": "tab:orange",
+    "los_pid": "tab:green",
+    "open_loop": "tab:purple",
+}
 
 
 Timeline = Sequence[Mapping[str, Any]]
 # drawn last and dashed: on top of the traces, which still show through it
 REFERENCE_STYLE: dict[str, Any] = {
-    "color": "black", "lw": 0.9, "ls": (0, (4, 2)), "alpha": 0.85, "zorder": 5
-}  # fmt: skip
+    "color": "black",
+    "lw": 0.9,
+    "ls": (0, (4, 2)),
+    "alpha": 0.85,
+    "zorder": 5,
+}
 
 
 def color_for(label: str, index: int = 0) -> str:
@@ -71,14 +79,28 @@ def _mark(ax: Axes, fault_time: float | None, timeline: Timeline = (), names: bo
         ax.axvline(fault_time, color="0.4", lw=0.8, ls=":", label="fault (scheduled)")
     for i, ev in enumerate(timeline):
         t = float(ev["t"])
-        ax.axvline(t, color="tab:red", lw=0.6, ls="--", alpha=0.6,
-                   label="fault timeline (from the bag)" if i == 0 else None)  # fmt: skip
+        ax.axvline(
+            t,
+            color="tab:red",
+            lw=0.6,
+            ls="--",
+            alpha=0.6,
+            label="fault timeline (from the bag)" if i == 0 else None,
+        )
         if names:
             what = str(ev.get("what", ""))
             what = what if len(what) <= 36 else what[:35] + "..."  # the full text: the timeline
-            ax.annotate(what, (t, 1.0), xycoords=("data", "axes fraction"),
-                        xytext=(2, -2), textcoords="offset points", rotation=90, va="top",
-                        fontsize=6, color="tab:red")  # fmt: skip
+            ax.annotate(
+                what,
+                (t, 1.0),
+                xycoords=("data", "axes fraction"),
+                xytext=(2, -2),
+                textcoords="offset points",
+                rotation=90,
+                va="top",
+                fontsize=6,
+                color="tab:red",
+            )
 
 
 def _finish(fig: Any, path: Path, title: str, notes: Sequence[str], ncol: int) -> None:
@@ -89,12 +111,26 @@ def _finish(fig: Any, path: Path, title: str, notes: Sequence[str], ncol: int) -
         for h, lab in zip(*ax.get_legend_handles_labels(), strict=True):
             handles.setdefault(lab, h)
     if handles:
-        fig.legend(handles.values(), handles.keys(), loc="outside lower center",
-                   ncol=min(ncol, len(handles)), fontsize=8, frameon=False)  # fmt: skip
+        fig.legend(
+            handles.values(),
+            handles.keys(),
+            loc="outside lower center",
+            ncol=min(ncol, len(handles)),
+            fontsize=8,
+            frameon=False,
+        )
     if notes:
-        fig.text(0.5, 0.5, "\n".join(notes), ha="center", va="center", fontsize=9,
-                 color="tab:red", wrap=True,
-                 bbox={"facecolor": "white", "alpha": 0.85, "edgecolor": "tab:red"})  # fmt: skip
+        fig.text(
+            0.5,
+            0.5,
+            "\n".join(notes),
+            ha="center",
+            va="center",
+            fontsize=9,
+            color="tab:red",
+            wrap=True,
+            bbox={"facecolor": "white", "alpha": 0.85, "edgecolor": "tab:red"},
+        )
     fig.savefig(path, dpi=110)
     plt.close(fig)
 
@@ -126,10 +162,14 @@ def _time_panels(
     rows = [(key, ylabel, runs) for key, ylabel in panels]
     if own_scale and len(runs) > 1:
         alone = f"\n{runs[0][0]} alone,\nzoomed to t >= {TRANSIENT_END_S:g} s"
-        rows = [r for key, ylabel in panels
-                for r in ((key, ylabel, runs), (key, ylabel + alone, runs[:1]))]  # fmt: skip
-    fig, axes = plt.subplots(len(rows), 1, figsize=(8, 2.0 * len(rows) + 1.2), sharex=True,
-                             layout="constrained")  # fmt: skip
+        rows = [
+            r
+            for key, ylabel in panels
+            for r in ((key, ylabel, runs), (key, ylabel + alone, runs[:1]))
+        ]
+    fig, axes = plt.subplots(
+        len(rows), 1, figsize=(8, 2.0 * len(rows) + 1.2), sharex=True, layout="constrained"
+    )
     axes = np.atleast_1d(axes)
     for row, (ax, (key, ylabel, shown)) in enumerate(zip(axes, rows, strict=True)):
         for i, (label, s) in enumerate(shown):
@@ -137,8 +177,15 @@ def _time_panels(
             if label == "reference":
                 ax.plot(s["t"], y, label=label, **REFERENCE_STYLE)
             else:
-                ax.plot(s["t"], y, _STYLES[i % 4], lw=0.9, color=color_for(label, i),
-                        label=label, zorder=3 if i == 0 else 2)  # fmt: skip
+                ax.plot(
+                    s["t"],
+                    y,
+                    _STYLES[i % 4],
+                    lw=0.9,
+                    color=color_for(label, i),
+                    label=label,
+                    zorder=3 if i == 0 else 2,
+                )
         if len(shown) < len(runs):
             _zoom_steady(ax, shown[0][1]["t"], y)
         _mark(ax, fault_time, timeline, names=row == 0)
@@ -173,10 +220,22 @@ def write_figures(
         ax.plot(s["x"][:1], s["y"][:1], "o", ms=5, color=color)
     ax.plot(ref["x_d"], ref["y_d"], label="reference", **REFERENCE_STYLE)
     if len(ref["x"]):
-        ax.annotate("start", (float(ref["x"][0]), float(ref["y"][0])), xytext=(6, -10),
-                    textcoords="offset points", fontsize=8)  # fmt: skip
-        ax.plot(ref["x_d"][:1], ref["y_d"][:1], "s", ms=5, color="black", zorder=6,
-                label="reference at t = 0")  # fmt: skip
+        ax.annotate(
+            "start",
+            (float(ref["x"][0]), float(ref["y"][0])),
+            xytext=(6, -10),
+            textcoords="offset points",
+            fontsize=8,
+        )
+        ax.plot(
+            ref["x_d"][:1],
+            ref["y_d"][:1],
+            "s",
+            ms=5,
+            color="black",
+            zorder=6,
+            label="reference at t = 0",
+        )
     ax.set_xlabel("x (m, ENU east)")
     ax.set_ylabel("y (m, ENU north)")
     ax.set_aspect("equal", adjustable="datalim")
@@ -185,8 +244,15 @@ def write_figures(
 
     ref_runs: list[Run] = [("reference", {"t": ref["t"], "x": ref["x_d"], "y": ref["y_d"]})]
     title = "Fig. 2: reference and actual positions"
-    _time_panels([*runs, *ref_runs], (("x", "x (m)"), ("y", "y (m)")), title, fault_time,
-                 paths[1], timeline=timeline, notes=notes)  # fmt: skip
+    _time_panels(
+        [*runs, *ref_runs],
+        (("x", "x (m)"), ("y", "y (m)")),
+        title,
+        fault_time,
+        paths[1],
+        timeline=timeline,
+        notes=notes,
+    )
     _time_panels(
         runs,
         (("ex", "x1 - x_d (m)"), ("ey", "y1 - y_d (m)")),
@@ -198,16 +264,22 @@ def write_figures(
         notes=notes,
     )
     velocities = (("u", "u (m/s)"), ("v", "v (m/s)"), ("r", "r (rad/s)"))
-    _time_panels(runs, velocities, "Fig. 4: velocities", fault_time, paths[3],
-                 timeline=timeline, notes=notes)  # fmt: skip
+    _time_panels(
+        runs, velocities, "Fig. 4: velocities", fault_time, paths[3], timeline=timeline, notes=notes
+    )
     for path, panels, title in (
-        (paths[4], (("tau_u", "tau_u (N)"), ("tau_r", "tau_r (N m)")),
-         "Fig. 5: control inputs applied to the plant"),
-        (paths[5], (("mu_u", "mu_u (N)"), ("mu_r", "mu_r (N m)")),
-         "Fig. 6: signals to be quantized"),
-        (paths[6], (("q_u", "Q(mu_u) (N)"), ("q_r", "Q(mu_r) (N m)")),
-         "Fig. 7: quantized signals"),
-    ):  # fmt: skip
+        (
+            paths[4],
+            (("tau_u", "tau_u (N)"), ("tau_r", "tau_r (N m)")),
+            "Fig. 5: control inputs applied to the plant",
+        ),
+        (
+            paths[5],
+            (("mu_u", "mu_u (N)"), ("mu_r", "mu_r (N m)")),
+            "Fig. 6: signals to be quantized",
+        ),
+        (paths[6], (("q_u", "Q(mu_u) (N)"), ("q_r", "Q(mu_r) (N m)")), "Fig. 7: quantized signals"),
+    ):
         _time_panels(
             runs, panels, title, fault_time, path, own_scale=True, timeline=timeline, notes=notes
         )
@@ -226,11 +298,18 @@ def write_link_traffic(
     axes[1].set_ylabel("kB / s")
     for ch in CHANNELS:
         if f"switches_{ch}" in traffic:
-            axes[2].step(t, traffic[f"switches_{ch}"], where="post", label=f"Q(mu_{ch}) switches",
-                         color={"u": "tab:blue", "r": "tab:cyan"}[ch])  # fmt: skip
+            axes[2].step(
+                t,
+                traffic[f"switches_{ch}"],
+                where="post",
+                label=f"Q(mu_{ch}) switches",
+                color={"u": "tab:blue", "r": "tab:cyan"}[ch],
+            )
     axes[2].set_ylabel("switches / s")
-    for key, label, color in (("link_lost", "lost (link model)", "tab:red"),
-                              ("link_late", "late (link model)", "tab:purple")):  # fmt: skip
+    for key, label, color in (
+        ("link_lost", "lost (link model)", "tab:red"),
+        ("link_late", "late (link model)", "tab:purple"),
+    ):
         if key in traffic:
             axes[3].step(t, traffic[key], where="post", label=label, color=color)
     axes[3].set_ylabel("commands / s")

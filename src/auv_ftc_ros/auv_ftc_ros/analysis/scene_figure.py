@@ -27,8 +27,9 @@ def _yaw(q: Any) -> float:
     return math.atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z))
 
 
-def write_scene_figure(contents: BagContents, topic: str, path: Path,
-                       instants: int = 6) -> Path | None:  # fmt: skip
+def write_scene_figure(
+    contents: BagContents, topic: str, path: Path, instants: int = 6
+) -> Path | None:
     """Draw the scene of ``topic`` (resolved markers topic) into ``path``; ``None`` when the
     bag has no scene.
     """
@@ -61,28 +62,48 @@ def write_scene_figure(contents: BagContents, topic: str, path: Path,
     for mid, m in sorted(trails.items()):
         xs, ys = [p.x for p in m.points], [p.y for p in m.points]
         ref = mid % 2 == 1
-        ax.plot(xs, ys, color="0.3" if ref else (m.color.r, m.color.g, m.color.b),
-                lw=0.8 if ref else 1.1, ls="--" if ref else "-",
-                label=None if mid > 101 else ("reference" if ref else "travelled"))  # fmt: skip
+        ax.plot(
+            xs,
+            ys,
+            color="0.3" if ref else (m.color.r, m.color.g, m.color.b),
+            lw=0.8 if ref else 1.1,
+            ls="--" if ref else "-",
+            label=None if mid > 101 else ("reference" if ref else "travelled"),
+        )
     for i, k in enumerate(picks):
         by_id = {m.id: m for m in frame(k)}
-        _hull(ax, by_id[HULL], label="hull (green healthy, orange fault, red fail-safe)"
-              if i == 0 else None)  # fmt: skip
-        for mid, label in ((TAU_U, "tau (applied)"), (MU_U, "mu (commanded)"), (TAU_R, None),
-                           (MU_R, None)):  # fmt: skip
+        _hull(
+            ax,
+            by_id[HULL],
+            label="hull (green healthy, orange fault, red fail-safe)" if i == 0 else None,
+        )
+        for mid, label in (
+            (TAU_U, "tau (applied)"),
+            (MU_U, "mu (commanded)"),
+            (TAU_R, None),
+            (MU_R, None),
+        ):
             a = by_id[mid]
             (p, q) = a.points
             rgba = (a.color.r, a.color.g, a.color.b, a.color.a)
-            ax.annotate("", (q.x, q.y), (p.x, p.y),
-                        arrowprops={"arrowstyle": "->", "lw": 1.4, "color": rgba})  # fmt: skip
+            ax.annotate(
+                "",
+                (q.x, q.y),
+                (p.x, p.y),
+                arrowprops={"arrowstyle": "->", "lw": 1.4, "color": rgba},
+            )
             if i == 0 and label:
                 ax.plot([], [], color=rgba, label=label)
         r = by_id[REFERENCE].pose.position
         ax.plot(r.x, r.y, "o", color="black", ms=3, label="reference point" if i == 0 else None)
         t = by_id[HULL].header.stamp
-        ax.annotate(f"{t.sec + t.nanosec * 1e-9:.0f} s", (by_id[HULL].pose.position.x,
-                    by_id[HULL].pose.position.y), xytext=(8, 8), textcoords="offset points",
-                    fontsize=7)  # fmt: skip
+        ax.annotate(
+            f"{t.sec + t.nanosec * 1e-9:.0f} s",
+            (by_id[HULL].pose.position.x, by_id[HULL].pose.position.y),
+            xytext=(8, 8),
+            textcoords="offset points",
+            fontsize=7,
+        )
     ax.set_aspect("equal", adjustable="datalim")
     ax.set_xlabel("x (m, ENU east)")
     ax.set_ylabel("y (m, ENU north)")
@@ -107,8 +128,22 @@ def _hull(ax: Any, m: Any, label: str | None) -> None:
     # drawn 3x its size, or a 2 m hull vanishes on a 200 m circle
     half_l, half_w = 1.5 * m.scale.x, 1.5 * m.scale.y
     c, s = math.cos(psi), math.sin(psi)
-    corners = [(half_l * 1.3, 0.0), (half_l, half_w), (-half_l, half_w), (-half_l, -half_w),
-               (half_l, -half_w)]  # fmt: skip
+    corners = [
+        (half_l * 1.3, 0.0),
+        (half_l, half_w),
+        (-half_l, half_w),
+        (-half_l, -half_w),
+        (half_l, -half_w),
+    ]
     pts = [(x + c * px - s * py, y + s * px + c * py) for px, py in corners]
-    ax.add_patch(Polygon(pts, closed=True, facecolor=(m.color.r, m.color.g, m.color.b),
-                         edgecolor="black", lw=0.6, zorder=4, label=label))  # fmt: skip
+    ax.add_patch(
+        Polygon(
+            pts,
+            closed=True,
+            facecolor=(m.color.r, m.color.g, m.color.b),
+            edgecolor="black",
+            lw=0.6,
+            zorder=4,
+            label=label,
+        )
+    )

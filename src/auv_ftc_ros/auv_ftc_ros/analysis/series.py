@@ -65,10 +65,19 @@ def series_from_raw(
     for ns in stamps:
         x, y, psi, u, v, r = by[c.ODOMETRY.name][ns]
         pos = by[c.REFERENCE.name][ns]
-        for name, val in (("t", ns / 1e9), ("x", x), ("y", y), ("psi", psi), ("u", u), ("v", v),
-                          ("r", r),
-                          ("x1", x + l * math.cos(psi)), ("y1", y + l * math.sin(psi)),
-                          ("x_d", pos[0]), ("y_d", pos[1])):  # fmt: skip
+        for name, val in (
+            ("t", ns / 1e9),
+            ("x", x),
+            ("y", y),
+            ("psi", psi),
+            ("u", u),
+            ("v", v),
+            ("r", r),
+            ("x1", x + l * math.cos(psi)),
+            ("y1", y + l * math.sin(psi)),
+            ("x_d", pos[0]),
+            ("y_d", pos[1]),
+        ):
             put(name, val)
         for topic, prefix in (
             (c.MU, "mu"),

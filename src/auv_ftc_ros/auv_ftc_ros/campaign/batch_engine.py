@@ -33,10 +33,12 @@ def unsupported(scenario: Scenario) -> str | None:
         parts = build_all(scenario)
     except ScenarioError as exc:
         return f"the scenario is refused: {exc}"
-    for what, build in (("controller", lambda: batch_controller([parts.controller])),
-                        ("actuator chain", lambda: BatchChain([parts.chain])),
-                        ("reference", lambda: BatchReference([parts.trajectory])),
-                        ("plant", lambda: BatchPlant([parts.plant]))):  # fmt: skip
+    for what, build in (
+        ("controller", lambda: batch_controller([parts.controller])),
+        ("actuator chain", lambda: BatchChain([parts.chain])),
+        ("reference", lambda: BatchReference([parts.trajectory])),
+        ("plant", lambda: BatchPlant([parts.plant])),
+    ):
         try:
             build()
         except ValueError as exc:

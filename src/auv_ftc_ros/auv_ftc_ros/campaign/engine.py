@@ -46,8 +46,9 @@ def scalar_chunk(spec_doc: Mapping[str, Any], chunk: int, runs: list[int]) -> li
         s = result.result.series
         acc = MetricsAccumulator(1, math.inf, window, tol)
         col = {k: s[k][:, None] for k in ("u", "r", "tau_u", "tau_r")}
-        acc.update(s["t"], tracking_error(s)[:, None], col["u"], col["r"], col["tau_u"],
-                   col["tau_r"])  # fmt: skip
+        acc.update(
+            s["t"], tracking_error(s)[:, None], col["u"], col["r"], col["tau_u"], col["tau_r"]
+        )
         row.update(flatten_metrics(result.metrics))
         row.update(acc.convergence(0))
         row["converged"] = converged(row, tol)

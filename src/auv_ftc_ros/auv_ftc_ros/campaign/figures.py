@@ -21,8 +21,12 @@ from auv_ftc_ros.core.metrics import tracking_error
 from auv_ftc_ros.scenario import build_trajectory
 
 Row = Mapping[str, Any]
-OUTCOME_COLORS = {"converged": "tab:green", "not converged": "tab:orange", "diverged": "tab:red",
-                  "refused": "0.6"}  # fmt: skip
+OUTCOME_COLORS = {
+    "converged": "tab:green",
+    "not converged": "tab:orange",
+    "diverged": "tab:red",
+    "refused": "0.6",
+}
 
 
 def outcome(row: Row) -> str:
@@ -62,11 +66,23 @@ def settle_vs_distance(
         d = np.array([r.get("start_offset.distance", math.nan) for r in rows], dtype=float)
         ok = np.array([bool(r.get("converged")) and r.get(key) is not None for r in rows])
         st = np.array([r.get(key) if r.get(key) is not None else math.nan for r in rows], float)
-        ax.scatter(d[ok], st[ok], s=9, color=color, alpha=0.7,
-                   label=f"{label}: converged {ok.sum()}/{len(rows)}")  # fmt: skip
+        ax.scatter(
+            d[ok],
+            st[ok],
+            s=9,
+            color=color,
+            alpha=0.7,
+            label=f"{label}: converged {ok.sum()}/{len(rows)}",
+        )
         if (~ok).any():
-            ax.scatter(d[~ok], np.full((~ok).sum(), horizon), marker="x", s=22, color=color,
-                       label=f"{label}: not converged (drawn at the horizon)")  # fmt: skip
+            ax.scatter(
+                d[~ok],
+                np.full((~ok).sum(), horizon),
+                marker="x",
+                s=22,
+                color=color,
+                label=f"{label}: not converged (drawn at the horizon)",
+            )
     ax.set_xscale("log")
     ax.set_xlabel("initial distance of the scored point from eta_d(0) (m)")
     ax.set_ylabel(key.replace("_s", " (s)").replace("_", " "))
@@ -94,8 +110,16 @@ def convergence_map(spec: CampaignSpec, rows: Sequence[Row], path: Path) -> Path
         x = np.array([s[0] + l * math.cos(s[2]) for s in starts])
         y = np.array([s[1] + l * math.sin(s[2]) for s in starts])
         psi = np.array([s[2] for s in starts])
-        ax.quiver(x, y, np.cos(psi), np.sin(psi), color=color, scale=40, width=0.003,
-                  label=f"{name} ({len(starts)})")  # fmt: skip
+        ax.quiver(
+            x,
+            y,
+            np.cos(psi),
+            np.sin(psi),
+            color=color,
+            scale=40,
+            width=0.003,
+            label=f"{name} ({len(starts)})",
+        )
     ax.set_aspect("equal", adjustable="datalim")
     ax.set_xlabel("x (m, ENU east)")
     ax.set_ylabel("y (m, ENU north)")
@@ -109,8 +133,10 @@ def histograms(rows: Sequence[Row], path: Path) -> Path:
     """Settle time and peak yaw rate over the converged runs."""
     ok = [r for r in rows if r.get("converged")]
     fig, axes = plt.subplots(1, 2, figsize=(9, 3.6))
-    for ax, key, label in ((axes[0], "settle_time_s", "settle time (s)"),
-                           (axes[1], "peak_yaw_rate_rad_s", "peak |r| (rad/s)")):  # fmt: skip
+    for ax, key, label in (
+        (axes[0], "settle_time_s", "settle time (s)"),
+        (axes[1], "peak_yaw_rate_rad_s", "peak |r| (rad/s)"),
+    ):
         vals = [r[key] for r in ok if r.get(key) is not None]
         if vals:
             ax.hist(vals, bins=min(40, max(5, len(vals) // 10)), color="tab:blue", alpha=0.8)
@@ -127,8 +153,13 @@ def worst_runs(spec: CampaignSpec, summary: Mapping[str, Any], path: Path) -> Pa
     w0, w1 = spec.window
     for i, w in enumerate(summary["worst"]):
         s = rerun_series(spec, w["set"])
-        ax.semilogy(s["t"], np.maximum(tracking_error(s), 1e-4), lw=0.8, color=f"C{i % 10}",
-                    label=f"run {w['run']}")  # fmt: skip
+        ax.semilogy(
+            s["t"],
+            np.maximum(tracking_error(s), 1e-4),
+            lw=0.8,
+            color=f"C{i % 10}",
+            label=f"run {w['run']}",
+        )
     ax.axvspan(w0, w1, color="0.85", label="convergence window")
     ax.axhline(spec.converge_tol, color="k", ls="--", lw=0.8, label="converge_tol")
     ax.set_xlabel("t (s)")
@@ -145,9 +176,11 @@ def write_campaign_figures(
     """Every figure of one campaign into ``out``."""
     out.mkdir(parents=True, exist_ok=True)
     label = spec.controller or str(spec.base_scenario().params("controller").get("type"))
-    paths = [convergence_map(spec, rows, out / "convergence_map.png"),
-             histograms(rows, out / "histograms.png"),
-             worst_runs(spec, summary, out / "worst_runs.png")]  # fmt: skip
+    paths = [
+        convergence_map(spec, rows, out / "convergence_map.png"),
+        histograms(rows, out / "histograms.png"),
+        worst_runs(spec, summary, out / "worst_runs.png"),
+    ]
     if any("start_offset.distance" in r for r in rows):
         horizon = spec.base_scenario().duration
         paths.append(settle_vs_distance({label: rows}, horizon, out / "settle_vs_distance.png"))

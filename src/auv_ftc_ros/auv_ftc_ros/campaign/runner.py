@@ -39,8 +39,12 @@ from auv_ftc_ros.campaign.spec import CampaignSpec
 from auv_ftc_ros.progress import Progress
 from auv_msgs_py.params import ScenarioError
 
-QUANTILE_KEYS = ("settle_time_s", "peak_yaw_rate_rad_s", "peak_surge_speed_m_s",
-                 "max_error_post_fault_m")  # fmt: skip
+QUANTILE_KEYS = (
+    "settle_time_s",
+    "peak_yaw_rate_rad_s",
+    "peak_surge_speed_m_s",
+    "max_error_post_fault_m",
+)
 POOL_RETRIES = 3  # fresh pools after a worker died, before the campaign gives up
 
 
@@ -170,8 +174,18 @@ def _interruptible() -> Iterator[None]:
 def _save(out: Path, chunk: int, rows: list[dict[str, Any]], engine: str) -> None:
     _write_atomic(_chunk_path(out, chunk), json.dumps(rows))
     with (out / "chunks" / "done.jsonl").open("a") as log:
-        log.write(json.dumps({"chunk": chunk, "runs": len(rows), "engine": engine,
-                              "pid": os.getpid(), "time": time.time()}) + "\n")  # fmt: skip
+        log.write(
+            json.dumps(
+                {
+                    "chunk": chunk,
+                    "runs": len(rows),
+                    "engine": engine,
+                    "pid": os.getpid(),
+                    "time": time.time(),
+                }
+            )
+            + "\n"
+        )
 
 
 def _run_local(
@@ -197,8 +211,9 @@ def _run_local(
             retries += 1
             if retries > POOL_RETRIES:
                 raise RuntimeError(f"the worker pool broke {retries} times; giving up") from None
-            print(f"campaign: a worker died; {len(todo)} chunks go to a fresh pool",
-                  file=sys.stderr)  # fmt: skip
+            print(
+                f"campaign: a worker died; {len(todo)} chunks go to a fresh pool", file=sys.stderr
+            )
         except BaseException:
             for p in list(getattr(pool, "_processes", {}).values()):
                 p.terminate()  # a chunk in progress is lost, and recomputed on --resume
@@ -249,8 +264,10 @@ def run_campaign(
     engine, why = resolved_engine(spec, execution.engine)
     if why is not None:
         label = spec.controller or "default"
-        print(f"campaign {label}: scalar engine (the batch engine cannot run it: {why})",
-              file=sys.stderr)  # fmt: skip
+        print(
+            f"campaign {label}: scalar engine (the batch engine cannot run it: {why})",
+            file=sys.stderr,
+        )
     chunks = chunks_of(spec)
     have = finished_chunks(out, len(chunks))
     done_rows = [r for c in sorted(have) for r in load_chunk(out, c)]
@@ -350,9 +367,14 @@ def summarize(
     for key in QUANTILE_KEYS:
         vals = np.array([r[key] for r in ok if r.get(key) is not None], dtype=float)
         quantiles[key] = (
-            {"p50": float(np.percentile(vals, 50)), "p95": float(np.percentile(vals, 95)),
-             "max": float(vals.max())} if len(vals) else None
-        )  # fmt: skip
+            {
+                "p50": float(np.percentile(vals, 50)),
+                "p95": float(np.percentile(vals, 95)),
+                "max": float(vals.max()),
+            }
+            if len(vals)
+            else None
+        )
 
     def window_error(r: Mapping[str, Any]) -> float:
         err = r.get("window_error_max_m")
@@ -360,11 +382,15 @@ def summarize(
 
     ranked = sorted((r for r in rows if not r.get("refused")), key=window_error, reverse=True)
     worst = [
-        {"run": r["run"], "window_error_max_m": r.get("window_error_max_m"),
-         "converged": bool(r.get("converged")), "diverged": bool(r.get("diverged")),
-         "set": r["set"]}
+        {
+            "run": r["run"],
+            "window_error_max_m": r.get("window_error_max_m"),
+            "converged": bool(r.get("converged")),
+            "diverged": bool(r.get("diverged")),
+            "set": r["set"],
+        }
         for r in ranked[:10]
-    ]  # fmt: skip
+    ]
     n = len(rows)
     return {
         "spec": spec.source | {"chunk_size": spec.chunk_size},
@@ -419,14 +445,24 @@ def side_by_side(
     table = {}
     for label, o in outs.items():
         s = json.loads((o / "summary.json").read_text())
-        table[label] = {k: s[k] for k in ("runs", "converged", "converged_fraction",
-                                          "converged_ci95", "refused", "diverged",
-                                          "quantiles_converged")}  # fmt: skip
+        table[label] = {
+            k: s[k]
+            for k in (
+                "runs",
+                "converged",
+                "converged_fraction",
+                "converged_ci95",
+                "refused",
+                "diverged",
+                "quantiles_converged",
+            )
+        }
     first = next(iter(specs.values()))
     if any("start_offset.distance" in r for rr in rows.values() for r in rr):
         (out / "figures").mkdir(parents=True, exist_ok=True)
-        settle_vs_distance(rows, first.base_scenario().duration,
-                           out / "figures" / "compare_settle_vs_distance.png")  # fmt: skip
+        settle_vs_distance(
+            rows, first.base_scenario().duration, out / "figures" / "compare_settle_vs_distance.png"
+        )
     result = {"controllers": list(outs), "summary": table}
     _write_atomic(out / "compare.json", json.dumps(result, indent=2) + "\n")
     return result

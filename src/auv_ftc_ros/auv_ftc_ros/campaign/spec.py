@@ -35,12 +35,29 @@ START_OFFSET = "start_offset"
 START_FIELDS = ("distance", "bearing", "heading")  # m, rad (world), rad (relative to the path)
 # parameters a campaign cannot vary: they fix the shape of every run (arrays, grids, code paths)
 STRUCTURAL = frozenset(
-    {"plant.dt", "scenario.control_period", "scenario.duration", "controller.nodes",
-     "controller.baseline.nodes", "actuator_channel.quantizer.levels"}
-)  # fmt: skip
-SPEC_KEYS = ("scenario", "controller", "variant", "duration", "runs", "seed", "set",
-             "converge_tol", "converge_tol_for", "converge_window", "vary",
-             "chunk_size")  # fmt: skip
+    {
+        "plant.dt",
+        "scenario.control_period",
+        "scenario.duration",
+        "controller.nodes",
+        "controller.baseline.nodes",
+        "actuator_channel.quantizer.levels",
+    }
+)
+SPEC_KEYS = (
+    "scenario",
+    "controller",
+    "variant",
+    "duration",
+    "runs",
+    "seed",
+    "set",
+    "converge_tol",
+    "converge_tol_for",
+    "converge_window",
+    "vary",
+    "chunk_size",
+)
 _ELEMENT = re.compile(r"^(?P<name>[a-z_][a-z0-9_.]*)\[(?P<index>\d+)\]$")
 
 
@@ -320,8 +337,9 @@ class CampaignSpec:
         if not 0 <= run < self.runs:
             raise IndexError(f"run {run} outside 0..{self.runs - 1}")
         if self.entries and all(e.kind == "grid" for e in self.entries):
-            combo = next(itertools.islice(itertools.product(*(e.args for e in self.entries)),
-                                          run, None))  # fmt: skip
+            combo = next(
+                itertools.islice(itertools.product(*(e.args for e in self.entries)), run, None)
+            )
             return {e.column: v for e, v in zip(self.entries, combo, strict=True)}
         rng = np.random.default_rng(np.random.SeedSequence(self.seed, spawn_key=(run,)))
         return {e.column: e.draw(rng) for e in self.entries}

@@ -147,10 +147,34 @@ def simulate(
                 n = k + 1  # this sample's inputs are recorded below, then the loop ends
             d = plant.last_disturbance  # acting at t_k, at the start of the period
             flat += [
-                t, x, y, psi, st[3], st[4], st[5], x + ls * cos(psi), y + ls * sin(psi),
-                ref.pos[0], ref.pos[1], mu[0], mu[1], q[0], q[1], tf[0], tf[1], tau[0], tau[1],
-                d[0], d[1], d[2], fu.gamma, fr.gamma, fu.chi, fr.chi, *lk,
-            ]  # fmt: skip
+                t,
+                x,
+                y,
+                psi,
+                st[3],
+                st[4],
+                st[5],
+                x + ls * cos(psi),
+                y + ls * sin(psi),
+                ref.pos[0],
+                ref.pos[1],
+                mu[0],
+                mu[1],
+                q[0],
+                q[1],
+                tf[0],
+                tf[1],
+                tau[0],
+                tau[1],
+                d[0],
+                d[1],
+                d[2],
+                fu.gamma,
+                fr.gamma,
+                fu.chi,
+                fr.chi,
+                *lk,
+            ]
             got = out.internals
             if k == 0:
                 reported = reported_internals(got)

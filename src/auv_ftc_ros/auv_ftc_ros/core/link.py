@@ -75,8 +75,11 @@ class LinkSpec:
 
     def __post_init__(self) -> None:
         probs = {"loss": self.loss, "duplicate": self.duplicate, "reorder": self.reorder}
-        probs |= {f"burst.{f.name}": getattr(self.burst, f.name) for f in fields(BurstSpec)
-                  if f.name != "enabled"}  # fmt: skip
+        probs |= {
+            f"burst.{f.name}": getattr(self.burst, f.name)
+            for f in fields(BurstSpec)
+            if f.name != "enabled"
+        }
         for name, p in probs.items():
             if not (0.0 <= p <= 1.0):
                 raise ValueError(f"link.{name} must be a probability in [0, 1], got {p!r}")

@@ -95,8 +95,13 @@ class ActuatorChannelNode(Node):
         self._waiting_since = 0  # steady ns when it was announced
         self.failsafe = False
         self._last_tau: bytes | None = None
-        self.stats = {"mu_received": 0, "failsafe_samples": 0, "nonfinite_mu": 0, "late_mu": 0,
-                      "contract_violations": 0}  # fmt: skip
+        self.stats = {
+            "mu_received": 0,
+            "failsafe_samples": 0,
+            "nonfinite_mu": 0,
+            "late_mu": 0,
+            "contract_violations": 0,
+        }
         self.create_timer(0.02, self._watchdog, clock=self._steady)
         self.create_timer(1.0, self._report, clock=self._steady)
 
@@ -181,10 +186,12 @@ class ActuatorChannelNode(Node):
         self.stats["contract_violations"] += 1
         if self.stats["contract_violations"] > 1:
             return
-        what = (f"contract violation on {self.mu_pin.resolved}: mu stamped {ns} ns "
-                f"(t={seconds(ns):.6f} s), but the newest sample is {newest} ns; "
-                "a controller answers each odometry stamp with a mu of the same stamp "
-                "(docs/interfaces.md)")  # fmt: skip
+        what = (
+            f"contract violation on {self.mu_pin.resolved}: mu stamped {ns} ns "
+            f"(t={seconds(ns):.6f} s), but the newest sample is {newest} ns; "
+            "a controller answers each odometry stamp with a mu of the same stamp "
+            "(docs/interfaces.md)"
+        )
         self.get_logger().error(what)
         self.pub_diag.publish(diagnostic(self, LEVEL_ERROR, what, {"stamp_ns": ns}))
 
@@ -194,8 +201,18 @@ class ActuatorChannelNode(Node):
 
     def _publish_truth(self, ns: int, out: ActuatorOutput, safe: bool, age_s: float) -> None:
         fu, fr = out.faults
-        truth = (seconds(ns), fu.gamma, fr.gamma, fu.chi, fr.chi, float(fu.locked),
-                 float(fr.locked), float(safe), age_s, *map(float, self.link.stats))  # fmt: skip
+        truth = (
+            seconds(ns),
+            fu.gamma,
+            fr.gamma,
+            fu.chi,
+            fr.chi,
+            float(fu.locked),
+            float(fr.locked),
+            float(safe),
+            age_s,
+            *map(float, self.link.stats),
+        )
         self.pub_fault.publish(pack_labelled(c.FAULT_TRUTH_LABEL, truth))
 
     def _publish_safe(self, ns: int, why: str, level: bytes = LEVEL_WARN) -> None:
@@ -226,8 +243,12 @@ class ActuatorChannelNode(Node):
         level = LEVEL_WARN if self.failsafe else LEVEL_OK
         msg = "fail-safe" if self.failsafe else "ok"
         link = {f"link_{k}": v for k, v in self.link.stats._asdict().items()}
-        entries = {**self.stats, **link, "foreign_commands": self.mu_pin.dropped,
-                   **self.guard.stats()}  # fmt: skip
+        entries = {
+            **self.stats,
+            **link,
+            "foreign_commands": self.mu_pin.dropped,
+            **self.guard.stats(),
+        }
         self.pub_diag.publish(diagnostic(self, level, msg, entries, max(self._answered_ns, 0)))
 
 

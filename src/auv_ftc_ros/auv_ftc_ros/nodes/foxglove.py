@@ -82,18 +82,24 @@ class LiveView:
             for srv, srv_type in _services().items()
         }
         self.server = foxglove.start_server(
-            name="auv-ftc", host=host, port=port, context=self.ctx,
-            capabilities=[Capability.Parameters], server_listener=_Listener(self),
-            supported_encodings=["cdr"], message_backlog_size=backlog,
-        )  # fmt: skip
+            name="auv-ftc",
+            host=host,
+            port=port,
+            context=self.ctx,
+            capabilities=[Capability.Parameters],
+            server_listener=_Listener(self),
+            supported_encodings=["cdr"],
+            message_backlog_size=backlog,
+        )
         self.url = f"ws://{host}:{self.server.port}"
         node.get_logger().info(f"foxglove: {self.url}")
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         node.create_timer(1.0 / scene_rate, self._scene, clock=steady)
 
     def _channel(self, name: str, type_name: str) -> Any:
-        schema = foxglove.Schema(name=type_name, encoding="ros2msg",
-                                 data=ros2msg_schema(type_name).encode())  # fmt: skip
+        schema = foxglove.Schema(
+            name=type_name, encoding="ros2msg", data=ros2msg_schema(type_name).encode()
+        )
         return foxglove.Channel(name, message_encoding="cdr", schema=schema, context=self.ctx)
 
     def relay(self, resolved: str, data: bytes, log_ns: int) -> None:
@@ -146,8 +152,10 @@ class LiveView:
         closing = threading.Thread(target=self.server.stop, daemon=True)
         closing.start()
         closing.join(1.0)
-        print(f"foxglove: stopped after {self.relayed} messages and {self.frames} scene frames",
-              flush=True)  # fmt: skip
+        print(
+            f"foxglove: stopped after {self.relayed} messages and {self.frames} scene frames",
+            flush=True,
+        )
 
 
 class FoxgloveNode(Node):
@@ -197,8 +205,11 @@ class FoxgloveNode(Node):
 def _services() -> dict[str, Any]:
     from rcl_interfaces.srv import GetParameters, ListParameters, SetParameters
 
-    return {"list_parameters": ListParameters, "get_parameters": GetParameters,
-            "set_parameters": SetParameters}  # fmt: skip
+    return {
+        "list_parameters": ListParameters,
+        "get_parameters": GetParameters,
+        "set_parameters": SetParameters,
+    }
 
 
 def _split(name: str) -> tuple[str, str]:
@@ -221,8 +232,9 @@ class _Listener(ServerListener):
     def on_unsubscribe(self, client: Any, channel: Any) -> None:
         self.view.watch(client.id, channel.topic, False)
 
-    def on_get_parameters(self, client: Any, param_names: list[str],
-                          request_id: str | None = None) -> list[Any]:  # fmt: skip
+    def on_get_parameters(
+        self, client: Any, param_names: list[str], request_id: str | None = None
+    ) -> list[Any]:
         from foxglove.websocket import Parameter
         from rcl_interfaces.srv import GetParameters, ListParameters
 
@@ -246,8 +258,9 @@ class _Listener(ServerListener):
                     out.append(Parameter(f"/{node}.{param}", value=plain_value(native)))
         return out
 
-    def on_set_parameters(self, client: Any, parameters: list[Any],
-                          request_id: str | None = None) -> list[Any]:  # fmt: skip
+    def on_set_parameters(
+        self, client: Any, parameters: list[Any], request_id: str | None = None
+    ) -> list[Any]:
         from foxglove.websocket import StatusLevel
         from rcl_interfaces.srv import GetParameters, SetParameters
 
@@ -273,8 +286,9 @@ class _Listener(ServerListener):
             res = self.view.call(node, "set_parameters", request)
             result = res.results[0]
             if not result.successful:
-                self.view.server.publish_status(f"{p.name} refused: {result.reason}",
-                                                StatusLevel.Error)  # fmt: skip
+                self.view.server.publish_status(
+                    f"{p.name} refused: {result.reason}", StatusLevel.Error
+                )
                 self.view.node.get_logger().warning(f"{p.name} refused: {result.reason}")
         return self.on_get_parameters(client, names, request_id)
 

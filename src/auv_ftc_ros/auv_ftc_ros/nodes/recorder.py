@@ -65,8 +65,13 @@ class RecorderNode(Node):
         if vals["foxglove.enabled"]:  # auv-ftc sil --foxglove: no extra DDS reader per topic
             from auv_ftc_ros.nodes.foxglove import LiveView
 
-            self.view = LiveView(self, vals["foxglove.host"], vals["foxglove.port"],
-                                 vals["foxglove.scene.rate"], vals["foxglove.backlog"])  # fmt: skip
+            self.view = LiveView(
+                self,
+                vals["foxglove.host"],
+                vals["foxglove.port"],
+                vals["foxglove.scene.rate"],
+                vals["foxglove.backlog"],
+            )
         rate = vals["scene.rate"]
         self.scene = SceneTracker(round(1e9 / rate)) if rate > 0.0 else None
         pinned = {t.name for t in c.PER_SAMPLE}
@@ -79,9 +84,12 @@ class RecorderNode(Node):
                 ).doorbell
             else:
                 self._subs[name] = self.create_subscription(
-                    msg_class(topic.type_name), name, self._callback(topic),
-                    qos_profile(topic.qos), raw=True,
-                )  # fmt: skip
+                    msg_class(topic.type_name),
+                    name,
+                    self._callback(topic),
+                    qos_profile(topic.qos),
+                    raw=True,
+                )
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(1.0, self._report, clock=steady)
         if self.view is not None:
@@ -175,8 +183,10 @@ class RecorderNode(Node):
             self.bag.close({f"recorded{t.replace('/', '.')}": str(n) for t, n in counts.items()})
             # print, not the logger: after Ctrl-C the context is shut down, and a log call's
             # /rosout publish would leave "publisher's context is invalid" in every log
-            print(f"[INFO] [recorder]: bag closed: {sum(counts.values())} messages, {counts}",
-                  flush=True)  # fmt: skip
+            print(
+                f"[INFO] [recorder]: bag closed: {sum(counts.values())} messages, {counts}",
+                flush=True,
+            )
         if self.view is not None:  # after the bag: a client that does not read may slow it
             self.view.stop()
         super().destroy_node()

@@ -63,8 +63,17 @@ def write_offline_bag(run: OfflineRun, path: Path) -> None:
             ns,
             cdr.pack_wrench(ns, (s["d_u"][k], s["d_r"][k]), body, force_y=float(s["d_v"][k])),
         )
-        fault = [ns / 1e9, s["gamma_u"][k], s["gamma_r"][k], s["chi_u"][k], s["chi_r"][k],
-                 0.0, 0.0, 0.0, *(s[f][k] for f in c.LINK_FIELDS)]  # fmt: skip
+        fault = [
+            ns / 1e9,
+            s["gamma_u"][k],
+            s["gamma_r"][k],
+            s["chi_u"][k],
+            s["chi_r"][k],
+            0.0,
+            0.0,
+            0.0,
+            *(s[f][k] for f in c.LINK_FIELDS),
+        ]
         bag.write(name[c.FAULT_TRUTH], ns, cdr.pack_labelled(c.FAULT_TRUTH_LABEL, fault))
         internals = {n: (float(s[f"{n}_1"][k]), float(s[f"{n}_2"][k])) for n in reported}
         bag.write(

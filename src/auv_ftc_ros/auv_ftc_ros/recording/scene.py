@@ -71,15 +71,18 @@ def _zero_fields(type_name: str) -> dict[str, Any]:
             if elem[0] == Nodetype.BASE and elem[1][0] != "string":
                 out[name] = np.zeros(detail[1] if kind == Nodetype.ARRAY else 0, dtype=elem[1][0])
             else:
-                out[name] = [] if kind == Nodetype.SEQUENCE else [
-                    _default(elem[1]) for _ in range(detail[1])
-                ]  # fmt: skip
+                out[name] = (
+                    []
+                    if kind == Nodetype.SEQUENCE
+                    else [_default(elem[1]) for _ in range(detail[1])]
+                )
     return out
 
 
 def _time(ns: int) -> Any:
-    return _default("builtin_interfaces/msg/Time", sec=ns // 1_000_000_000,
-                    nanosec=ns % 1_000_000_000)  # fmt: skip
+    return _default(
+        "builtin_interfaces/msg/Time", sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000
+    )
 
 
 def _quat(yaw: float) -> Any:
@@ -123,11 +126,15 @@ class SceneBuilder:
         stamp = _time(s.t_ns)
         header = _default("std_msgs/msg/Header", stamp=stamp, frame_id=self.world_frame)
         tf = _default(
-            "geometry_msgs/msg/TransformStamped", header=header, child_frame_id=self.body_frame,
-            transform=_default("geometry_msgs/msg/Transform",
-                               translation=_default("geometry_msgs/msg/Vector3", x=s.x, y=s.y),
-                               rotation=_quat(s.psi)),
-        )  # fmt: skip
+            "geometry_msgs/msg/TransformStamped",
+            header=header,
+            child_frame_id=self.body_frame,
+            transform=_default(
+                "geometry_msgs/msg/Transform",
+                translation=_default("geometry_msgs/msg/Vector3", x=s.x, y=s.y),
+                rotation=_quat(s.psi),
+            ),
+        )
         tf_msg = _default("tf2_msgs/msg/TFMessage", transforms=[tf])
         segment = int(s.t_ns // int(TRAIL_SEGMENT_S * 1e9))
         if segment != self._segment:  # a new segment starts where the last one ended
@@ -141,17 +148,35 @@ class SceneBuilder:
             self._marker(header, 0, 1, _pose(s.x, s.y, s.psi), (2.0, 0.6, 0.4), color),
             self._marker(header, 1, 0, _pose(s.x, s.y, s.psi), (3.0, 0.15, 0.15), (0, 0, 0, 0.8)),
             self._marker(header, 2, 2, _pose(s.x_d, s.y_d, 0.0), (0.6, 0.6, 0.6), (0, 0, 0, 1)),
-            self._arrow(header, 3, s.x, s.y, c, sn, s.tau[0] * FORCE_SCALE_M_PER_N,
-                        (0.1, 0.3, 0.9, 1.0)),
-            self._arrow(header, 4, s.x, s.y, c, sn, s.mu[0] * FORCE_SCALE_M_PER_N,
-                        (0.1, 0.3, 0.9, 0.35)),
-            self._arrow(header, 5, s.x + c, s.y + sn, -sn, c, s.tau[1] * MOMENT_SCALE_M_PER_NM,
-                        (0.6, 0.1, 0.7, 1.0)),
-            self._arrow(header, 6, s.x + c, s.y + sn, -sn, c, s.mu[1] * MOMENT_SCALE_M_PER_NM,
-                        (0.6, 0.1, 0.7, 0.35)),
+            self._arrow(
+                header, 3, s.x, s.y, c, sn, s.tau[0] * FORCE_SCALE_M_PER_N, (0.1, 0.3, 0.9, 1.0)
+            ),
+            self._arrow(
+                header, 4, s.x, s.y, c, sn, s.mu[0] * FORCE_SCALE_M_PER_N, (0.1, 0.3, 0.9, 0.35)
+            ),
+            self._arrow(
+                header,
+                5,
+                s.x + c,
+                s.y + sn,
+                -sn,
+                c,
+                s.tau[1] * MOMENT_SCALE_M_PER_NM,
+                (0.6, 0.1, 0.7, 1.0),
+            ),
+            self._arrow(
+                header,
+                6,
+                s.x + c,
+                s.y + sn,
+                -sn,
+                c,
+                s.mu[1] * MOMENT_SCALE_M_PER_NM,
+                (0.6, 0.1, 0.7, 0.35),
+            ),
             self._strip(header, 100 + 2 * segment, self._trail, (0.12, 0.47, 0.71, 1.0)),
             self._strip(header, 101 + 2 * segment, self._ref_trail, (0.2, 0.2, 0.2, 0.6)),
-        ]  # fmt: skip
+        ]
         array = _default("visualization_msgs/msg/MarkerArray", markers=markers)
         return {
             SCENE_TF.name: bytes(ts.serialize_cdr(tf_msg, "tf2_msgs/msg/TFMessage")),
@@ -161,24 +186,46 @@ class SceneBuilder:
         }
 
     @staticmethod
-    def _marker(header: Any, mid: int, kind: int, pose: Any, scale: tuple[float, float, float],
-                rgba: tuple[float, ...], points: list[Any] | None = None) -> Any:  # fmt: skip
+    def _marker(
+        header: Any,
+        mid: int,
+        kind: int,
+        pose: Any,
+        scale: tuple[float, float, float],
+        rgba: tuple[float, ...],
+        points: list[Any] | None = None,
+    ) -> Any:
         return _default(
-            "visualization_msgs/msg/Marker", header=header, ns="auv_ftc", id=mid, type=kind,
-            action=0, pose=pose,
+            "visualization_msgs/msg/Marker",
+            header=header,
+            ns="auv_ftc",
+            id=mid,
+            type=kind,
+            action=0,
+            pose=pose,
             scale=_default("geometry_msgs/msg/Vector3", x=scale[0], y=scale[1], z=scale[2]),
             color=_default("std_msgs/msg/ColorRGBA", r=rgba[0], g=rgba[1], b=rgba[2], a=rgba[3]),
             points=points or [],
-        )  # fmt: skip
+        )
 
-    def _arrow(self, header: Any, mid: int, x: float, y: float, dx: float, dy: float,
-               length: float, rgba: tuple[float, ...]) -> Any:  # fmt: skip
+    def _arrow(
+        self,
+        header: Any,
+        mid: int,
+        x: float,
+        y: float,
+        dx: float,
+        dy: float,
+        length: float,
+        rgba: tuple[float, ...],
+    ) -> Any:
         # ARROW with two points: from the hull along (dx, dy), signed length
         pts = [_point(x, y, 0.3), _point(x + dx * length, y + dy * length, 0.3)]
         return self._marker(header, mid, 0, _pose(0.0, 0.0, 0.0), (0.12, 0.25, 0.3), rgba, pts)
 
-    def _strip(self, header: Any, mid: int, pts: list[tuple[float, float]],
-               rgba: tuple[float, ...]) -> Any:  # fmt: skip
+    def _strip(
+        self, header: Any, mid: int, pts: list[tuple[float, float]], rgba: tuple[float, ...]
+    ) -> Any:
         points = [_point(px, py) for px, py in pts]
         return self._marker(header, mid, 4, _pose(0.0, 0.0, 0.0), (0.15, 0.0, 0.0), rgba, points)
 
@@ -204,12 +251,15 @@ def state_from_series(series: Mapping[str, Any], k: int) -> SceneState:
     active = fault_active(*(float(series[f][k]) for f in ("gamma_u", "gamma_r", "chi_u", "chi_r")))
     return SceneState(
         t_ns=round(float(series["t"][k]) * 1e9),
-        x=float(series["x"][k]), y=float(series["y"][k]), psi=float(series["psi"][k]),
-        x_d=float(series["x_d"][k]), y_d=float(series["y_d"][k]),
+        x=float(series["x"][k]),
+        y=float(series["y"][k]),
+        psi=float(series["psi"][k]),
+        x_d=float(series["x_d"][k]),
+        y_d=float(series["y_d"][k]),
         tau=(float(series["tau_u"][k]), float(series["tau_r"][k])),
         mu=(float(series["mu_u"][k]), float(series["mu_r"][k])),
         fault_active=active,
-    )  # fmt: skip
+    )
 
 
 # the per-sample topics a scene frame is made of
@@ -292,16 +342,35 @@ def _state(ns: int, part: dict[str, Any]) -> SceneState:
     x, y, psi = part["pose"]
     x_d, y_d = part.get("ref", (x, y))
     fault = part.get("fault", {})
-    active = fault_active(fault.get("gamma_u", 1.0), fault.get("gamma_r", 1.0),
-                          fault.get("chi_u", 0.0), fault.get("chi_r", 0.0))  # fmt: skip
+    active = fault_active(
+        fault.get("gamma_u", 1.0),
+        fault.get("gamma_r", 1.0),
+        fault.get("chi_u", 0.0),
+        fault.get("chi_r", 0.0),
+    )
     tau, mu = part.get(c.TAU.name, (0.0, 0.0)), part.get(c.MU.name, (0.0, 0.0))
-    return SceneState(ns, x, y, psi, x_d, y_d, tau, mu, active, bool(fault.get("safe", 0.0)),
-                      part.get("log_ns", -1))  # fmt: skip
+    return SceneState(
+        ns,
+        x,
+        y,
+        psi,
+        x_d,
+        y_d,
+        tau,
+        mu,
+        active,
+        bool(fault.get("safe", 0.0)),
+        part.get("log_ns", -1),
+    )
 
 
-def write_scene(bag: Any, states: list[SceneState], namespace: str = "",
-                world_frame: str = DEFAULT_WORLD_FRAME,
-                body_frame: str = DEFAULT_BODY_FRAME) -> int:  # fmt: skip
+def write_scene(
+    bag: Any,
+    states: list[SceneState],
+    namespace: str = "",
+    world_frame: str = DEFAULT_WORLD_FRAME,
+    body_frame: str = DEFAULT_BODY_FRAME,
+) -> int:
     """Write the scene frames of ``states`` into a :class:`~auv_ftc_ros.recording.bag.BagWriter`
     (topics resolved in ``namespace``); returns the number of frames.
     """

@@ -152,12 +152,14 @@ class BatchChain:
         self.channels = []
         for i in range(2):
             chans: list[ActuatorChannel] = [c.channels[i] for c in chains]
-            self.channels.append((
-                BatchQuantizer([ch.quantizer for ch in chans]),
-                stacked([ch.dead_zone for ch in chans]),
-                np.array([ch.tau_max for ch in chans]),
-                BatchFault([ch.fault.spec for ch in chans]),
-            ))  # fmt: skip
+            self.channels.append(
+                (
+                    BatchQuantizer([ch.quantizer for ch in chans]),
+                    stacked([ch.dead_zone for ch in chans]),
+                    np.array([ch.tau_max for ch in chans]),
+                    BatchFault([ch.fault.spec for ch in chans]),
+                )
+            )
 
     def reset(self) -> None:
         """Every relay and lock back to the start."""
@@ -183,5 +185,6 @@ class BatchChain:
             dzs.append(tau_f)
             taus.append(tau)
             states.append(st)
-        return BatchChainOutput((qs[0], qs[1]), (dzs[0], dzs[1]), (taus[0], taus[1]),
-                                (states[0], states[1]))  # fmt: skip
+        return BatchChainOutput(
+            (qs[0], qs[1]), (dzs[0], dzs[1]), (taus[0], taus[1]), (states[0], states[1])
+        )

@@ -145,9 +145,17 @@ def simulate_batch(
     def flush() -> None:
         nonlocal filled
         if filled:
-            acc.update(buf_t[:filled], buf["err"][:filled], buf["u"][:filled], buf["r"][:filled],
-                       buf["tau_u"][:filled], buf["tau_r"][:filled], buf_valid[:filled],
-                       buf_finite[:filled], buf_link[:, :filled])  # fmt: skip
+            acc.update(
+                buf_t[:filled],
+                buf["err"][:filled],
+                buf["u"][:filled],
+                buf["r"][:filled],
+                buf["tau_u"][:filled],
+                buf["tau_r"][:filled],
+                buf_valid[:filled],
+                buf_finite[:filled],
+                buf_link[:, :filled],
+            )
             filled = 0
 
     with np.errstate(all="ignore"):
@@ -177,15 +185,52 @@ def simulate_batch(
             x1, y1 = x + ls * np.cos(psi), y + ls * np.sin(psi)
             err = np.hypot(x1 - ref.pos[0], y1 - ref.pos[1])
             # 0 * value is NaN exactly when the value is not finite: one check for every signal
-            probe = 0.0 * (x + y + psi + u + v + r + err + mu[0] + mu[1] + act.q[0] + act.q[1]
-                           + act.dead_zone[0] + act.dead_zone[1] + tau_u + tau_r + d[0] + d[1]
-                           + d[2])  # fmt: skip
+            probe = 0.0 * (
+                x
+                + y
+                + psi
+                + u
+                + v
+                + r
+                + err
+                + mu[0]
+                + mu[1]
+                + act.q[0]
+                + act.q[1]
+                + act.dead_zone[0]
+                + act.dead_zone[1]
+                + tau_u
+                + tau_r
+                + d[0]
+                + d[1]
+                + d[2]
+            )
             for a, b in out.internals.values():
                 probe = probe + 0.0 * (a + b)
             if record:
-                row = (t, x, y, psi, u, v, r, x1, y1, *ref.pos, *mu, *act.q, *act.dead_zone,
-                       tau_u, tau_r, *d, act.faults[0].gamma, act.faults[1].gamma,
-                       act.faults[0].chi, act.faults[1].chi, *lk)  # fmt: skip
+                row = (
+                    t,
+                    x,
+                    y,
+                    psi,
+                    u,
+                    v,
+                    r,
+                    x1,
+                    y1,
+                    *ref.pos,
+                    *mu,
+                    *act.q,
+                    *act.dead_zone,
+                    tau_u,
+                    tau_r,
+                    *d,
+                    act.faults[0].gamma,
+                    act.faults[1].gamma,
+                    act.faults[0].chi,
+                    act.faults[1].chi,
+                    *lk,
+                )
                 for key, val in zip(SERIES_SIGNALS, row, strict=True):
                     rec.setdefault(key, []).append(np.broadcast_to(np.asarray(val, float), (n,)))
                 if k == 0:
@@ -194,8 +239,7 @@ def simulate_batch(
                     for j, val in enumerate(out.internals[name], start=1):
                         rec.setdefault(f"{name}_{j}", []).append(val)
             buf_t[filled] = t
-            for key, val in (("err", err), ("u", u), ("r", r), ("tau_u", tau_u),
-                             ("tau_r", tau_r)):  # fmt: skip
+            for key, val in (("err", err), ("u", u), ("r", r), ("tau_u", tau_u), ("tau_r", tau_r)):
                 buf[key][filled] = val
             for j, val in enumerate(lk):
                 buf_link[j, filled] = val
@@ -218,8 +262,10 @@ def simulate_batch(
     series = None
     if record:
         stacked = {key: np.array(vals) for key, vals in rec.items()}
-        series = [{key: arr[: int(samples[i]), i].copy() for key, arr in stacked.items()}
-                  for i in range(n)]  # fmt: skip
+        series = [
+            {key: arr[: int(samples[i]), i].copy() for key, arr in stacked.items()}
+            for i in range(n)
+        ]
     return BatchResult(
         metrics=acc,
         samples=samples,
@@ -265,6 +311,7 @@ def _plant_reason(
 ) -> str:
     """The single-run loop's words for a plant divergence of run ``i``."""
     detail = plant.divergence_detail(i, t0, float(tau[0][i]), float(tau[1][i]))
-    ctx = controller_context(ControlOutput((float(mu[0][i]), float(mu[1][i])),
-                                           run_internals(out, i)))  # fmt: skip
+    ctx = controller_context(
+        ControlOutput((float(mu[0][i]), float(mu[1][i])), run_internals(out, i))
+    )
     return f"{detail}; {ctx}"

@@ -147,8 +147,9 @@ class LosPidLaw:
         )
         e_r, e_u = r_d - r, u_d - u
         h = self.hull
-        tau_r = (h.m33 * (g.yaw_kp * e_r + g.yaw_ki * self.int_r) + h.d33 * r
-                 - (h.m11 - h.m22) * u * v)  # fmt: skip
+        tau_r = (
+            h.m33 * (g.yaw_kp * e_r + g.yaw_ki * self.int_r) + h.d33 * r - (h.m11 - h.m22) * u * v
+        )
         tau_u = h.m11 * (g.surge_kp * e_u + g.surge_ki * self.int_u) + h.d11 * u_d - h.m22 * v * r
         mu_u, mu_r = ops.saturate(tau_u, g.mu_max[0]), ops.saturate(tau_r, g.mu_max[1])
         # conditional integration: not while the command is held at its bound by the error

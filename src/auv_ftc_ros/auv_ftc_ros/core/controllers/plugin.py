@@ -42,8 +42,14 @@ def gain(
     ``auv-ftc params``) is derived from these; a value outside them is refused with the reason.
     A pair is a tuple of two floats (``(2.0, 2.0)``: one per channel).
     """
-    meta = {"description": description, "unit": unit, "lo": lo, "hi": hi, "choices": choices,
-            "read_only": read_only}  # fmt: skip
+    meta = {
+        "description": description,
+        "unit": unit,
+        "lo": lo,
+        "hi": hi,
+        "choices": choices,
+        "read_only": read_only,
+    }
     return field(default=default, metadata=meta)
 
 
