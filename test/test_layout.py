@@ -20,6 +20,48 @@ BOTTOM = {
     for m in ("contract", "frames", "timebase", "state", "errors", "params", "source_gate")
 }
 ADAPTERS = {"auv_msgs_py." + m for m in ("node_tools", "cdr", "convert", "pinned")}
+# what the nodes build with: scenarios, parameter tables, plug-ins, the offline builder, bags
+BUILDERS = {
+    "auv_ftc_ros." + m
+    for m in (
+        "api",
+        "builtin_controllers",
+        "plugins",
+        "node_params",
+        "scenario",
+        "offline",
+        "recording",
+        "recording.bag",
+        "recording.scene",
+        "recording.run_facts",
+        "recording.load_publisher",
+        "recording.offline_bag",
+    )
+}
+# the applications: the CLI and what it runs (SIL launcher, campaigns, analysis, benchmarks)
+APPS = {
+    "auv_ftc_ros." + m
+    for m in (
+        "cli",
+        "launcher",
+        "benchmarks",
+        "param_cli",
+        "params_doc",
+        "progress",
+        "analysis",
+        "analysis.bag_run",
+        "analysis.figures",
+        "analysis.scene_figure",
+        "analysis.series",
+        "campaign",
+        "campaign.batch_engine",
+        "campaign.engine",
+        "campaign.figures",
+        "campaign.rows",
+        "campaign.runner",
+        "campaign.spec",
+    )
+}
 NODES = {"auv_plant_sim.plant_node"}
 ROS = {
     "rclpy",
@@ -68,17 +110,27 @@ def imports(path: Path) -> set[str]:
 
 
 def layer(module: str) -> str:
+    """The layer of a module; every module is placed here by name or by its folder.
+
+    Raises:
+        LookupError: a module no layer names (a new module must be placed).
+
+    """
     if module in BOTTOM:
         return "bottom"
     if module in ADAPTERS:
         return "adapters"
     if module in NODES or module.startswith("auv_ftc_ros.nodes"):
         return "nodes"
-    if module.startswith("auv_plant_sim"):
+    if module in BUILDERS:
+        return "builders"
+    if module in APPS:
+        return "apps"
+    if module.startswith("auv_plant_sim."):
         return "plant"
     if module.startswith("auv_ftc_ros.core"):
         return "core"
-    return "tools"
+    raise LookupError(f"{module}: in no layer (test/test_layout.py, docs/architecture.md)")
 
 
 ALLOWED = {
@@ -86,13 +138,26 @@ ALLOWED = {
     "plant": {"bottom", "plant"},
     "core": {"bottom", "core"},
     "adapters": {"bottom", "adapters"},
-    "tools": {"bottom", "plant", "core", "adapters", "tools"},
-    "nodes": {"bottom", "plant", "core", "adapters", "tools", "nodes"},
+    "builders": {"bottom", "plant", "core", "adapters", "builders"},
+    "nodes": {"bottom", "plant", "core", "adapters", "builders", "nodes"},
+    "apps": {"bottom", "plant", "core", "adapters", "builders", "apps"},
 }
 
 
 def project_imports(path: Path, known: dict[str, Path]) -> set[str]:
     return {m for m in imports(path) if m in known}
+
+
+def test_every_module_is_placed_in_a_layer():
+    unplaced = []
+    for name in modules():
+        if name not in PACKAGES:
+            try:
+                layer(name)
+            except LookupError as exc:
+                unplaced.append(str(exc))
+    assert not unplaced, "\n".join(unplaced)
+    assert all(m in modules() for m in BOTTOM | ADAPTERS | BUILDERS | APPS | NODES)  # no stale
 
 
 def test_every_module_has_a_layer_and_the_arrows_go_down():
