@@ -120,14 +120,16 @@ def test_accounting_holds_with_every_impairment():
 
 def test_parameters_are_refused_with_their_names():
     bad = [
-        (dict(loss=1.5), "link.loss"),
-        (dict(delay=-1.0), "link.delay"),
-        (dict(policy="drop"), "link.policy"),
-        (dict(burst=BurstSpec(p_bad_good=2.0)), "link.burst.p_bad_good"),
+        (lambda: LinkSpec(loss=1.5), r"link\.loss must be in \[0.0, 1.0\], got 1.5"),
+        (lambda: LinkSpec(delay=-1.0), "link.delay"),
+        (lambda: LinkSpec(jitter=math.nan), "link.jitter"),
+        (lambda: LinkSpec(policy="drop"), "link.policy must be one of"),
+        (lambda: LinkSpec(failsafe_samples=0), "link.failsafe_samples"),
+        (lambda: BurstSpec(p_bad_good=2.0), "link.burst.p_bad_good"),
     ]
-    for kw, match in bad:
+    for build, match in bad:
         with pytest.raises(ValueError, match=match):
-            LinkSpec(**kw)
+            build()
     with pytest.raises(ScenarioError, match=r"actuator_channel\.link\.loss"):
         run_offline(
             configure(Scenario.load("paper"), None, None, 1.0, ["actuator_channel.link.loss=1.5"])

@@ -15,8 +15,8 @@ from auv_ftc_ros.core.controllers.fxtnn import (
     VARIANTS,
 )
 from auv_ftc_ros.core.dead_zone import DeadZone
-from auv_ftc_ros.core.faults import FAULT_PROFILES, FaultSpec
-from auv_ftc_ros.core.link import LINK_POLICIES, BurstSpec, LinkSpec
+from auv_ftc_ros.core.faults import FaultSpec
+from auv_ftc_ros.core.link import BurstSpec, LinkSpec
 from auv_ftc_ros.core.quantizer import QUANTIZER_TYPES, HysteresisQuantizer, UniformQuantizer
 from auv_ftc_ros.core.trajectories import (
     TRAJECTORY_TYPES,
@@ -33,7 +33,12 @@ from auv_msgs_py.contract import (
     DEFAULT_WORLD_FRAME,
     RECORDED,
 )
-from auv_msgs_py.params import RESOLVE_TIMEOUT, SCENARIO_SPECS, ParamSpec, specs_from_dataclass
+from auv_msgs_py.params import (
+    RESOLVE_TIMEOUT,
+    SCENARIO_SPECS,
+    ParamSpec,
+    specs_from_fields,
+)
 from auv_plant_sim.config import plant_specs
 
 
@@ -76,41 +81,6 @@ def reference_specs() -> list[ParamSpec]:
     ]
 
 
-_FAULT_DESCRIPTIONS = {
-    "enabled": "fault on/off",
-    "loe": "loss of effectiveness gamma in (0, 1] (eq. (10)); 1 = healthy",
-    "bias": "bias chi (N or N m) (eq. (10))",
-    "lock": "lock-in-place (Remark 2)",
-    "lock_hold": "lock at the value of engagement (true) or at lock_value (false)",
-    "lock_value": "locked actuator output (N or N m)",
-    "start": "activation time (s, simulated); a time in the past acts at the next sample",
-    "profile": "step | ramp | intermittent",
-    "ramp_duration": "ramp length (s)",
-    "period": "intermittent period (s)",
-    "duty": "intermittent duty cycle in (0, 1]",
-}
-_FAULT_RANGES = {"loe": (0.0, 1.0), "duty": (0.0, 1.0)}
-_LINK_DESCRIPTIONS = {
-    "loss": "Bernoulli loss probability per command (docs/link.md); unused with burst.enabled",
-    "delay": "fixed delay (s), rounded up to whole control periods",
-    "jitter": "extra delay uniform in [0, jitter) (s), rounded up to whole control periods",
-    "duplicate": "probability that a command arrives twice (one sample apart)",
-    "reorder": "probability that a command arrives behind its successor",
-    "policy": "no new command at a sample: hold | zero | failsafe (after failsafe_samples)",
-    "failsafe_samples": "consecutive samples without a command before failsafe.tau (policy "
-    "failsafe)",
-    "seed": "seed of the link's random stream",
-    "qos": "QoS of the mu subscription: reliable (DDS retransmits: loss becomes delay) | "
-    "best_effort (DDS loss shows); the model's loss is separate (docs/interfaces.md)",
-}
-_BURST_DESCRIPTIONS = {
-    "enabled": "Gilbert-Elliott burst loss instead of link.loss",
-    "p_good_bad": "per-command probability good -> bad",
-    "p_bad_good": "per-command probability bad -> good",
-    "loss_good": "loss probability in the good state",
-    "loss_bad": "loss probability in the bad state",
-}
-_PROB = (0.0, 1.0)
 LINK_QOS = ("reliable", "best_effort")
 # the channel applies, and the recorder records as the command, only these publishers' mu; the
 # launcher gives the recorder the channel's value (docs/security.md)
@@ -125,31 +95,18 @@ MU_SOURCES = ParamSpec(
 
 def link_specs() -> list[ParamSpec]:
     """The link model's parameters (``link.*``, core/link.py), on the actuator channel."""
-    ranges: dict[str, tuple[float, float]] = {
-        "loss": _PROB,
-        "duplicate": _PROB,
-        "reorder": _PROB,
-        "delay": (0.0, 10.0),
-        "jitter": (0.0, 10.0),
-        "failsafe_samples": (1, 100000),
-        "seed": (0, 2**31 - 1),
-    }
-    burst_ranges = dict.fromkeys(("p_good_bad", "p_bad_good", "loss_good", "loss_bad"), _PROB)
-    link = specs_from_dataclass(
-        LinkSpec(),
-        "link.",
-        _LINK_DESCRIPTIONS,
-        ranges,
-        read_only=("seed",),
-        choices={"policy": LINK_POLICIES},
-        exclude=("burst",),
-    )
-    burst = specs_from_dataclass(BurstSpec(), "link.burst.", _BURST_DESCRIPTIONS, burst_ranges)
+    link = specs_from_fields(LinkSpec, "link.", exclude=("burst",))
+    burst = specs_from_fields(BurstSpec, "link.burst.")
     return [
         *link,
         *burst,
         ParamSpec(
-            "link.qos", "reliable", _LINK_DESCRIPTIONS["qos"], read_only=True, choices=LINK_QOS
+            "link.qos",
+            "reliable",
+            "QoS of the mu subscription: reliable (DDS retransmits: loss becomes delay) | "
+            "best_effort (DDS loss shows); the model's loss is separate (docs/interfaces.md)",
+            read_only=True,
+            choices=LINK_QOS,
         ),
         MU_SOURCES,
         RESOLVE_TIMEOUT,
@@ -190,13 +147,7 @@ def channel_specs() -> list[ParamSpec]:
         *link_specs(),
     ]
     for ch in CHANNELS:
-        specs += specs_from_dataclass(
-            FaultSpec(),
-            f"fault.{ch}.",
-            _FAULT_DESCRIPTIONS,
-            _FAULT_RANGES,
-            choices={"profile": FAULT_PROFILES},
-        )
+        specs += specs_from_fields(FaultSpec, f"fault.{ch}.")
     return specs
 
 

@@ -79,6 +79,62 @@ class ParamSpec:
         return "double[]" if self.variable_length or not d else f"double[{len(d)}]"
 
 
+def param(
+    default: Any,
+    description: str,
+    *,
+    unit: str = "",
+    lo: float | None = None,
+    hi: float | None = None,
+    choices: tuple[str, ...] = (),
+    read_only: bool = False,
+) -> Any:
+    """A field of a config dataclass with what its parameter says about it: description, unit,
+    closed range ``[lo, hi]`` (of every element of a pair), choices of a string, and whether it
+    is fixed once the node runs (``auv_ftc_ros.api.gain`` is this function). The parameter table
+    (``--set``, scenario files, ``ros2 param``, ``auv-ftc params``) is derived from these
+    (:func:`specs_from_fields`), and so are the dataclass's own checks
+    (:func:`check_fields`); a value outside them is refused with the reason. A pair is a tuple
+    of two floats (``(2.0, 2.0)``: one per channel).
+    """
+    meta = {"description": description, "unit": unit, "lo": lo, "hi": hi, "choices": choices,
+            "read_only": read_only}  # fmt: skip
+    return field(default=default, metadata=meta)
+
+
+def check_fields(instance: Any, prefix: str) -> None:
+    """The checks a config dataclass's :func:`param` fields state: every number finite and within
+    its closed range, every string one of its choices (``prefix``: the parameters' names).
+
+    Raises:
+        ValueError: the first field that breaks them, named as its parameter.
+
+    """
+    for f in fields(instance):
+        if "description" not in f.metadata:
+            continue
+        value, m = getattr(instance, f.name), f.metadata
+        if m["choices"]:
+            if value not in m["choices"]:
+                raise ValueError(f"{prefix}{f.name} must be one of {m['choices']}, got {value!r}")
+            continue
+        if isinstance(value, bool) or not isinstance(value, int | float | tuple):
+            continue
+        lo, hi = m["lo"], m["hi"]
+        for v in value if isinstance(value, tuple) else (value,):
+            if not math.isfinite(v) or (lo is not None and v < lo) or (hi is not None and v > hi):
+                raise ValueError(f"{prefix}{f.name} must be {_bounds(lo, hi)}, got {value!r}")
+
+
+def _bounds(lo: float | None, hi: float | None) -> str:
+    """How a closed range reads in a refusal."""
+    if lo is not None and hi is not None:
+        return f"in [{lo}, {hi}]"
+    if lo is not None:
+        return f"finite and >= {lo}"
+    return "finite" if hi is None else f"finite and <= {hi}"
+
+
 def specs_from_dataclass(
     instance: Any,
     prefix: str,
@@ -114,12 +170,16 @@ def specs_from_dataclass(
     return out
 
 
-def specs_from_fields(cls: type, prefix: str) -> list[ParamSpec]:
+def specs_from_fields(cls: type, prefix: str, exclude: Sequence[str] = ()) -> list[ParamSpec]:
     """:func:`specs_from_dataclass` for a dataclass whose fields carry their own description,
-    unit, range, choices and mutability as metadata (``auv_ftc_ros.api.gain``); defaults from
-    the fields.
+    unit, range, choices and mutability as metadata (:func:`param`); defaults from the fields;
+    ``exclude`` names fields stated elsewhere (a nested dataclass).
     """
-    meta = {f.name: f.metadata for f in fields(cls) if not f.name.startswith("_") and f.init}
+    meta = {
+        f.name: f.metadata
+        for f in fields(cls)
+        if not f.name.startswith("_") and f.init and f.name not in exclude
+    }
     texts = {}
     for name, m in meta.items():
         text = str(m.get("description") or name.replace("_", " "))
@@ -131,6 +191,7 @@ def specs_from_fields(cls: type, prefix: str) -> list[ParamSpec]:
         ranges={n: (m.get("lo"), m.get("hi")) for n, m in meta.items()},
         read_only=[n for n, m in meta.items() if m.get("read_only")],
         choices={n: tuple(m.get("choices", ())) for n, m in meta.items()},
+        exclude=exclude,
     )
 
 

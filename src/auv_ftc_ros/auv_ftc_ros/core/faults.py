@@ -11,51 +11,12 @@ while ``a(t) = 1``; loss of effectiveness and bias still act on the locked value
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any, NamedTuple
 
 from auv_ftc_ros.core.ops import SCALAR, Ops
-
-
-@dataclass(frozen=True)
-class FaultSpec:
-    """Severity and activation of one channel's fault (defaults: healthy)."""
-
-    enabled: bool = False
-    loe: float = 1.0  # gamma, effectiveness in (0, 1]
-    bias: float = 0.0  # chi, N or N m
-    lock: bool = False
-    lock_hold: bool = True  # lock at the value of engagement, else at lock_value
-    lock_value: float = 0.0
-    start: float = 0.0
-    profile: str = "step"
-    ramp_duration: float = 1.0
-    period: float = 10.0
-    duty: float = 0.5
-
-    def __post_init__(self) -> None:
-        if not (0.0 < self.loe <= 1.0):
-            raise ValueError(f"loe (gamma of eq. (10)) must lie in (0, 1], got {self.loe!r}")
-        if not math.isfinite(self.bias):
-            raise ValueError(f"bias must be finite, got {self.bias!r}")
-        if not math.isfinite(self.start):
-            raise ValueError(f"start must be finite, got {self.start!r}")
-        if self.profile not in FAULT_PROFILES:
-            raise ValueError(f"profile must be one of {FAULT_PROFILES}, got {self.profile!r}")
-        if not (self.ramp_duration > 0.0 and math.isfinite(self.ramp_duration)):
-            raise ValueError(f"ramp_duration must be > 0, got {self.ramp_duration!r}")
-        if not (self.period > 0.0 and math.isfinite(self.period)):
-            raise ValueError(f"period must be > 0, got {self.period!r}")
-        if not (0.0 < self.duty <= 1.0):
-            raise ValueError(f"duty must lie in (0, 1], got {self.duty!r}")
-        if not math.isfinite(self.lock_value):
-            raise ValueError(f"lock_value must be finite, got {self.lock_value!r}")
-
-    def activation(self, t: float) -> float:
-        """``a(t)`` in [0, 1]."""
-        return float(fault_activation(SCALAR, self, t))
+from auv_msgs_py.params import check_fields, param
 
 
 def _step(ops: Ops, f: FaultSpec, since: Any) -> Any:
@@ -83,6 +44,44 @@ ACTIVATION_PROFILES: dict[str, Callable[[Ops, FaultSpec, Any], Any]] = {
 
 
 FAULT_PROFILES = tuple(ACTIVATION_PROFILES)
+
+
+@dataclass(frozen=True)
+class FaultSpec:
+    """Severity and activation of one channel's fault (defaults: healthy)."""
+
+    enabled: bool = param(False, "fault on/off")
+    loe: float = param(
+        1.0, "loss of effectiveness gamma in (0, 1] (eq. (10)); 1 = healthy", lo=0.0, hi=1.0
+    )
+    bias: float = param(0.0, "bias chi (eq. (10))", unit="N or N m")
+    lock: bool = param(False, "lock-in-place (Remark 2)")
+    lock_hold: bool = param(True, "lock at the value of engagement (true) or at lock_value (false)")
+    lock_value: float = param(0.0, "locked actuator output", unit="N or N m")
+    start: float = param(
+        0.0, "activation time (s, simulated); a time in the past acts at the next sample"
+    )
+    profile: str = param("step", " | ".join(FAULT_PROFILES), choices=FAULT_PROFILES)
+    ramp_duration: float = param(1.0, "ramp length", unit="s")
+    period: float = param(10.0, "intermittent period", unit="s")
+    duty: float = param(0.5, "intermittent duty cycle in (0, 1]", lo=0.0, hi=1.0)
+
+    def __post_init__(self) -> None:
+        # the open ends first (the fields state the closed ranges), then what the fields state:
+        # finite numbers, the ranges, the profile's name
+        for name, what in (
+            ("loe", "(gamma of eq. (10)) must lie in (0, 1]"),
+            ("duty", "must lie in (0, 1]"),
+            ("ramp_duration", "must be > 0"),
+            ("period", "must be > 0"),
+        ):
+            if not getattr(self, name) > 0.0:
+                raise ValueError(f"{name} {what}, got {getattr(self, name)!r}")
+        check_fields(self, "")
+
+    def activation(self, t: float) -> float:
+        """``a(t)`` in [0, 1]."""
+        return float(fault_activation(SCALAR, self, t))
 
 
 def fault_activation(ops: Ops, f: FaultSpec, t: float) -> Any:

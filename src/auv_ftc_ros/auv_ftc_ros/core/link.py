@@ -33,13 +33,13 @@ the applied command, ``k - stamp`` samples. ``sent = delivered + lost + late + i
 
 from __future__ import annotations
 
-import math
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field
 from typing import Any, NamedTuple
 
 import numpy as np
 
 from auv_ftc_ros.core.ops import SCALAR, Ops
+from auv_msgs_py.params import check_fields, param
 
 LINK_POLICIES = ("hold", "zero", "failsafe")
 DRAW_BLOCK = 256  # rows of draws per refill (a constant of the stream: scalar and batch share it)
@@ -52,47 +52,58 @@ GRID_EPS = 1e-9  # delay / Ts on a float grid: 0.03 / 0.01 must be 3 samples, no
 class BurstSpec:
     """Gilbert-Elliott burst loss: a two-state Markov chain with a loss probability per state."""
 
-    enabled: bool = False
-    p_good_bad: float = 0.01  # per message
-    p_bad_good: float = 0.3
-    loss_good: float = 0.0
-    loss_bad: float = 1.0
+    enabled: bool = param(False, "Gilbert-Elliott burst loss instead of link.loss")
+    p_good_bad: float = param(0.01, "per-command probability good -> bad", lo=0.0, hi=1.0)
+    p_bad_good: float = param(0.3, "per-command probability bad -> good", lo=0.0, hi=1.0)
+    loss_good: float = param(0.0, "loss probability in the good state", lo=0.0, hi=1.0)
+    loss_bad: float = param(1.0, "loss probability in the bad state", lo=0.0, hi=1.0)
+
+    def __post_init__(self) -> None:
+        check_fields(self, "link.burst.")
 
 
 @dataclass(frozen=True)
 class LinkSpec:
     """The link's parameters (``actuator_channel.link.*``); the defaults are an ideal wire."""
 
-    loss: float = 0.0  # Bernoulli loss probability per message (unless burst.enabled)
-    delay: float = 0.0  # s
-    jitter: float = 0.0  # s, extra delay uniform in [0, jitter)
-    duplicate: float = 0.0  # probability of a copy one sample later
-    reorder: float = 0.0  # probability of arriving behind the successor
-    policy: str = "hold"
-    failsafe_samples: int = 10  # consecutive samples without a command before failsafe.tau
-    seed: int = 0
+    loss: float = param(
+        0.0,
+        "Bernoulli loss probability per command (docs/link.md); unused with burst.enabled",
+        lo=0.0,
+        hi=1.0,
+    )
+    delay: float = param(
+        0.0, "fixed delay, rounded up to whole control periods", unit="s", lo=0.0, hi=10.0
+    )
+    jitter: float = param(
+        0.0,
+        "extra delay uniform in [0, jitter), rounded up to whole control periods",
+        unit="s",
+        lo=0.0,
+        hi=10.0,
+    )
+    duplicate: float = param(
+        0.0, "probability that a command arrives twice (one sample apart)", lo=0.0, hi=1.0
+    )
+    reorder: float = param(
+        0.0, "probability that a command arrives behind its successor", lo=0.0, hi=1.0
+    )
+    policy: str = param(
+        "hold",
+        "no new command at a sample: hold | zero | failsafe (after failsafe_samples)",
+        choices=LINK_POLICIES,
+    )
+    failsafe_samples: int = param(
+        10,
+        "consecutive samples without a command before failsafe.tau (policy failsafe)",
+        lo=1,
+        hi=100000,
+    )
+    seed: int = param(0, "seed of the link's random stream", lo=0, hi=2**31 - 1, read_only=True)
     burst: BurstSpec = field(default_factory=BurstSpec)
 
     def __post_init__(self) -> None:
-        probs = {"loss": self.loss, "duplicate": self.duplicate, "reorder": self.reorder}
-        probs |= {
-            f"burst.{f.name}": getattr(self.burst, f.name)
-            for f in fields(BurstSpec)
-            if f.name != "enabled"
-        }
-        for name, p in probs.items():
-            if not (0.0 <= p <= 1.0):
-                raise ValueError(f"link.{name} must be a probability in [0, 1], got {p!r}")
-        for name in ("delay", "jitter"):
-            v = getattr(self, name)
-            if not (math.isfinite(v) and 0.0 <= v <= 10.0):
-                raise ValueError(f"link.{name} must be in [0, 10] s, got {v!r}")
-        if self.policy not in LINK_POLICIES:
-            raise ValueError(f"link.policy must be one of {LINK_POLICIES}, got {self.policy!r}")
-        if self.failsafe_samples < 1:
-            raise ValueError(f"link.failsafe_samples must be >= 1, got {self.failsafe_samples!r}")
-        if self.seed < 0:
-            raise ValueError(f"link.seed must be >= 0, got {self.seed!r}")
+        check_fields(self, "link.")
 
     @property
     def ideal(self) -> bool:

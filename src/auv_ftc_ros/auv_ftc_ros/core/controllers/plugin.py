@@ -9,7 +9,7 @@ from __future__ import annotations
 import dataclasses
 import math
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, Protocol
 
 import numpy as np
@@ -21,36 +21,15 @@ from auv_ftc_ros.core.controllers.base import ControlOutput, State
 from auv_ftc_ros.core.ops import SCALAR, Ops, array_ops
 from auv_ftc_ros.core.trajectories import RefSample
 from auv_msgs_py.errors import SimulationDiverged
+from auv_msgs_py.params import param
 
 if TYPE_CHECKING:
     from auv_msgs_py.params import Params, ParamSpec
 
 
-def gain(
-    default: Any,
-    description: str,
-    *,
-    unit: str = "",
-    lo: float | None = None,
-    hi: float | None = None,
-    choices: tuple[str, ...] = (),
-    read_only: bool = False,
-) -> Any:
-    """A field of a gains dataclass with what its parameter says about it: description, unit,
-    closed range ``[lo, hi]`` (of every element of a pair), choices of a string, and whether it
-    is fixed once the node runs. The parameter table (``--set``, scenario files, ``ros2 param``,
-    ``auv-ftc params``) is derived from these; a value outside them is refused with the reason.
-    A pair is a tuple of two floats (``(2.0, 2.0)``: one per channel).
-    """
-    meta = {
-        "description": description,
-        "unit": unit,
-        "lo": lo,
-        "hi": hi,
-        "choices": choices,
-        "read_only": read_only,
-    }
-    return field(default=default, metadata=meta)
+# a controller's gains are config-dataclass fields like any other (faults, link): the API's name
+# for auv_msgs_py.params.param (description, unit, closed range, choices, read-only)
+gain = param
 
 
 @dataclass(frozen=True)
