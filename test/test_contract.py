@@ -153,3 +153,31 @@ def test_internals_messages_keep_the_built_in_layout_and_carry_any_other():
     assert len(row) == len(contract.INTERNALS_FIELDS) and all(v != v for v in row[3:])  # NaN
     label, row = contract.internals_message(2.0, {"s1": (1.0, 2.0), "kappa": (3.0, 4.0)})
     assert label == b"stamp_s,s1_1,s1_2,kappa_1,kappa_2" and row == [2.0, 1.0, 2.0, 3.0, 4.0]
+
+
+def test_the_run_record_row_is_in_the_order_of_its_signal_names():
+    """``series_row`` (every loop's row) puts each signal where ``SERIES_SIGNALS`` names it."""
+    from types import SimpleNamespace
+
+    from auv_msgs_py.contract import LINK_FIELDS, SERIES_SIGNALS, series_row
+
+    chain = SimpleNamespace(
+        q=("q_u", "q_r"),
+        dead_zone=("tau_f_u", "tau_f_r"),
+        tau=("tau_u", "tau_r"),
+        faults=(
+            SimpleNamespace(gamma="gamma_u", chi="chi_u"),
+            SimpleNamespace(gamma="gamma_r", chi="chi_r"),
+        ),
+    )
+    row = series_row(
+        "t",
+        ("x", "y", "psi", "u", "v", "r"),
+        ("x1", "y1"),
+        ("x_d", "y_d"),
+        ("mu_u", "mu_r"),
+        chain,
+        ("d_u", "d_v", "d_r"),
+        LINK_FIELDS,
+    )
+    assert row == SERIES_SIGNALS

@@ -18,8 +18,9 @@ to ``/NAMESPACE/clock`` (:func:`clock_remap`), so one vehicle's plant never cloc
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable, Mapping
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
+from typing import Any
 
 CHANNELS = ("u", "r")  # the actuated channels: surge force tau_u, yaw moment tau_r
 NODES = ("plant", "reference", "actuator_channel", "controller")
@@ -272,6 +273,42 @@ SERIES_SIGNALS = (
     "mu_u", "mu_r", "q_u", "q_r", "tau_f_u", "tau_f_r", "tau_u", "tau_r",
     "d_u", "d_v", "d_r", "gamma_u", "gamma_r", "chi_u", "chi_r", *LINK_FIELDS,
 )  # fmt: skip
+
+
+def series_row(
+    t: Any,
+    state: Sequence[Any],
+    hand: Sequence[Any],
+    ref_pos: Sequence[Any],
+    mu: Sequence[Any],
+    chain: Any,
+    disturbance: Sequence[Any],
+    link: Sequence[Any],
+) -> tuple[Any, ...]:
+    """One sample of the run record, in :data:`SERIES_SIGNALS`' order (the one place the order
+    is written; every loop builds its rows here): time, the measured ``state`` ``[x, y, psi, u,
+    v, r]``, the ``hand`` point ``(x1, y1)``, the reference position, ``mu``, the actuator
+    chain's output (``q``, ``dead_zone``, ``tau`` pairs and ``faults`` with ``gamma``, ``chi``),
+    the body ``disturbance`` and the link's fields (:data:`LINK_FIELDS`). Floats for one run,
+    arrays over the runs for a batch.
+    """
+    fu, fr = chain.faults
+    return (
+        t,
+        *state,
+        *hand,
+        *ref_pos,
+        *mu,
+        *chain.q,
+        *chain.dead_zone,
+        *chain.tau,
+        *disturbance,
+        fu.gamma,
+        fr.gamma,
+        fu.chi,
+        fr.chi,
+        *link,
+    )
 
 
 def reported_internals(names: Iterable[str]) -> list[str]:

@@ -24,7 +24,7 @@ from auv_ftc_ros.core.actuator_chain import ActuatorChain, failsafe_output
 from auv_ftc_ros.core.controllers.base import Controller, ControlOutput, FloatArray
 from auv_ftc_ros.core.link import LinkModel, ideal_record
 from auv_ftc_ros.core.trajectories import Trajectory
-from auv_msgs_py.contract import SERIES_SIGNALS, reported_internals
+from auv_msgs_py.contract import SERIES_SIGNALS, reported_internals, series_row
 from auv_msgs_py.errors import SimulationDiverged
 from auv_msgs_py.state import measured_state
 
@@ -137,44 +137,15 @@ def simulate(
             except ValueError as exc:  # non-finite mu refused by the chain
                 diverged_at, reason = t, str(exc)
                 break
-            mu, q, tf, tau = out.mu, act.q, act.dead_zone, act.tau
-            fu, fr = act.faults
             x, y, psi = st[0], st[1], st[2]
             try:
-                plant.step(tau, control_period)
+                plant.step(act.tau, control_period)
             except SimulationDiverged as exc:
                 diverged_at, reason = exc.t, f"{exc.detail}; {controller_context(out)}"
                 n = k + 1  # this sample's inputs are recorded below, then the loop ends
             d = plant.last_disturbance  # acting at t_k, at the start of the period
-            flat += [
-                t,
-                x,
-                y,
-                psi,
-                st[3],
-                st[4],
-                st[5],
-                x + ls * cos(psi),
-                y + ls * sin(psi),
-                ref.pos[0],
-                ref.pos[1],
-                mu[0],
-                mu[1],
-                q[0],
-                q[1],
-                tf[0],
-                tf[1],
-                tau[0],
-                tau[1],
-                d[0],
-                d[1],
-                d[2],
-                fu.gamma,
-                fr.gamma,
-                fu.chi,
-                fr.chi,
-                *lk,
-            ]
+            hand = (x + ls * cos(psi), y + ls * sin(psi))
+            flat += series_row(t, st, hand, ref.pos, out.mu, act, d, lk)
             got = out.internals
             if k == 0:
                 reported = reported_internals(got)

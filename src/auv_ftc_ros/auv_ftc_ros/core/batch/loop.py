@@ -30,7 +30,7 @@ from auv_ftc_ros.core.closed_loop import controller_context
 from auv_ftc_ros.core.controllers.base import ControlOutput
 from auv_ftc_ros.core.link import ideal_record
 from auv_ftc_ros.core.metrics import MetricsAccumulator
-from auv_msgs_py.contract import LINK_FIELDS, SERIES_SIGNALS, reported_internals
+from auv_msgs_py.contract import LINK_FIELDS, SERIES_SIGNALS, reported_internals, series_row
 from auv_msgs_py.frames import quaternion_from_yaw, yaw_from_quaternion
 
 FloatArray = NDArray[np.float64]
@@ -208,29 +208,9 @@ def simulate_batch(
             for a, b in out.internals.values():
                 probe = probe + 0.0 * (a + b)
             if record:
-                row = (
-                    t,
-                    x,
-                    y,
-                    psi,
-                    u,
-                    v,
-                    r,
-                    x1,
-                    y1,
-                    *ref.pos,
-                    *mu,
-                    *act.q,
-                    *act.dead_zone,
-                    tau_u,
-                    tau_r,
-                    *d,
-                    act.faults[0].gamma,
-                    act.faults[1].gamma,
-                    act.faults[0].chi,
-                    act.faults[1].chi,
-                    *lk,
-                )
+                # what the plant got: a stopped run's tau is 0
+                applied = act._replace(tau=(tau_u, tau_r))
+                row = series_row(t, (x, y, psi, u, v, r), (x1, y1), ref.pos, mu, applied, d, lk)
                 for key, val in zip(SERIES_SIGNALS, row, strict=True):
                     rec.setdefault(key, []).append(np.broadcast_to(np.asarray(val, float), (n,)))
                 if k == 0:
