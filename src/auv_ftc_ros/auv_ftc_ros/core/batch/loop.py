@@ -130,33 +130,11 @@ def simulate_batch(
     samples = np.zeros(n, dtype=np.int64)
     diverged_at: list[float | None] = [None] * n
     reasons: list[str | None] = [None] * n
-    buf = {k: np.zeros((METRICS_BLOCK, n)) for k in ("err", "u", "r", "tau_u", "tau_r")}
-    buf_valid = np.zeros((METRICS_BLOCK, n), dtype=bool)
-    buf_finite = np.zeros((METRICS_BLOCK, n), dtype=bool)
-    buf_t = np.zeros(METRICS_BLOCK)
-    buf_link = np.zeros((len(LINK_FIELDS), METRICS_BLOCK, n))
+    block = _MetricsBlock(acc)
+    series = _SeriesRecorder(n) if record else None
     safe = np.zeros((n, 2)) if failsafe_tau is None else np.asarray(failsafe_tau, dtype=float)
-    filled = 0
-    rec: dict[str, list[FloatArray]] = {}
-    reported: list[str] = []  # the internals recorded, from the first sample (as closed_loop)
     every = max(1, round(1.0 / control_period))
     wall0 = time.perf_counter()
-
-    def flush() -> None:
-        nonlocal filled
-        if filled:
-            acc.update(
-                buf_t[:filled],
-                buf["err"][:filled],
-                buf["u"][:filled],
-                buf["r"][:filled],
-                buf["tau_u"][:filled],
-                buf["tau_r"][:filled],
-                buf_valid[:filled],
-                buf_finite[:filled],
-                buf_link[:, :filled],
-            )
-            filled = 0
 
     with np.errstate(all="ignore"):
         for k in range(n_samples):
@@ -185,50 +163,19 @@ def simulate_batch(
             x1, y1 = x + ls * np.cos(psi), y + ls * np.sin(psi)
             err = np.hypot(x1 - ref.pos[0], y1 - ref.pos[1])
             # 0 * value is NaN exactly when the value is not finite: one check for every signal
-            probe = 0.0 * (
-                x
-                + y
-                + psi
-                + u
-                + v
-                + r
-                + err
-                + mu[0]
-                + mu[1]
-                + act.q[0]
-                + act.q[1]
-                + act.dead_zone[0]
-                + act.dead_zone[1]
-                + tau_u
-                + tau_r
-                + d[0]
-                + d[1]
-                + d[2]
+            probe = 0.0 * sum(
+                (x, y, psi, u, v, r, err, *mu, *act.q, *act.dead_zone, tau_u, tau_r, *d)
             )
             for a, b in out.internals.values():
                 probe = probe + 0.0 * (a + b)
-            if record:
+            if series is not None:
                 # what the plant got: a stopped run's tau is 0
                 applied = act._replace(tau=(tau_u, tau_r))
                 row = series_row(t, (x, y, psi, u, v, r), (x1, y1), ref.pos, mu, applied, d, lk)
-                for key, val in zip(SERIES_SIGNALS, row, strict=True):
-                    rec.setdefault(key, []).append(np.broadcast_to(np.asarray(val, float), (n,)))
-                if k == 0:
-                    reported = reported_internals(out.internals)
-                for name in reported:
-                    for j, val in enumerate(out.internals[name], start=1):
-                        rec.setdefault(f"{name}_{j}", []).append(val)
-            buf_t[filled] = t
-            for key, val in (("err", err), ("u", u), ("r", r), ("tau_u", tau_u), ("tau_r", tau_r)):
-                buf[key][filled] = val
-            for j, val in enumerate(lk):
-                buf_link[j, filled] = val
-            buf_valid[filled] = alive
-            buf_finite[filled] = probe == 0.0
-            filled += 1
+                series.add(row, out.internals)
+            finite: BoolArray = probe == 0.0
+            block.add(t, (err, u, r, tau_u, tau_r), lk, alive, finite)
             samples += alive
-            if filled == METRICS_BLOCK:
-                flush()
             broke = alive & ~plant.within_limits()  # stops after this sample, recorded
             for i in np.nonzero(broke)[0]:
                 why = _plant_reason(plant, int(i), t, mu, (tau_u, tau_r), out)
@@ -238,14 +185,7 @@ def simulate_batch(
                 arr[~alive] = 0.0
             if progress is not None and (k + 1) % every == 0:
                 progress(plant.t)
-    flush()
-    series = None
-    if record:
-        stacked = {key: np.array(vals) for key, vals in rec.items()}
-        series = [
-            {key: arr[: int(samples[i]), i].copy() for key, arr in stacked.items()}
-            for i in range(n)
-        ]
+    block.flush()
     return BatchResult(
         metrics=acc,
         samples=samples,
@@ -254,8 +194,90 @@ def simulate_batch(
         switches=chain.switches,
         wall_time_s=time.perf_counter() - wall0,
         control_period_s=control_period,
-        series=series,
+        series=None if series is None else series.per_run(samples),
     )
+
+
+class _MetricsBlock:
+    """The samples the metrics have not taken yet, in blocks of :data:`METRICS_BLOCK`."""
+
+    SIGNALS = ("err", "u", "r", "tau_u", "tau_r")  # MetricsAccumulator.update's, in its order
+
+    def __init__(self, acc: MetricsAccumulator) -> None:
+        n = acc.n
+        self.acc = acc
+        self.t = np.zeros(METRICS_BLOCK)
+        self.signals = np.zeros((len(self.SIGNALS), METRICS_BLOCK, n))
+        self.link = np.zeros((len(LINK_FIELDS), METRICS_BLOCK, n))
+        self.valid = np.zeros((METRICS_BLOCK, n), dtype=bool)
+        self.finite = np.zeros((METRICS_BLOCK, n), dtype=bool)
+        self.filled = 0
+
+    def add(
+        self,
+        t: float,
+        signals: tuple[FloatArray, ...],
+        link: tuple[Any, ...],
+        valid: BoolArray,
+        finite: BoolArray,
+    ) -> None:
+        """One sample of every run (``signals`` in :attr:`SIGNALS`' order)."""
+        i = self.filled
+        self.t[i] = t
+        for j, val in enumerate(signals):
+            self.signals[j, i] = val
+        for j, val in enumerate(link):
+            self.link[j, i] = val
+        self.valid[i], self.finite[i] = valid, finite
+        self.filled += 1
+        if self.filled == METRICS_BLOCK:
+            self.flush()
+
+    def flush(self) -> None:
+        """Hand what is held to the metrics."""
+        m = self.filled
+        if m:
+            err, u, r, tau_u, tau_r = self.signals[:, :m]
+            self.acc.update(
+                self.t[:m],
+                err,
+                u,
+                r,
+                tau_u,
+                tau_r,
+                self.valid[:m],
+                self.finite[:m],
+                self.link[:, :m],
+            )
+            self.filled = 0
+
+
+class _SeriesRecorder:
+    """Every run's full time series (the run record's layout), sample by sample."""
+
+    def __init__(self, n: int) -> None:
+        self.n = n
+        self.columns: dict[str, list[FloatArray]] = {}
+        self.reported: list[str] | None = None  # internals recorded, from the first sample
+
+    def add(self, row: tuple[Any, ...], internals: dict[str, tuple[Any, Any]]) -> None:
+        """One sample: the ``series_row`` and the controller's internals."""
+        cols, n = self.columns, self.n
+        for key, val in zip(SERIES_SIGNALS, row, strict=True):
+            cols.setdefault(key, []).append(np.broadcast_to(np.asarray(val, float), (n,)))
+        if self.reported is None:
+            self.reported = reported_internals(internals)
+        for name in self.reported:
+            for j, val in enumerate(internals[name], start=1):
+                cols.setdefault(f"{name}_{j}", []).append(val)
+
+    def per_run(self, samples: IntArray) -> list[dict[str, FloatArray]]:
+        """Run ``i``'s series: its first ``samples[i]`` samples."""
+        stacked = {key: np.array(vals) for key, vals in self.columns.items()}
+        return [
+            {key: arr[: int(samples[i]), i].copy() for key, arr in stacked.items()}
+            for i in range(self.n)
+        ]
 
 
 def _failsafe(act: BatchChainOutput, failsafe: BoolArray, safe: FloatArray) -> BatchChainOutput:
