@@ -173,7 +173,7 @@ def simulate_batch(
                 applied = act._replace(tau=(tau_u, tau_r))
                 row = series_row(t, (x, y, psi, u, v, r), (x1, y1), ref.pos, mu, applied, d, lk)
                 series.add(row, out.internals)
-            finite: BoolArray = probe == 0.0
+            finite: BoolArray = np.equal(probe, 0.0)
             block.add(t, (err, u, r, tau_u, tau_r), lk, alive, finite)
             samples += alive
             broke = alive & ~plant.within_limits()  # stops after this sample, recorded
