@@ -269,7 +269,8 @@ def test_a_run_without_a_usable_bag_still_says_how_it_ended(tmp_path):
     """A recorder killed before it put anything on disk: ``metrics.json`` holds what the
     launcher knows (exit codes, wall time) and why there is no record.
     """
-    from auv_ftc_ros.launcher import EXIT_NODE_DIED, collect
+    from auv_ftc_ros.launcher.codes import EXIT_NODE_DIED
+    from auv_ftc_ros.launcher.collection import collect
 
     (tmp_path / "bag").mkdir()
     (tmp_path / "bag" / "bag.mcap").write_bytes(b"")  # opened, never written

@@ -44,6 +44,10 @@ APPS = {
     for m in (
         "cli",
         "launcher",
+        "launcher.codes",
+        "launcher.graph",
+        "launcher.supervision",
+        "launcher.collection",
         "benchmarks",
         "param_cli",
         "params_doc",

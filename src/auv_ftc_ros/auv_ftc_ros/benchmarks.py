@@ -306,7 +306,7 @@ def _layout_client(out: Path, stop: Any, counts: list[int]) -> None:
     from websockets.sync.client import connect
     from websockets.typing import Subprotocol
 
-    from auv_ftc_ros.launcher import foxglove_url_in
+    from auv_ftc_ros.launcher.graph import foxglove_url_in
 
     shown, log, url = _layout_topics(), out / "logs" / "recorder.log", None
     while url is None and not stop.is_set():
@@ -342,7 +342,7 @@ def bench_recorder(args: argparse.Namespace) -> int:
     """
     import yaml
 
-    from auv_ftc_ros.launcher import child_environment, pick_domain_id
+    from auv_ftc_ros.launcher.graph import child_environment, pick_domain_id
 
     env = child_environment(pick_domain_id())
     with tempfile.TemporaryDirectory(prefix="auv-ftc-bench-rec-") as tmp:

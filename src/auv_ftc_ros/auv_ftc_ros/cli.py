@@ -155,7 +155,9 @@ def _cmd_analyze(args: argparse.Namespace) -> int:
 
 def _cmd_sil(args: argparse.Namespace) -> int:
     from auv_ftc_ros.analysis.figures import write_figures
-    from auv_ftc_ros.launcher import EXIT_CONFIG, EXIT_OK, parse_endpoint, pick_domain_id, run_sil
+    from auv_ftc_ros.launcher import parse_endpoint, run_sil
+    from auv_ftc_ros.launcher.codes import EXIT_CONFIG, EXIT_OK
+    from auv_ftc_ros.launcher.graph import pick_domain_id
     from auv_ftc_ros.offline import run_comparison, summary_line
 
     scenario, compared = _configured(args)  # a bad parameter is refused before any process starts

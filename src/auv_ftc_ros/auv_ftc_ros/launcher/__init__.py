@@ -1,0 +1,221 @@
+"""The engine of ``auv-ftc sil``: bring the node graph up as separate OS processes, supervise one
+run over DDS, and collect what crossed the graph into the same ``metrics.json`` /
+``timeseries.npz`` as ``auv-ftc sim``. Three parts, one module per stage (``codes.py``: the exit
+codes), and :func:`run_sil` here, which runs them in order:
+
+- bring-up (``graph.py``, :class:`Graph`): write ``DIR/params.yaml`` (the scenario with the
+  run's choices, in exact ROS types), start ``plant``, ``reference``, ``actuator_channel``,
+  ``controller`` and the ``recorder`` (logs in ``DIR/logs/``), each with the environment it
+  needs (own ``ROS_DOMAIN_ID``, discovery on this host), optionally under a namespace;
+- supervision (``supervision.py``, :class:`Supervisor`, :func:`supervise`): the launcher's own
+  rclpy node waits until every topic of the contract has its publisher and subscribers, injects
+  the scenario's faults through the actuator channel's ``fault.*`` parameters (so they appear on
+  ``/parameter_events``), calls ``plant/start`` and watches ``diagnostics`` until the plant
+  reports ``finished`` or ``diverged`` (exit 0), Ctrl-C (130), a node dies (3, naming it; the run
+  goes on for the actuator channel's fail-safe timeout first, so the fail-safe shows in the
+  record) or nothing advances (4);
+- collection (``collection.py``, :func:`collect`): read the recorder's bag through the same
+  code as ``auv-ftc analyze``, so the live ``metrics.json`` and the bag's agree by construction.
+
+Wall-clock stamps here are for the launcher's event log only; no control code reads them.
+"""
+
+from __future__ import annotations
+
+import signal
+import sys
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+from auv_ftc_ros.launcher.codes import EXIT_INTERNAL, EXIT_INTERRUPTED, EXIT_OK, LaunchError
+from auv_ftc_ros.launcher.collection import SilResult, collect
+from auv_ftc_ros.launcher.graph import NODE_MODULES, Graph, child_environment, pick_domain_id
+from auv_ftc_ros.launcher.supervision import Recording, Supervisor, supervise
+from auv_ftc_ros.offline import write_json
+from auv_ftc_ros.recording.run_facts import RUN_END, RUN_INFO
+from auv_ftc_ros.scenario import (
+    FAULT_SPEC_FIELDS,
+    Scenario,
+    build_trajectory,
+    fault_spec,
+    fault_time,
+)
+from auv_msgs_py import contract as c
+from auv_msgs_py.params import ScenarioError
+
+
+def prepare(scenario: Scenario, mode: str) -> tuple[Scenario, dict[str, Any]]:
+    """The node-side scenario and the fault parameters to inject once the graph is up.
+
+    Scheduled faults are switched off in the file and set through the parameter service instead
+    (with their start times, so they act at exactly the scheduled sample). The controller's
+    ``ref_speed`` is filled from the reference when the file does not give it. Values get their
+    parameters' exact ROS types.
+    """
+    sets = [f"plant.mode={mode}"]
+    if not scenario.params("controller").get("ref_speed"):
+        traj = build_trajectory(scenario.params("reference"))
+        sets.append(f"controller.ref_speed={max(traj.max_speed, 1e-6)!r}")
+    ap = scenario.params("actuator_channel")
+    enabled = [ch for ch in c.CHANNELS if ap.get(f"fault.{ch}.enabled")]
+    sets += [f"actuator_channel.fault.{ch}.enabled=false" for ch in enabled]
+    inject = {}
+    for ch in enabled:  # the full spec (defaults filled, ROS types: 40 -> 40.0)
+        spec = fault_spec(ap, ch)
+        inject.update({f"fault.{ch}.{name}": getattr(spec, name) for name in FAULT_SPEC_FIELDS})
+    node_scn = scenario.with_overrides(sets).typed()
+    node_scn.sections.setdefault("/**", {})["use_sim_time"] = True  # every node on /clock
+    return node_scn, inject
+
+
+def parse_endpoint(text: str) -> tuple[str, int]:
+    """``[HOST:]PORT`` (``--foxglove``) to ``(host, port)``; the host defaults to 127.0.0.1.
+
+    Raises:
+        ScenarioError: for a malformed value.
+
+    """
+    host, sep, port = text.rpartition(":")
+    host = host if sep else "127.0.0.1"
+    try:
+        number = int(port)
+    except ValueError:
+        raise ScenarioError(f"--foxglove expects [HOST:]PORT, got {text!r}") from None
+    if not 0 <= number <= 65535 or not host:
+        raise ScenarioError(f"--foxglove expects [HOST:]PORT with PORT in 0..65535, got {text!r}")
+    return host, number
+
+
+def check_free_port(host: str, port: int) -> None:
+    """Refuse a busy port (or an address this machine does not have) before anything starts."""
+    import socket
+
+    if port == 0:
+        return
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as sock:
+        try:
+            sock.bind((host, port))
+        except OSError as exc:
+            raise ScenarioError(
+                f"--foxglove {host}:{port}: cannot listen there ({exc.strerror})"
+            ) from None
+
+
+def run_info(scenario: Scenario, mode: str, namespace: str) -> dict[str, Any]:
+    """The run facts the bag carries (``run_info``), for ``auv-ftc analyze``."""
+    cp = scenario.params("controller")
+    return {
+        "scenario": scenario.name,
+        "controller": str(cp.get("type")),
+        "variant": str(cp.get("variant")),
+        "duration_s": scenario.duration,
+        "control_period_s": scenario.control_period,
+        "fault_time_s": fault_time(scenario.params("actuator_channel")),
+        "l": scenario.hand_offset,
+        "plant_dt_s": float(scenario.params("plant").get("dt")),
+        "mode": mode,
+        "source": "auv-ftc sil",
+        "namespace": c.normalize_namespace(namespace),
+    }
+
+
+def run_sil(
+    scenario: Scenario,
+    out: Path,
+    mode: str = "lockstep",
+    graph_timeout: float = 60.0,
+    progress: Callable[[float], None] | None = None,
+    commands: dict[str, list[str]] | None = None,
+    domain_id: int | None = None,
+    namespace: str = "",
+    foxglove: tuple[str, int] | None = None,
+) -> SilResult:
+    """Run ``scenario`` over the node graph and write the run's files into ``out``.
+
+    ``commands`` replaces a node's executable (``{"controller": ["/path/to/my_controller"]}``):
+    your own node, or an installed one, runs against the others. It gets the same
+    ``--ros-args ... --params-file ...`` arguments and must keep the contract. ``domain_id``
+    defaults to :func:`pick_domain_id`; ``namespace`` puts the whole graph (nodes, topics,
+    clock) under ``/NAMESPACE``, so several graphs can share a domain.
+    """
+    unknown = set(commands or {}) - set(NODE_MODULES)
+    if unknown:
+        raise ScenarioError(
+            f"--exec: unknown node(s) {sorted(unknown)}; expected {list(NODE_MODULES)}"
+        )
+    try:
+        namespace = c.normalize_namespace(namespace)
+    except ValueError as exc:
+        raise ScenarioError(str(exc)) from None
+    if (out / "bag").exists():
+        raise ScenarioError(f"{out / 'bag'} exists already; choose a new --out")
+    if foxglove is not None:
+        check_free_port(*foxglove)
+    node_scn, inject = prepare(scenario, mode)
+    out.mkdir(parents=True, exist_ok=True)
+    params_file = out / "params.yaml"
+    params_file.write_text(node_scn.to_yaml(namespace))
+    domain = pick_domain_id() if domain_id is None else domain_id
+    sources = node_scn.params("actuator_channel").get("security.mu_sources")
+    graph = Graph(
+        out, params_file, child_environment(domain), namespace, commands, sources, foxglove
+    )
+    graph.start()
+    rec = Recording()
+    sup = None
+    code, message = EXIT_OK, ""
+    wall0 = time.monotonic()
+    stop: dict[str, Any] = {"signal": None}
+
+    def on_signal(signum: int, frame: Any) -> None:
+        stop["signal"] = signum
+
+    previous = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        sup = Supervisor(rec, domain, namespace)
+        sup.wait_for_graph(graph_timeout, graph, stop)
+        sup.wait_for_nodes(graph_timeout, graph.pinned, stop)
+        if foxglove is not None:
+            print(f"foxglove: {graph.foxglove_url()}", file=sys.stderr, flush=True)
+        sup.publish_run(RUN_INFO, run_info(scenario, mode, namespace))
+        if inject:
+            sup.set_parameters("actuator_channel", inject)
+        rec.event("start", domain_id=domain, namespace=namespace)
+        wall0 = time.monotonic()
+        sup.start_plant()
+        timeout = float(node_scn.params("actuator_channel").get("failsafe.timeout"))
+        supervise(sup, graph, stop, timeout, progress)
+    except KeyboardInterrupt:
+        code, message = EXIT_INTERRUPTED, "interrupted"
+    except LaunchError as exc:
+        code, message = exc.code, str(exc)
+    except Exception as exc:  # never leave the node processes behind
+        import traceback
+
+        (out / "logs" / "launcher.log").write_text(traceback.format_exc())
+        code, message = (
+            EXIT_INTERNAL,
+            f"internal error {exc!r} (traceback in {out / 'logs' / 'launcher.log'})",
+        )
+    wall = time.monotonic() - wall0
+    exits = graph.stop_nodes()
+    if sup is not None:
+        sup.publish_run(
+            RUN_END,
+            {
+                "wall_time_s": wall,
+                "exit_code": code,
+                "node_exit_codes": exits,
+                "ros_domain_id": domain,
+            },
+        )
+        sup.close()
+    rec_exit = graph.stop()[c.RECORDER]
+    for s, handler in previous.items():
+        signal.signal(s, handler)
+    rec.event("stopped", exit_codes={**exits, c.RECORDER: rec_exit})
+    write_json(out / "events.json", rec.events)
+    (out / "scenario.yaml").write_text(scenario.to_yaml())
+    return collect(out, code, message, exits, wall, rec.events)

@@ -1,0 +1,257 @@
+"""Bring-up: the node graph as separate OS processes (``DIR/params.yaml``, one process per node and
+the recorder, logs in ``DIR/logs/``, the environment each needs: own ``ROS_DOMAIN_ID``, discovery
+on this host, optionally a namespace), and what their logs say when one dies.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import random
+import re
+import signal
+import subprocess
+import sys
+import time
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+from auv_ftc_ros.launcher.codes import EXIT_NO_GRAPH, EXIT_NODE_DIED, LaunchError
+from auv_msgs_py import contract as c
+from auv_msgs_py.params import ScenarioError
+
+NODE_MODULES = {
+    "plant": "auv_plant_sim.plant_node",
+    "reference": "auv_ftc_ros.nodes.reference",
+    "actuator_channel": "auv_ftc_ros.nodes.actuator_channel",
+    "controller": "auv_ftc_ros.nodes.controller",
+}
+RECORDER_MODULE = "auv_ftc_ros.nodes.recorder"
+PINNED_NODES = ("plant", "actuator_channel", "controller")  # the reference subscribes nothing
+DISCOVERY_RANGE = "LOCALHOST"  # no participant of a graph leaves this host
+
+
+def pick_domain_id() -> int:
+    """``ROS_DOMAIN_ID`` from the environment, else a random one in 100..199 (0 is other users')."""
+    env = os.environ.get("ROS_DOMAIN_ID")
+    return int(env) if env else random.randint(100, 199)
+
+
+def child_environment(domain_id: int) -> dict[str, str]:
+    """The environment of every process of the graph: this one's, on ``domain_id``, discovery on
+    this host only.
+    """
+    return dict(
+        os.environ, ROS_DOMAIN_ID=str(domain_id), ROS_AUTOMATIC_DISCOVERY_RANGE=DISCOVERY_RANGE
+    )
+
+
+# --- bring-up -----------------------------------------------------------------------------
+
+
+def _die_with_parent() -> None:
+    """In the child: get SIGTERM when the launcher dies, even by SIGKILL (Linux), so no node
+    outlives it.
+    """
+    try:
+        import ctypes
+
+        ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
+    except (OSError, AttributeError):
+        pass
+
+
+def _stop(
+    procs: dict[str, subprocess.Popen[bytes]], timeout: float = 10.0
+) -> dict[str, int | None]:
+    """SIGINT every child, then SIGKILL what is left (-9 in the exit codes; a node's log then
+    shows where its teardown hung: node_tools.run); exit codes by node.
+    """
+    for p in procs.values():
+        if p.poll() is None:
+            p.send_signal(signal.SIGINT)
+    deadline = time.monotonic() + timeout
+    for p in procs.values():
+        try:
+            p.wait(timeout=max(0.1, deadline - time.monotonic()))
+        except subprocess.TimeoutExpired:
+            p.kill()
+            p.wait()
+    return {n: p.returncode for n, p in procs.items()}
+
+
+class Graph:
+    """The node processes of one run and the recorder.
+
+    Args:
+        out: the run directory (``logs/``, ``bag/`` and ``pids.json`` go there).
+        params_file: the params file every node loads.
+        env: their environment (:func:`child_environment`).
+        namespace: the graph's namespace (``''``: the root, today's names).
+        commands: executables replacing nodes (``--exec NODE=COMMAND``).
+        mu_sources: the channel's ``security.mu_sources``, which the recorder pins ``mu`` to.
+        foxglove: ``(host, port)`` of the live view's server (hosted by the recorder), or
+            ``None``.
+
+    """
+
+    def __init__(
+        self,
+        out: Path,
+        params_file: Path,
+        env: dict[str, str],
+        namespace: str = "",
+        commands: dict[str, list[str]] | None = None,
+        mu_sources: Sequence[str] = ("controller",),
+        foxglove: tuple[str, int] | None = None,
+    ) -> None:
+        self.out, self.params_file, self.env = out, params_file, env
+        self.foxglove = foxglove
+        self.mu_sources = list(mu_sources)
+        self.namespace = c.normalize_namespace(namespace)
+        self.commands = commands or {}
+        self.nodes: dict[str, subprocess.Popen[bytes]] = {}
+        self.recorder: subprocess.Popen[bytes] | None = None
+
+    def ros_args(self, name: str) -> list[str]:
+        """``--ros-args`` of node ``name``: its name, the graph's namespace and clock."""
+        args = ["--ros-args", "-r", f"__node:={name}"]
+        if self.namespace:
+            args += ["-r", f"__ns:={self.namespace}", *c.clock_remap(self.namespace)]
+        return args
+
+    def _popen(self, name: str, cmd: list[str]) -> subprocess.Popen[bytes]:
+        log = (self.out / "logs" / f"{name}.log").open("wb")
+        return subprocess.Popen(
+            cmd, stdout=log, stderr=subprocess.STDOUT, env=self.env, preexec_fn=_die_with_parent
+        )
+
+    def start(self) -> None:
+        """Start the recorder and the four nodes; ``pids.json`` names their process ids.
+
+        Raises:
+            ScenarioError: for a command that cannot start (everything started is stopped).
+
+        """
+        (self.out / "logs").mkdir(parents=True, exist_ok=True)
+        bag = self.out / "bag"
+        view = []  # the live view runs in the recorder, which reads every topic anyway
+        if self.foxglove is not None:
+            host, port = self.foxglove
+            view = [
+                "-p",
+                "foxglove.enabled:=true",
+                "-p",
+                f"foxglove.host:={host}",
+                "-p",
+                f"foxglove.port:={port}",
+            ]
+        self.recorder = self._popen(
+            c.RECORDER,
+            [
+                sys.executable,
+                "-m",
+                RECORDER_MODULE,
+                *self.ros_args(c.RECORDER),
+                "-p",
+                f"output:={bag}",
+                "-p",
+                f"security.mu_sources:={json.dumps(self.mu_sources)}",
+                *view,
+            ],
+        )
+        for name, module in NODE_MODULES.items():
+            exe = self.commands.get(name) or [sys.executable, "-m", module]
+            try:
+                self.nodes[name] = self._popen(
+                    name, [*exe, *self.ros_args(name), "--params-file", str(self.params_file)]
+                )
+            except OSError as exc:  # e.g. an --exec command that does not exist
+                self.stop()
+                raise ScenarioError(f"cannot start node '{name}': {exc}") from None
+        pids: dict[str, Any] = {n: p.pid for n, p in self.watched.items()}
+        pids["domain_id"] = int(self.env["ROS_DOMAIN_ID"])
+        (self.out / "pids.json").write_text(json.dumps(pids))
+
+    def foxglove_url(self, timeout: float = 20.0) -> str:
+        """``ws://HOST:PORT`` once the live view (in the recorder) listens, from its log.
+
+        Raises:
+            LaunchError: the server did not start within ``timeout``.
+
+        """
+        log = self.out / "logs" / f"{c.RECORDER}.log"
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            url = foxglove_url_in(log)
+            if url:
+                return url
+            if self.recorder is None or self.recorder.poll() is not None:
+                break
+            time.sleep(0.1)
+        raise LaunchError(
+            f"the foxglove server did not start{death_note(self, c.RECORDER)}", EXIT_NO_GRAPH
+        )
+
+    @property
+    def pinned(self) -> list[str]:
+        """The graph's own nodes that pin their subscriptions (an ``--exec`` node may not)."""
+        return [n for n in (*PINNED_NODES, c.RECORDER) if n not in self.commands]
+
+    @property
+    def watched(self) -> dict[str, subprocess.Popen[bytes]]:
+        """Every process of the run by name, the recorder included."""
+        recorder = {c.RECORDER: self.recorder} if self.recorder is not None else {}
+        return {**self.nodes, **recorder}
+
+    def stop_nodes(self) -> dict[str, int | None]:
+        """Stop the four nodes (the recorder goes on); their exit codes."""
+        return _stop(self.nodes)
+
+    def stop(self) -> dict[str, int | None]:
+        """Stop everything; the recorder last and with time to close the bag."""
+        codes = self.stop_nodes()
+        if self.recorder is not None:
+            codes[c.RECORDER] = _stop({c.RECORDER: self.recorder}, timeout=20.0)[c.RECORDER]
+        return codes
+
+
+_LISTENING = re.compile(r"foxglove: (ws://\S+)")  # what LiveView logs once it listens
+
+
+def foxglove_url_in(log: Path) -> str | None:
+    """The live view's URL from the log of the node that serves it, once it listens."""
+    found = _LISTENING.search(log.read_text(errors="replace")) if log.exists() else None
+    return found.group(1) if found else None
+
+
+_LOG_ERROR = re.compile(r"\[(FATAL|ERROR)\]|Error\b|Exception\b|error:")
+
+
+def last_error(log: Path) -> str:
+    """The last line of a node's log that reports an error ("" if none), for the message that
+    says the node died: the reason is there, and the user should not have to look for it.
+    """
+    try:
+        lines = [ln.strip() for ln in log.read_text(errors="replace").splitlines() if ln.strip()]
+    except OSError:
+        return ""
+    return next((line for line in reversed(lines) if _LOG_ERROR.search(line)), "")
+
+
+def death_note(graph: Graph, name: str) -> str:
+    """``; its log says: LINE (DIR/logs/NAME.log)`` for a node that died."""
+    log = graph.out / "logs" / f"{name}.log"
+    line = last_error(log)
+    return f"; its log says: {line} (see {log})" if line else f"; no error in its log ({log})"
+
+
+def check_alive(graph: Graph) -> None:
+    """Raise :class:`LaunchError` (exit 3) naming the first node of ``graph`` that has died."""
+    for name, p in graph.watched.items():
+        if p.poll() is not None:
+            raise LaunchError(
+                f"node '{name}' died (exit code {p.returncode}){death_note(graph, name)}",
+                EXIT_NODE_DIED,
+            )

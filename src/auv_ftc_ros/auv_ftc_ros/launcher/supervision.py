@@ -1,0 +1,298 @@
+"""Supervision: the launcher's own rclpy node waits until every topic of the contract has its
+publisher and subscribers, injects the scenario's faults through the actuator channel's
+``fault.*`` parameters, calls ``plant/start`` and watches ``diagnostics`` to the end of the run
+(see :mod:`auv_ftc_ros.launcher` for the exit codes).
+"""
+
+from __future__ import annotations
+
+import signal
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+from auv_ftc_ros.launcher.codes import EXIT_CONFIG, EXIT_NO_GRAPH, EXIT_NODE_DIED, LaunchError
+from auv_ftc_ros.launcher.graph import DISCOVERY_RANGE, Graph, check_alive, death_note
+from auv_ftc_ros.recording.run_facts import run_diagnostic
+from auv_msgs_py import contract as c
+
+STALL_S = 30.0  # wall seconds without simulated progress before the run is declared stalled
+
+
+# --- supervision --------------------------------------------------------------------------
+
+
+@dataclass
+class Recording:
+    """The launcher's view of the run: plant state, simulated time reached, event log."""
+
+    events: list[dict[str, Any]] = field(default_factory=list)
+    plant_status: str = "waiting"
+    plant_summary: dict[str, str] = field(default_factory=dict)
+    sim_time: float = 0.0
+    recorder_ready: bool = False
+    resolved: set[str] = field(default_factory=set)  # nodes whose pinned sources are named
+    resolving: dict[str, dict[str, str]] = field(default_factory=dict)  # node -> what it lacks
+    violation: str = ""  # the first contract violation a node reported
+
+    def event(self, kind: str, **info: Any) -> None:
+        """Log an event with the wall-clock time of its receipt (launcher only)."""
+        self.events.append({"kind": kind, "wall_time": time.time(), **info})
+
+
+class Supervisor:
+    """The launcher's own rclpy node (in the graph's namespace, on its domain): waits for the
+    graph, injects faults, starts the plant, watches ``diagnostics`` and puts the run facts on it
+    for the recorder.
+    """
+
+    def __init__(self, rec: Recording, domain_id: int, namespace: str = "") -> None:
+        import rclpy
+        from rclpy.executors import SingleThreadedExecutor
+        from rclpy.signals import SignalHandlerOptions
+
+        from auv_msgs_py.node_tools import init_context
+
+        self.rclpy = rclpy
+        self.namespace = c.normalize_namespace(namespace)
+        self.context = rclpy.Context()
+        # the launcher handles SIGINT itself (a flag), so cleanup is never cut short
+        init_context(
+            self.context,
+            domain_id,
+            DISCOVERY_RANGE,
+            signal_handler_options=SignalHandlerOptions.NO,
+        )
+        self.node = rclpy.create_node(
+            c.SUPERVISOR, namespace=self.namespace or "/", context=self.context
+        )
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self.rec = rec
+        from auv_msgs_py.node_tools import publisher, subscription
+
+        subscription(self.node, c.DIAGNOSTICS, self._on_diag, raw=False)
+        self.pub_diag = publisher(self.node, c.DIAGNOSTICS)
+        self._name = {n: c.resolve(n, self.namespace) for n in (*c.NODES, c.RECORDER)}
+
+    def publish_run(self, message: str, values: dict[str, Any]) -> None:
+        """Run facts on ``diagnostics``, for the bag (``run_info`` / ``run_end``)."""
+        self.pub_diag.publish(run_diagnostic(message, values, namespace=self.namespace))
+        self.spin(0.3)  # let the recorder have it
+
+    def _on_diag(self, msg: Any) -> None:
+        plant, channel = self._name["plant"], self._name["actuator_channel"]
+        for st in msg.status:
+            values = {kv.key: kv.value for kv in st.values}
+            if st.name == plant and "t" in values:
+                self.rec.sim_time = float(values["t"])  # progress, from the plant's 1 Hz report
+            if st.name == plant and st.message == "finished":
+                self.rec.plant_status = "finished"
+                self.rec.plant_summary = {"message": st.message, **values}
+            elif st.name in self._name.values() and st.message.startswith("diverged"):
+                self.rec.plant_status = "diverged"  # the plant's or the controller's
+                self.rec.plant_summary = {"message": f"{st.name}: {st.message}", **values}
+            if st.name == self._name[c.RECORDER] and st.message == "ready":
+                self.rec.recorder_ready = True
+            if st.message == c.SOURCES_RESOLVED:
+                self.rec.resolved.add(st.name)
+                self.rec.resolving.pop(st.name, None)
+            elif st.message == c.RESOLVING_SOURCES:
+                self.rec.resolving[st.name] = values
+            if st.name == channel and st.message.startswith("fail-safe"):
+                self.rec.event("failsafe", node=st.name, message=st.message, **values)
+            if st.message.startswith("contract violation") and not self.rec.violation:
+                self.rec.violation = f"{st.name}: {st.message}"
+                self.rec.event("contract_violation", node=st.name, message=st.message)
+            if st.message.startswith("foreign publisher"):  # any node's pinned reader
+                self.rec.event(
+                    "foreign_publisher", reported_by=st.name, message=st.message, **values
+                )
+
+    def spin(self, seconds_: float) -> None:
+        """Process callbacks for about ``seconds_``."""
+        end = time.monotonic() + seconds_
+        while True:
+            left = end - time.monotonic()
+            if left <= 0:
+                return
+            self.executor.spin_once(timeout_sec=min(left, 0.05))
+
+    def missing(self) -> list[str]:
+        """What the graph still lacks: publishers, subscribers, nodes (empty when connected)."""
+        out = []
+        for t in c.TOPICS:
+            name = c.resolve(t.name, self.namespace)
+            required = t.publisher in c.NODES and t not in c.OPTIONAL
+            if required and self.node.count_publishers(name) < 1:
+                out.append(f"{name} has no publisher ({t.publisher})")
+            wanted = len(t.subscribers) + 1  # + the recorder
+            if t is c.DIAGNOSTICS:
+                wanted = 2  # the recorder and this supervisor
+            if t is not c.CLOCK and self.node.count_subscribers(name) < wanted:
+                who = ", ".join((*t.subscribers, c.RECORDER))
+                out.append(f"{name} lacks subscribers ({who})")
+        present = {c.resolve(n, ns) for n, ns in self.node.get_node_names_and_namespaces()}
+        out += [f"node {n} not discovered" for n in self._name.values() if n not in present]
+        return out
+
+    def wait_for_graph(self, timeout: float, graph: Graph, stop: dict[str, Any]) -> None:
+        """Until every contract topic has its publisher and subscribers (and every node is up)."""
+        deadline = time.monotonic() + timeout
+        missing: list[str] = []
+        while time.monotonic() < deadline:
+            if stop["signal"] is not None:
+                raise KeyboardInterrupt
+            check_alive(graph)
+            missing = self.missing()
+            if not missing:
+                return
+            self.spin(0.1)
+        raise LaunchError(
+            "graph not connected after {:.0f} s: {}".format(timeout, "; ".join(missing)),
+            EXIT_NO_GRAPH,
+        )
+
+    def wait_for_nodes(self, timeout: float, pinned: Sequence[str], stop: dict[str, Any]) -> None:
+        """Until the recorder has matched a publisher on every per-sample topic and every node
+        in ``pinned`` knows its sources' node names (``sources resolved``: a first sample is then
+        never held, see :class:`auv_msgs_py.node_tools.SourceGuard`), then half a second for the
+        writers' side of the matching.
+        """
+        deadline = time.monotonic() + timeout
+        names = {self._name[n]: n for n in pinned}
+        while True:
+            waiting = [n for n in names if n not in self.rec.resolved]
+            hears_us = self._recorder_hears_us()
+            if self.rec.recorder_ready and hears_us and not waiting:
+                break
+            if stop["signal"] is not None:
+                raise KeyboardInterrupt
+            if time.monotonic() > deadline:
+                lacks = [
+                    f"{n} lacks " + ", ".join(f"{t}: {w}" for t, w in self.rec.resolving[n].items())
+                    if self.rec.resolving.get(n)
+                    else f"{n} did not report its sources"
+                    for n in waiting
+                ]
+                if not self.rec.recorder_ready:
+                    lacks.insert(0, "the recorder did not match every topic")
+                elif not hears_us:
+                    lacks.insert(0, f"the recorder's {c.DIAGNOSTICS} reader is not matched")
+                raise LaunchError(
+                    f"graph not ready after {timeout:.0f} s: " + "; ".join(lacks), EXIT_NO_GRAPH
+                )
+            self.spin(0.1)
+        self.spin(0.5)
+
+    def _recorder_hears_us(self) -> bool:
+        """Whether the recorder's reader of ``diagnostics`` is matched to our writer, so the
+        run facts published next reach the bag (the topic is volatile: a sample published
+        before the match is lost to it, as a bag without ``run_info`` once showed under load).
+        Every reader the graph lists must be matched, the recorder's among them.
+        """
+        infos = self.node.get_subscriptions_info_by_topic(self.pub_diag.topic_name)
+        recorder = self._name[c.RECORDER]
+        listed = any(
+            c.resolve(i.node_name, i.node_namespace.rstrip("/")) == recorder for i in infos
+        )
+        return listed and self.pub_diag.get_subscription_count() >= len(infos)
+
+    def set_parameters(self, node: str, params: dict[str, Any], timeout: float = 10.0) -> None:
+        """Set parameters on ``node`` atomically through its standard service."""
+        from rcl_interfaces.srv import SetParametersAtomically
+        from rclpy.parameter import Parameter
+
+        service = f"{self._name[node]}/set_parameters_atomically"
+        cli = self.node.create_client(SetParametersAtomically, service)
+        if not cli.wait_for_service(timeout_sec=timeout):
+            raise LaunchError(f"{self._name[node]} offers no parameter service", EXIT_NO_GRAPH)
+        req = SetParametersAtomically.Request(
+            parameters=[Parameter(k, value=v).to_parameter_msg() for k, v in params.items()]
+        )
+        res = self._call(cli, req, timeout)
+        if not res.result.successful:
+            raise LaunchError(
+                f"{self._name[node]} refused {sorted(params)}: {res.result.reason}", EXIT_CONFIG
+            )
+
+    def start_plant(self, timeout: float = 10.0) -> None:
+        """Call ``plant/start``."""
+        from std_srvs.srv import Trigger
+
+        cli = self.node.create_client(Trigger, c.START_SERVICE)
+        if not cli.wait_for_service(timeout_sec=timeout):
+            raise LaunchError(f"{cli.srv_name} not available", EXIT_NO_GRAPH)
+        res = self._call(cli, Trigger.Request(), timeout)
+        if not res.success:
+            raise LaunchError(f"plant refused to start: {res.message}", EXIT_CONFIG)
+
+    def _call(self, cli: Any, req: Any, timeout: float) -> Any:
+        fut = cli.call_async(req)
+        deadline = time.monotonic() + timeout
+        while not fut.done():
+            if time.monotonic() > deadline:
+                raise LaunchError(f"no answer from {cli.srv_name}", EXIT_NO_GRAPH)
+            self.executor.spin_once(timeout_sec=0.05)
+        return fut.result()
+
+    def close(self) -> None:
+        """Destroy the node and shut the context down."""
+        self.executor.shutdown()
+        self.node.destroy_node()
+        self.rclpy.try_shutdown(context=self.context)
+
+
+def supervise(
+    sup: Supervisor,
+    graph: Graph,
+    stop: dict[str, Any],
+    failsafe_timeout: float,
+    progress: Callable[[float], None] | None = None,
+) -> None:
+    """Watch a started run until the plant reports ``finished`` or ``diverged``.
+
+    Raises:
+        KeyboardInterrupt: on SIGINT / SIGTERM (a flag set by the caller's handler).
+        LaunchError: a node died (after the fail-safe timeout, so it shows in the record) or
+            the simulated time stopped advancing for :data:`STALL_S`.
+
+    """
+    rec = sup.rec
+    dead: str | None = None
+    grace_end = 0.0
+    progress_at, last_t = time.monotonic(), -1.0
+    while rec.plant_status in ("waiting", "running"):
+        sup.spin(0.1)
+        if stop["signal"] is not None:
+            raise KeyboardInterrupt
+        if progress is not None:
+            progress(rec.sim_time)
+        if rec.violation:
+            raise LaunchError(rec.violation, EXIT_NO_GRAPH)
+        if rec.sim_time > last_t:
+            progress_at, last_t = time.monotonic(), rec.sim_time
+        elif time.monotonic() - progress_at > STALL_S:
+            raise LaunchError(
+                f"no progress for {STALL_S:.0f} s at t={rec.sim_time:.2f} s (see the nodes' logs)",
+                EXIT_NO_GRAPH,
+            )
+        if dead is None:
+            for name, p in graph.watched.items():
+                if p.poll() is not None:
+                    dead = name
+                    rec.event("node_died", node=name, exit_code=p.returncode)
+                    grace_end = time.monotonic() + failsafe_timeout + 1.0
+                    break
+        elif time.monotonic() > grace_end:
+            rc = graph.watched[dead].returncode
+            how = (
+                f"signal {signal.Signals(-rc).name}"
+                if rc is not None and rc < 0
+                else (f"exit code {rc}")
+            )
+            raise LaunchError(
+                f"node '{dead}' died ({how}) at t={rec.sim_time:.2f} s{death_note(graph, dead)}",
+                EXIT_NODE_DIED,
+            )
