@@ -222,7 +222,9 @@ LEVEL_OK, LEVEL_WARN, LEVEL_ERROR = (
 )
 
 
-TEARDOWN_REPORT_S = 4.0  # s after Ctrl-C, well before the launcher's SIGKILL (launcher/graph.py: _stop)
+TEARDOWN_REPORT_S = (
+    4.0  # s after Ctrl-C, well before the launcher's SIGKILL (launcher/graph.py: _stop)
+)
 
 
 def run(factory: Callable[[], Node], args: Sequence[str] | None = None) -> int:

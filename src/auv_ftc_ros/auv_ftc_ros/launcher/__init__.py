@@ -140,6 +140,66 @@ def run_sil(
     defaults to :func:`pick_domain_id`; ``namespace`` puts the whole graph (nodes, topics,
     clock) under ``/NAMESPACE``, so several graphs can share a domain.
     """
+    namespace = _checked_request(out, commands, namespace, foxglove)
+    node_scn, inject = prepare(scenario, mode)
+    out.mkdir(parents=True, exist_ok=True)
+    params_file = out / "params.yaml"
+    params_file.write_text(node_scn.to_yaml(namespace))
+    domain = pick_domain_id() if domain_id is None else domain_id
+    sources = node_scn.params("actuator_channel").get("security.mu_sources")
+    graph = Graph(
+        out, params_file, child_environment(domain), namespace, commands, sources, foxglove
+    )
+    graph.start()
+    rec = Recording()
+    stop: dict[str, Any] = {"signal": None}
+
+    def on_signal(signum: int, frame: Any) -> None:
+        stop["signal"] = signum
+
+    previous = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
+    sup: Supervisor | None = None
+    code, message, wall0 = EXIT_OK, "", time.monotonic()
+    try:
+        sup = Supervisor(rec, domain, namespace)
+        wall0 = _run(
+            sup,
+            graph,
+            rec,
+            stop,
+            node_scn,
+            inject,
+            graph_timeout,
+            foxglove,
+            progress,
+            run_info(scenario, mode, namespace),
+        )
+    except KeyboardInterrupt:
+        code, message = EXIT_INTERRUPTED, "interrupted"
+    except LaunchError as exc:
+        code, message = exc.code, str(exc)
+    except Exception as exc:  # never leave the node processes behind
+        import traceback
+
+        (out / "logs" / "launcher.log").write_text(traceback.format_exc())
+        log = out / "logs" / "launcher.log"
+        code, message = EXIT_INTERNAL, f"internal error {exc!r} (traceback in {log})"
+    wall = time.monotonic() - wall0
+    exits = _stop_graph(graph, sup, rec, code, wall, domain)
+    for s, handler in previous.items():
+        signal.signal(s, handler)
+    write_json(out / "events.json", rec.events)
+    (out / "scenario.yaml").write_text(scenario.to_yaml())
+    return collect(out, code, message, exits, wall, rec.events)
+
+
+def _checked_request(
+    out: Path,
+    commands: dict[str, list[str]] | None,
+    namespace: str,
+    foxglove: tuple[str, int] | None,
+) -> str:
+    """Refuse a run that cannot start (before any process does); the normalised namespace."""
     unknown = set(commands or {}) - set(NODE_MODULES)
     if unknown:
         raise ScenarioError(
@@ -153,69 +213,53 @@ def run_sil(
         raise ScenarioError(f"{out / 'bag'} exists already; choose a new --out")
     if foxglove is not None:
         check_free_port(*foxglove)
-    node_scn, inject = prepare(scenario, mode)
-    out.mkdir(parents=True, exist_ok=True)
-    params_file = out / "params.yaml"
-    params_file.write_text(node_scn.to_yaml(namespace))
-    domain = pick_domain_id() if domain_id is None else domain_id
-    sources = node_scn.params("actuator_channel").get("security.mu_sources")
-    graph = Graph(
-        out, params_file, child_environment(domain), namespace, commands, sources, foxglove
-    )
-    graph.start()
-    rec = Recording()
-    sup = None
-    code, message = EXIT_OK, ""
+    return namespace
+
+
+def _run(
+    sup: Supervisor,
+    graph: Graph,
+    rec: Recording,
+    stop: dict[str, Any],
+    node_scn: Scenario,
+    inject: dict[str, Any],
+    graph_timeout: float,
+    foxglove: tuple[str, int] | None,
+    progress: Callable[[float], None] | None,
+    info: dict[str, Any],
+) -> float:
+    """Wait for the graph, announce the run, inject the faults, start the plant and supervise
+    the run to its end; the wall-clock time the plant started.
+    """
+    sup.wait_for_graph(graph_timeout, graph, stop)
+    sup.wait_for_nodes(graph_timeout, graph.pinned, stop)
+    if foxglove is not None:
+        print(f"foxglove: {graph.foxglove_url()}", file=sys.stderr, flush=True)
+    sup.publish_run(RUN_INFO, info)
+    if inject:
+        sup.set_parameters("actuator_channel", inject)
+    rec.event("start", domain_id=sup.domain_id, namespace=info["namespace"])
     wall0 = time.monotonic()
-    stop: dict[str, Any] = {"signal": None}
+    sup.start_plant()
+    timeout = float(node_scn.params("actuator_channel").get("failsafe.timeout"))
+    supervise(sup, graph, stop, timeout, progress)
+    return wall0
 
-    def on_signal(signum: int, frame: Any) -> None:
-        stop["signal"] = signum
 
-    previous = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
-    try:
-        sup = Supervisor(rec, domain, namespace)
-        sup.wait_for_graph(graph_timeout, graph, stop)
-        sup.wait_for_nodes(graph_timeout, graph.pinned, stop)
-        if foxglove is not None:
-            print(f"foxglove: {graph.foxglove_url()}", file=sys.stderr, flush=True)
-        sup.publish_run(RUN_INFO, run_info(scenario, mode, namespace))
-        if inject:
-            sup.set_parameters("actuator_channel", inject)
-        rec.event("start", domain_id=domain, namespace=namespace)
-        wall0 = time.monotonic()
-        sup.start_plant()
-        timeout = float(node_scn.params("actuator_channel").get("failsafe.timeout"))
-        supervise(sup, graph, stop, timeout, progress)
-    except KeyboardInterrupt:
-        code, message = EXIT_INTERRUPTED, "interrupted"
-    except LaunchError as exc:
-        code, message = exc.code, str(exc)
-    except Exception as exc:  # never leave the node processes behind
-        import traceback
-
-        (out / "logs" / "launcher.log").write_text(traceback.format_exc())
-        code, message = (
-            EXIT_INTERNAL,
-            f"internal error {exc!r} (traceback in {out / 'logs' / 'launcher.log'})",
-        )
-    wall = time.monotonic() - wall0
+def _stop_graph(
+    graph: Graph, sup: Supervisor | None, rec: Recording, code: int, wall: float, domain: int
+) -> dict[str, int | None]:
+    """Stop the nodes, tell the recorder how the run ended, stop it; every exit code."""
     exits = graph.stop_nodes()
     if sup is not None:
-        sup.publish_run(
-            RUN_END,
-            {
-                "wall_time_s": wall,
-                "exit_code": code,
-                "node_exit_codes": exits,
-                "ros_domain_id": domain,
-            },
-        )
+        end = {
+            "wall_time_s": wall,
+            "exit_code": code,
+            "node_exit_codes": exits,
+            "ros_domain_id": domain,
+        }
+        sup.publish_run(RUN_END, end)
         sup.close()
     rec_exit = graph.stop()[c.RECORDER]
-    for s, handler in previous.items():
-        signal.signal(s, handler)
     rec.event("stopped", exit_codes={**exits, c.RECORDER: rec_exit})
-    write_json(out / "events.json", rec.events)
-    (out / "scenario.yaml").write_text(scenario.to_yaml())
-    return collect(out, code, message, exits, wall, rec.events)
+    return exits

@@ -54,6 +54,8 @@ class Supervisor:
 
         from auv_msgs_py.node_tools import init_context
 
+        self.domain_id = domain_id
+
         self.rclpy = rclpy
         self.namespace = c.normalize_namespace(namespace)
         self.context = rclpy.Context()
