@@ -288,7 +288,7 @@ def _cmd_bench(args: argparse.Namespace) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    """The ``auv-ftc`` argument parser."""
+    """The ``auv-ftc`` argument parser: one function per command adds its own."""
     parser = argparse.ArgumentParser(
         prog="auv-ftc",
         description="SIL testbed for fault-tolerant quantized AUV control: run the paper's "
@@ -297,7 +297,19 @@ def build_parser() -> argparse.ArgumentParser:
         epilog="Each command has its own --help. Docs: README.md and docs/ in the repository.",
     )
     sub = parser.add_subparsers(dest="command", required=True)
+    for add in (_add_sim, _add_analyze, _add_sil, _add_campaign):
+        add(sub)
+    from auv_ftc_ros.param_cli import add_parser as add_param_parser
+    from auv_ftc_ros.params_doc import add_parser as add_params_doc_parser
 
+    add_param_parser(sub)
+    add_params_doc_parser(sub)
+    _add_bench(sub)
+    return parser
+
+
+def _add_sim(sub: Any) -> None:
+    """``auv-ftc sim``."""
     sim = sub.add_parser("sim", help="offline closed loop: metrics, time series, Figures 1-7")
     _add_run_options(sim)
     sim.add_argument("--out", required=True, help="output directory")
@@ -306,12 +318,18 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument("--bag", action="store_true", help="also write DIR/bag (rosbag2, MCAP)")
     sim.set_defaults(func=_cmd_sim)
 
+
+def _add_analyze(sub: Any) -> None:
+    """``auv-ftc analyze``."""
     ana = sub.add_parser("analyze", help="metrics and Figures 1-7 (+ link traffic) from bags")
     ana.add_argument("bag", help="rosbag2 directory (from auv-ftc sil, sim --bag or ros2 bag)")
     ana.add_argument("--out", required=True, help="output directory")
     ana.add_argument("--compare", nargs="+", default=[], metavar="BAG", help="overlay these runs")
     ana.set_defaults(func=_cmd_analyze)
 
+
+def _add_sil(sub: Any) -> None:
+    """``auv-ftc sil``."""
     sil = sub.add_parser("sil", help="run a scenario over the ROS 2 node graph (four processes)")
     _add_run_options(sil)
     sil.add_argument("--out", required=True, help="output directory")
@@ -340,6 +358,9 @@ def build_parser() -> argparse.ArgumentParser:
     )
     sil.set_defaults(func=_cmd_sil)
 
+
+def _add_campaign(sub: Any) -> None:
+    """``auv-ftc campaign``."""
     camp = sub.add_parser("campaign", help="many runs: drawn starts, parameters, faults")
     camp.add_argument("spec", help="campaign spec (YAML, docs/campaigns.md)")
     camp.add_argument("--out", required=True, help="output directory")
@@ -371,12 +392,9 @@ def build_parser() -> argparse.ArgumentParser:
     camp.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     camp.set_defaults(func=_cmd_campaign)
 
-    from auv_ftc_ros.param_cli import add_parser as add_param_parser
-    from auv_ftc_ros.params_doc import add_parser as add_params_doc_parser
 
-    add_param_parser(sub)
-    add_params_doc_parser(sub)
-
+def _add_bench(sub: Any) -> None:
+    """``auv-ftc bench sim|sil|recorder|campaign``."""
     bench = sub.add_parser("bench", help="benchmarks (print numbers)")
     bench_sub = bench.add_subparsers(dest="what", required=True)
     bsim = bench_sub.add_parser("sim", help="real-time factor of the offline loop")
@@ -416,7 +434,6 @@ def build_parser() -> argparse.ArgumentParser:
     bcamp.add_argument("--engine", choices=("auto", "batch", "scalar"), default="auto")
     bcamp.add_argument("--repeat", type=int, default=3, help="single-run loop runs (default 3)")
     bcamp.set_defaults(func=_cmd_bench)
-    return parser
 
 
 def main(argv: Sequence[str] | None = None) -> int:
