@@ -107,7 +107,7 @@ def _cmd_analyze(args: argparse.Namespace) -> int:
     from auv_ftc_ros.analysis.figures import write_figures, write_link_traffic
     from auv_ftc_ros.analysis.scene_figure import write_scene_figure
     from auv_ftc_ros.offline import save_series, summary_line, write_json
-    from auv_msgs_py import contract as c
+    from auv_msgs_py import contract
 
     out = Path(args.out)
     runs = []  # (bag run, its series, its metrics): a bag without samples is refused
@@ -139,7 +139,7 @@ def _cmd_analyze(args: argparse.Namespace) -> int:
     traffic = link_traffic(contents, series, main.namespace)
     if traffic:
         write_link_traffic(traffic, out / "figures" / "fig8_link_traffic.png", main.timeline)
-    markers = c.resolve(c.SCENE_MARKERS.name, main.namespace)
+    markers = contract.resolve(contract.SCENE_MARKERS.name, main.namespace)
     write_scene_figure(contents, markers, out / "figures" / "fig9_scene.png")
     for r, s, m, _ in runs:
         print(f"{r.path}: {summary_line(m)}")

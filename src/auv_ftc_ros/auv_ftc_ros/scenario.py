@@ -32,7 +32,7 @@ from auv_ftc_ros.core.quantizer import make_quantizer
 from auv_ftc_ros.core.trajectories import Circle, Lemniscate, StraightLine, Trajectory, WaypointPath
 from auv_ftc_ros.node_params import NODE_SPECS, controller_specs
 from auv_ftc_ros.plugins import build_plugin, on_refresh
-from auv_msgs_py import contract as c
+from auv_msgs_py import contract
 from auv_msgs_py.contract import CHANNELS, NODES
 from auv_msgs_py.params import (
     FOREIGN_PARAMETERS,
@@ -185,7 +185,7 @@ class Scenario:
         (``/auv1/plant``): rcl matches a params-file section against the fully qualified name.
         """
         doc = {
-            node if node == SHARED else c.resolve(node, namespace) if namespace else node: {
+            node if node == SHARED else contract.resolve(node, namespace) if namespace else node: {
                 "ros__parameters": dict(values)
             }
             for node, values in self.sections.items()
@@ -251,11 +251,11 @@ def build_trajectory(p: Params) -> Trajectory:
     kind = p.get("trajectory.type")
     with refusing("reference"):
         if kind == "circle":
-            c = p.get("trajectory.circle.center")
+            center = p.get("trajectory.circle.center")
             return Circle(
                 radius=p.get("trajectory.circle.radius"),
                 omega=p.get("trajectory.circle.omega"),
-                center=(c[0], c[1]),
+                center=(center[0], center[1]),
                 phase=p.get("trajectory.circle.phase"),
             )
         if kind == "line":
@@ -266,12 +266,12 @@ def build_trajectory(p: Params) -> Trajectory:
                 speed=p.get("trajectory.line.speed"),
             )
         if kind == "lemniscate":
-            c = p.get("trajectory.lemniscate.center")
+            center = p.get("trajectory.lemniscate.center")
             return Lemniscate(
                 a=p.get("trajectory.lemniscate.a"),
                 b=p.get("trajectory.lemniscate.b"),
                 omega=p.get("trajectory.lemniscate.omega"),
-                center=(c[0], c[1]),
+                center=(center[0], center[1]),
             )
         if kind == "waypoints":
             flat = p.get("trajectory.waypoints.points")

@@ -23,7 +23,7 @@ from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from std_srvs.srv import Trigger
 
-from auv_msgs_py import contract as c
+from auv_msgs_py import contract
 from auv_msgs_py.cdr import pack_clock, pack_odometry, pack_wrench, unpack_wrench
 from auv_msgs_py.errors import SimulationDiverged
 from auv_msgs_py.node_tools import (
@@ -57,14 +57,14 @@ class PlantNode(Node):
         self.n_steps = round(vals["scenario.duration"] / self.ts)
         self.world, self.body = vals["world_frame"].encode(), vals["body_frame"].encode()
 
-        self.pub_clock = publisher(self, c.CLOCK)
-        self.pub_odom = publisher(self, c.ODOMETRY)
-        self.pub_dist = publisher(self, c.DISTURBANCE)
+        self.pub_clock = publisher(self, contract.CLOCK)
+        self.pub_odom = publisher(self, contract.ODOMETRY)
+        self.pub_dist = publisher(self, contract.DISTURBANCE)
         self.pub_diag = diagnostics_publisher(self)
         # tau from actuator_channel only
         self.guard = SourceGuard(self, self.pub_diag, vals["security.resolve_timeout"])
-        self.guard.subscribe(c.TAU, self._on_tau)
-        self.create_service(Trigger, c.START_SERVICE, self._on_start)
+        self.guard.subscribe(contract.TAU, self._on_tau)
+        self.create_service(Trigger, contract.START_SERVICE, self._on_start)
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.state = "waiting"  # waiting | running | finished | diverged
         self.k = 0
@@ -93,9 +93,9 @@ class PlantNode(Node):
         """
         ready = (
             self.pub_odom.get_subscription_count() >= 1
-            and self.count_publishers(c.TAU.name) >= 1
-            and self.count_publishers(c.REFERENCE.name) >= 1
-            and self.count_publishers(c.MU.name) >= 1
+            and self.count_publishers(contract.TAU.name) >= 1
+            and self.count_publishers(contract.REFERENCE.name) >= 1
+            and self.count_publishers(contract.MU.name) >= 1
         )
         now = self._steady.now().nanoseconds
         if not ready:

@@ -23,10 +23,10 @@ from auv_ftc_ros.analysis.series import series_from_raw, switches_from_series
 from auv_ftc_ros.offline import assemble_metrics
 from auv_ftc_ros.recording.bag import BagContents, read_bag
 from auv_ftc_ros.recording.run_facts import RUN_END, RUN_INFO
-from auv_msgs_py import contract as c
+from auv_msgs_py import contract
 from auv_msgs_py.cdr import unpack_wrench
 
-DIAGNOSTIC_ARRAY = c.DIAGNOSTICS.type_name
+DIAGNOSTIC_ARRAY = contract.DIAGNOSTICS.type_name
 
 
 @dataclass
@@ -73,9 +73,9 @@ def _find_run_info(contents: BagContents) -> tuple[str, dict[str, Any]]:
         if type_name != DIAGNOSTIC_ARRAY:
             continue
         for _, st in _statuses(contents, topic):
-            if st.message == RUN_INFO and st.name.endswith("/" + c.SUPERVISOR):
+            if st.message == RUN_INFO and st.name.endswith("/" + contract.SUPERVISOR):
                 return topic, {kv.key: json.loads(kv.value) for kv in st.values}
-    return c.resolve(c.DIAGNOSTICS.name), {}
+    return contract.resolve(contract.DIAGNOSTICS.name), {}
 
 
 def fault_timeline(
@@ -86,8 +86,8 @@ def fault_timeline(
     ``auv/fault_truth``.
     """
     events: list[dict[str, Any]] = []
-    ours = {c.resolve(n, namespace) for n in c.NODES}
-    for data in contents.messages(c.PARAMETER_EVENTS.name):
+    ours = {contract.resolve(n, namespace) for n in contract.NODES}
+    for data in contents.messages(contract.PARAMETER_EVENTS.name):
         ev = deserialize_message(data, ParameterEvent)
         if ev.node not in ours:
             continue  # another graph on the same domain
@@ -109,7 +109,7 @@ def fault_timeline(
             }
         )
     if series is not None and len(series["t"]):
-        for ch in c.CHANNELS:
+        for ch in contract.CHANNELS:
             g, x = series[f"gamma_{ch}"], series[f"chi_{ch}"]
             idx = np.nonzero((np.diff(g) != 0) | (np.diff(x) != 0))[0] + 1
             for i in idx:
@@ -130,7 +130,7 @@ def link_traffic(
     switches and the link model's lost and late commands (a last, partial second is left out).
     """
     stamps, sizes = [], []
-    for data in contents.messages(c.resolve(c.MU.name, namespace)):
+    for data in contents.messages(contract.resolve(contract.MU.name, namespace)):
         ns, _ = unpack_wrench(data)
         stamps.append(ns / 1e9)
         sizes.append(len(data))
@@ -146,7 +146,7 @@ def link_traffic(
     byts, _ = np.histogram(t, edges, weights=np.asarray(sizes, dtype=float))
     out = {"t": edges[:-1], "messages": msgs.astype(float), "bytes": byts}
     if series is not None:
-        for ch in c.CHANNELS:
+        for ch in contract.CHANNELS:
             q = series[f"q_{ch}"]
             sw = series["t"][1:][np.diff(q) != 0]
             out[f"switches_{ch}"] = np.histogram(sw, edges)[0].astype(float)
@@ -171,13 +171,13 @@ def record_counts(
     out: dict[str, Any] = {"bag_truncated": contents.truncated}
     # samples of publishers the graph's pinned readers dropped, kept by the recorder
     out["foreign_commands"] = sum(
-        len(contents.raw.get(c.resolve(t.name, namespace) + c.FOREIGN, []))
-        for t in c.COMMAND_TOPICS
+        len(contents.raw.get(contract.resolve(t.name, namespace) + contract.FOREIGN, []))
+        for t in contract.COMMAND_TOPICS
     )
     out["foreign_samples"] = {
-        t.removesuffix(c.FOREIGN): len(v)
+        t.removesuffix(contract.FOREIGN): len(v)
         for t, v in contents.raw.items()
-        if t.endswith(c.FOREIGN) and v
+        if t.endswith(contract.FOREIGN) and v
     }
     out["recorded_messages"] = {t: len(v) for t, v in contents.raw.items() if v}
     if "samples" in plant_report:
@@ -188,8 +188,8 @@ def record_counts(
     )
     for key in ("tap_missed", "tap_only", "tap_waits"):  # the pinned readers (pinned.py)
         out[f"{key}_samples"] = sum(int(v.get(key, 0)) for v in security.values())
-    mu = contents.raw.get(c.resolve(c.MU.name, namespace), [])
-    truth = contents.raw.get(c.resolve(c.FAULT_TRUTH.name, namespace), [])
+    mu = contents.raw.get(contract.resolve(contract.MU.name, namespace), [])
+    truth = contents.raw.get(contract.resolve(contract.FAULT_TRUTH.name, namespace), [])
     out["failsafe_without_command"] = 0
     if len(truth) > len(mu):  # a healthy run has a command for every answered sample
         from std_msgs.msg import Float64MultiArray
@@ -214,13 +214,16 @@ def analyze_bag(path: Path | str) -> BagRun:
             f"{path}: no run_info on /diagnostics: not a bag of auv-ftc sil or sim --bag"
         )
     namespace = str(info.get("namespace", ""))
-    supervisor, plant = c.resolve(c.SUPERVISOR, namespace), c.resolve("plant", namespace)
-    ours = {supervisor, *(c.resolve(n, namespace) for n in c.NODES)}
+    supervisor, plant = (
+        contract.resolve(contract.SUPERVISOR, namespace),
+        contract.resolve("plant", namespace),
+    )
+    ours = {supervisor, *(contract.resolve(n, namespace) for n in contract.NODES)}
     end: dict[str, Any] = {}
     diverged: tuple[float, str] | None = None
     last_report: dict[str, str] = {}
     security: dict[str, dict[str, str]] = {}  # node -> its pinned readers' last statistics
-    recorder = c.resolve(c.RECORDER, namespace)
+    recorder = contract.resolve(contract.RECORDER, namespace)
     for ns, st in _statuses(contents, topic):
         vals = {kv.key: kv.value for kv in st.values}
         if st.name in (*ours, recorder) and "held_samples" in vals:

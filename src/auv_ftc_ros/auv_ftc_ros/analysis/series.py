@@ -10,13 +10,13 @@ from typing import Any
 
 import numpy as np
 
-from auv_msgs_py import contract as c
+from auv_msgs_py import contract
 
 
 def switches_from_series(series: dict[str, np.ndarray]) -> dict[str, int]:
     """Quantizer output changes per channel (the first sample counts when it is not 0)."""
     out = {}
-    for ch in c.CHANNELS:
+    for ch in contract.CHANNELS:
         q = series[f"q_{ch}"]
         out[ch] = int(np.count_nonzero(np.diff(np.concatenate([[0.0], q]))))
     return out
@@ -37,23 +37,28 @@ def series_from_raw(
     from auv_msgs_py.cdr import unpack_odometry, unpack_reference, unpack_wrench
     from auv_msgs_py.convert import labelled_values
 
-    def decode(topic: c.Topic, data: bytes) -> tuple[int, Any]:
-        if topic in (c.FAULT_TRUTH, c.INTERNALS):  # labelled vectors carry their stamp
+    def decode(topic: contract.Topic, data: bytes) -> tuple[int, Any]:
+        if topic in (
+            contract.FAULT_TRUTH,
+            contract.INTERNALS,
+        ):  # labelled vectors carry their stamp
             vals = labelled_values(deserialize_message(data, Float64MultiArray))
             return round(vals["stamp_s"] * 1e9), vals
-        if topic is c.ODOMETRY:
+        if topic is contract.ODOMETRY:
             return unpack_odometry(data)
-        if topic is c.REFERENCE:
+        if topic is contract.REFERENCE:
             ns, pos, _, _ = unpack_reference(data)
             return ns, pos
         return unpack_wrench(data)
 
     by: dict[str, dict[int, Any]] = {}
-    for topic in c.PER_SAMPLE:
+    for topic in contract.PER_SAMPLE:
         by[topic.name] = dict(
-            decode(topic, data) for data in raw.get(c.resolve(topic.name, namespace), [])
+            decode(topic, data) for data in raw.get(contract.resolve(topic.name, namespace), [])
         )
-    needed = [t for t in c.PER_SAMPLE if t is not c.INTERNALS]  # open loop reports none
+    needed = [
+        t for t in contract.PER_SAMPLE if t is not contract.INTERNALS
+    ]  # open loop reports none
     stamps = sorted(set.intersection(*(set(by[t.name]) for t in needed)))
     if not stamps:
         return None
@@ -63,8 +68,8 @@ def series_from_raw(
         cols.setdefault(name, []).append(v)
 
     for ns in stamps:
-        x, y, psi, u, v, r = by[c.ODOMETRY.name][ns]
-        pos = by[c.REFERENCE.name][ns]
+        x, y, psi, u, v, r = by[contract.ODOMETRY.name][ns]
+        pos = by[contract.REFERENCE.name][ns]
         for name, val in (
             ("t", ns / 1e9),
             ("x", x),
@@ -80,24 +85,24 @@ def series_from_raw(
         ):
             put(name, val)
         for topic, prefix in (
-            (c.MU, "mu"),
-            (c.QUANTIZED, "q"),
-            (c.DEAD_ZONE, "tau_f"),
-            (c.TAU, "tau"),
+            (contract.MU, "mu"),
+            (contract.QUANTIZED, "q"),
+            (contract.DEAD_ZONE, "tau_f"),
+            (contract.TAU, "tau"),
         ):
             w = by[topic.name][ns]
             put(f"{prefix}_u", w[0])
             put(f"{prefix}_r", w[5])
-        d = by[c.DISTURBANCE.name][ns]
+        d = by[contract.DISTURBANCE.name][ns]
         put("d_u", d[0])
         put("d_v", d[1])
         put("d_r", d[5])
-        f = by[c.FAULT_TRUTH.name][ns]
+        f = by[contract.FAULT_TRUTH.name][ns]
         for k in ("gamma_u", "gamma_r", "chi_u", "chi_r"):
             put(k, f[k])
-        for k in c.LINK_FIELDS:  # NaN in a recording made before the link model
+        for k in contract.LINK_FIELDS:  # NaN in a recording made before the link model
             put(k, f.get(k, math.nan))
-        internals = by[c.INTERNALS.name].get(ns)
+        internals = by[contract.INTERNALS.name].get(ns)
         if internals is not None:  # any labelled layout, recorded as it comes
             for k, val in internals.items():
                 if k != "stamp_s":
@@ -109,4 +114,4 @@ def series_from_raw(
         for k in series
         if k.endswith("_1") and k[:-2] + "_2" in series and not np.all(np.isnan(series[k]))
     ]
-    return {k: series[k] for k in c.series_keys(reported)}
+    return {k: series[k] for k in contract.series_keys(reported)}

@@ -42,7 +42,7 @@ from auv_ftc_ros.scenario import (
     fault_spec,
     fault_time,
 )
-from auv_msgs_py import contract as c
+from auv_msgs_py import contract
 from auv_msgs_py.params import ScenarioError
 
 
@@ -59,7 +59,7 @@ def prepare(scenario: Scenario, mode: str) -> tuple[Scenario, dict[str, Any]]:
         traj = build_trajectory(scenario.params("reference"))
         sets.append(f"controller.ref_speed={max(traj.max_speed, 1e-6)!r}")
     ap = scenario.params("actuator_channel")
-    enabled = [ch for ch in c.CHANNELS if ap.get(f"fault.{ch}.enabled")]
+    enabled = [ch for ch in contract.CHANNELS if ap.get(f"fault.{ch}.enabled")]
     sets += [f"actuator_channel.fault.{ch}.enabled=false" for ch in enabled]
     inject = {}
     for ch in enabled:  # the full spec (defaults filled, ROS types: 40 -> 40.0)
@@ -117,7 +117,7 @@ def run_info(scenario: Scenario, mode: str, namespace: str) -> dict[str, Any]:
         "plant_dt_s": float(scenario.params("plant").get("dt")),
         "mode": mode,
         "source": "auv-ftc sil",
-        "namespace": c.normalize_namespace(namespace),
+        "namespace": contract.normalize_namespace(namespace),
     }
 
 
@@ -206,7 +206,7 @@ def _checked_request(
             f"--exec: unknown node(s) {sorted(unknown)}; expected {list(NODE_MODULES)}"
         )
     try:
-        namespace = c.normalize_namespace(namespace)
+        namespace = contract.normalize_namespace(namespace)
     except ValueError as exc:
         raise ScenarioError(str(exc)) from None
     if (out / "bag").exists():
@@ -260,6 +260,6 @@ def _stop_graph(
         }
         sup.publish_run(RUN_END, end)
         sup.close()
-    rec_exit = graph.stop()[c.RECORDER]
-    rec.event("stopped", exit_codes={**exits, c.RECORDER: rec_exit})
+    rec_exit = graph.stop()[contract.RECORDER]
+    rec.event("stopped", exit_codes={**exits, contract.RECORDER: rec_exit})
     return exits

@@ -14,7 +14,7 @@ import numpy as np
 from auv_ftc_ros.analysis.bag_run import BagRun, analyze_bag
 from auv_ftc_ros.launcher.codes import EXIT_BAD_RECORD, EXIT_NODE_DIED, EXIT_OK
 from auv_ftc_ros.offline import save_series, write_json
-from auv_msgs_py import contract as c
+from auv_msgs_py import contract
 
 # --- collection ---------------------------------------------------------------------------
 
@@ -98,9 +98,9 @@ def record_problem(run: BagRun, events: Sequence[dict[str, Any]]) -> str:
     diverged = run.metrics is not None and run.metrics.get("diverged_at_s") is not None
     if (run.series is not None and not answered) or diverged:
         return ""
-    mu = c.resolve(c.MU.name, run.namespace)
+    mu = contract.resolve(contract.MU.name, run.namespace)
     commands = counts["recorded_messages"].get(mu, 0)
-    if commands == 0 and counts["recorded_messages"].get(mu + c.FOREIGN, 0):
+    if commands == 0 and counts["recorded_messages"].get(mu + contract.FOREIGN, 0):
         head = f"no command reached the plant: every {mu} sample was foreign to the graph"
     elif commands == 0:
         head = "the controller computed no command"

@@ -18,7 +18,7 @@ from pathlib import Path
 from typing import Any
 
 from auv_ftc_ros.launcher.codes import EXIT_NO_GRAPH, EXIT_NODE_DIED, LaunchError
-from auv_msgs_py import contract as c
+from auv_msgs_py import contract
 from auv_msgs_py.params import ScenarioError
 
 NODE_MODULES = {
@@ -109,7 +109,7 @@ class Graph:
         self.out, self.params_file, self.env = out, params_file, env
         self.foxglove = foxglove
         self.mu_sources = list(mu_sources)
-        self.namespace = c.normalize_namespace(namespace)
+        self.namespace = contract.normalize_namespace(namespace)
         self.commands = commands or {}
         self.nodes: dict[str, subprocess.Popen[bytes]] = {}
         self.recorder: subprocess.Popen[bytes] | None = None
@@ -118,7 +118,7 @@ class Graph:
         """``--ros-args`` of node ``name``: its name, the graph's namespace and clock."""
         args = ["--ros-args", "-r", f"__node:={name}"]
         if self.namespace:
-            args += ["-r", f"__ns:={self.namespace}", *c.clock_remap(self.namespace)]
+            args += ["-r", f"__ns:={self.namespace}", *contract.clock_remap(self.namespace)]
         return args
 
     def _popen(self, name: str, cmd: list[str]) -> subprocess.Popen[bytes]:
@@ -148,12 +148,12 @@ class Graph:
                 f"foxglove.port:={port}",
             ]
         self.recorder = self._popen(
-            c.RECORDER,
+            contract.RECORDER,
             [
                 sys.executable,
                 "-m",
                 RECORDER_MODULE,
-                *self.ros_args(c.RECORDER),
+                *self.ros_args(contract.RECORDER),
                 "-p",
                 f"output:={bag}",
                 "-p",
@@ -181,7 +181,7 @@ class Graph:
             LaunchError: the server did not start within ``timeout``.
 
         """
-        log = self.out / "logs" / f"{c.RECORDER}.log"
+        log = self.out / "logs" / f"{contract.RECORDER}.log"
         deadline = time.monotonic() + timeout
         while time.monotonic() < deadline:
             url = foxglove_url_in(log)
@@ -191,18 +191,18 @@ class Graph:
                 break
             time.sleep(0.1)
         raise LaunchError(
-            f"the foxglove server did not start{death_note(self, c.RECORDER)}", EXIT_NO_GRAPH
+            f"the foxglove server did not start{death_note(self, contract.RECORDER)}", EXIT_NO_GRAPH
         )
 
     @property
     def pinned(self) -> list[str]:
         """The graph's own nodes that pin their subscriptions (an ``--exec`` node may not)."""
-        return [n for n in (*PINNED_NODES, c.RECORDER) if n not in self.commands]
+        return [n for n in (*PINNED_NODES, contract.RECORDER) if n not in self.commands]
 
     @property
     def watched(self) -> dict[str, subprocess.Popen[bytes]]:
         """Every process of the run by name, the recorder included."""
-        recorder = {c.RECORDER: self.recorder} if self.recorder is not None else {}
+        recorder = {contract.RECORDER: self.recorder} if self.recorder is not None else {}
         return {**self.nodes, **recorder}
 
     def stop_nodes(self) -> dict[str, int | None]:
@@ -213,7 +213,9 @@ class Graph:
         """Stop everything; the recorder last and with time to close the bag."""
         codes = self.stop_nodes()
         if self.recorder is not None:
-            codes[c.RECORDER] = _stop({c.RECORDER: self.recorder}, timeout=20.0)[c.RECORDER]
+            codes[contract.RECORDER] = _stop({contract.RECORDER: self.recorder}, timeout=20.0)[
+                contract.RECORDER
+            ]
         return codes
 
 

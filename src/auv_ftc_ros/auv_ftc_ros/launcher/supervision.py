@@ -15,7 +15,7 @@ from typing import Any
 from auv_ftc_ros.launcher.codes import EXIT_CONFIG, EXIT_NO_GRAPH, EXIT_NODE_DIED, LaunchError
 from auv_ftc_ros.launcher.graph import DISCOVERY_RANGE, Graph, check_alive, death_note
 from auv_ftc_ros.recording.run_facts import run_diagnostic
-from auv_msgs_py import contract as c
+from auv_msgs_py import contract
 
 STALL_S = 30.0  # wall seconds without simulated progress before the run is declared stalled
 
@@ -57,7 +57,7 @@ class Supervisor:
         self.domain_id = domain_id
 
         self.rclpy = rclpy
-        self.namespace = c.normalize_namespace(namespace)
+        self.namespace = contract.normalize_namespace(namespace)
         self.context = rclpy.Context()
         # the launcher handles SIGINT itself (a flag), so cleanup is never cut short
         init_context(
@@ -67,16 +67,18 @@ class Supervisor:
             signal_handler_options=SignalHandlerOptions.NO,
         )
         self.node = rclpy.create_node(
-            c.SUPERVISOR, namespace=self.namespace or "/", context=self.context
+            contract.SUPERVISOR, namespace=self.namespace or "/", context=self.context
         )
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
         self.rec = rec
         from auv_msgs_py.node_tools import publisher, subscription
 
-        subscription(self.node, c.DIAGNOSTICS, self._on_diag, raw=False)
-        self.pub_diag = publisher(self.node, c.DIAGNOSTICS)
-        self._name = {n: c.resolve(n, self.namespace) for n in (*c.NODES, c.RECORDER)}
+        subscription(self.node, contract.DIAGNOSTICS, self._on_diag, raw=False)
+        self.pub_diag = publisher(self.node, contract.DIAGNOSTICS)
+        self._name = {
+            n: contract.resolve(n, self.namespace) for n in (*contract.NODES, contract.RECORDER)
+        }
 
     def publish_run(self, message: str, values: dict[str, Any]) -> None:
         """Run facts on ``diagnostics``, for the bag (``run_info`` / ``run_end``)."""
@@ -95,12 +97,12 @@ class Supervisor:
             elif st.name in self._name.values() and st.message.startswith("diverged"):
                 self.rec.plant_status = "diverged"  # the plant's or the controller's
                 self.rec.plant_summary = {"message": f"{st.name}: {st.message}", **values}
-            if st.name == self._name[c.RECORDER] and st.message == "ready":
+            if st.name == self._name[contract.RECORDER] and st.message == "ready":
                 self.rec.recorder_ready = True
-            if st.message == c.SOURCES_RESOLVED:
+            if st.message == contract.SOURCES_RESOLVED:
                 self.rec.resolved.add(st.name)
                 self.rec.resolving.pop(st.name, None)
-            elif st.message == c.RESOLVING_SOURCES:
+            elif st.message == contract.RESOLVING_SOURCES:
                 self.rec.resolving[st.name] = values
             if st.name == channel and st.message.startswith("fail-safe"):
                 self.rec.event("failsafe", node=st.name, message=st.message, **values)
@@ -124,18 +126,18 @@ class Supervisor:
     def missing(self) -> list[str]:
         """What the graph still lacks: publishers, subscribers, nodes (empty when connected)."""
         out = []
-        for t in c.TOPICS:
-            name = c.resolve(t.name, self.namespace)
-            required = t.publisher in c.NODES and t not in c.OPTIONAL
+        for t in contract.TOPICS:
+            name = contract.resolve(t.name, self.namespace)
+            required = t.publisher in contract.NODES and t not in contract.OPTIONAL
             if required and self.node.count_publishers(name) < 1:
                 out.append(f"{name} has no publisher ({t.publisher})")
             wanted = len(t.subscribers) + 1  # + the recorder
-            if t is c.DIAGNOSTICS:
+            if t is contract.DIAGNOSTICS:
                 wanted = 2  # the recorder and this supervisor
-            if t is not c.CLOCK and self.node.count_subscribers(name) < wanted:
-                who = ", ".join((*t.subscribers, c.RECORDER))
+            if t is not contract.CLOCK and self.node.count_subscribers(name) < wanted:
+                who = ", ".join((*t.subscribers, contract.RECORDER))
                 out.append(f"{name} lacks subscribers ({who})")
-        present = {c.resolve(n, ns) for n, ns in self.node.get_node_names_and_namespaces()}
+        present = {contract.resolve(n, ns) for n, ns in self.node.get_node_names_and_namespaces()}
         out += [f"node {n} not discovered" for n in self._name.values() if n not in present]
         return out
 
@@ -181,7 +183,7 @@ class Supervisor:
                 if not self.rec.recorder_ready:
                     lacks.insert(0, "the recorder did not match every topic")
                 elif not hears_us:
-                    lacks.insert(0, f"the recorder's {c.DIAGNOSTICS} reader is not matched")
+                    lacks.insert(0, f"the recorder's {contract.DIAGNOSTICS} reader is not matched")
                 raise LaunchError(
                     f"graph not ready after {timeout:.0f} s: " + "; ".join(lacks), EXIT_NO_GRAPH
                 )
@@ -195,9 +197,9 @@ class Supervisor:
         Every reader the graph lists must be matched, the recorder's among them.
         """
         infos = self.node.get_subscriptions_info_by_topic(self.pub_diag.topic_name)
-        recorder = self._name[c.RECORDER]
+        recorder = self._name[contract.RECORDER]
         listed = any(
-            c.resolve(i.node_name, i.node_namespace.rstrip("/")) == recorder for i in infos
+            contract.resolve(i.node_name, i.node_namespace.rstrip("/")) == recorder for i in infos
         )
         return listed and self.pub_diag.get_subscription_count() >= len(infos)
 
@@ -223,7 +225,7 @@ class Supervisor:
         """Call ``plant/start``."""
         from std_srvs.srv import Trigger
 
-        cli = self.node.create_client(Trigger, c.START_SERVICE)
+        cli = self.node.create_client(Trigger, contract.START_SERVICE)
         if not cli.wait_for_service(timeout_sec=timeout):
             raise LaunchError(f"{cli.srv_name} not available", EXIT_NO_GRAPH)
         res = self._call(cli, Trigger.Request(), timeout)

@@ -29,7 +29,7 @@ from auv_ftc_ros.core.actuator_chain import ActuatorChain, ActuatorOutput, fails
 from auv_ftc_ros.core.link import LinkModel
 from auv_ftc_ros.node_params import channel_specs
 from auv_ftc_ros.scenario import build_chain, fault_spec, link_spec, node_params
-from auv_msgs_py import contract as c
+from auv_msgs_py import contract
 from auv_msgs_py.cdr import pack_labelled, pack_wrench, unpack_clock, unpack_wrench
 from auv_msgs_py.node_tools import (
     LEVEL_ERROR,
@@ -75,19 +75,19 @@ class ActuatorChannelNode(Node):
         self.add_on_set_parameters_callback(validator(self, self.specs, _check))
         self.add_post_set_parameters_callback(self._on_changed)
 
-        self.pub_tau = publisher(self, c.TAU)
-        self.pub_q = publisher(self, c.QUANTIZED)
-        self.pub_dz = publisher(self, c.DEAD_ZONE)
-        self.pub_fault = publisher(self, c.FAULT_TRUTH)
+        self.pub_tau = publisher(self, contract.TAU)
+        self.pub_q = publisher(self, contract.QUANTIZED)
+        self.pub_dz = publisher(self, contract.DEAD_ZONE)
+        self.pub_fault = publisher(self, contract.FAULT_TRUTH)
         self.pub_diag = diagnostics_publisher(self)
         self.guard = SourceGuard(self, self.pub_diag, vals["security.resolve_timeout"])
         # reliable (default): DDS retransmits, so only the link model loses commands, reproducibly;
         # best effort: what the network drops is dropped too (docs/interfaces.md)
         reliable = vals["link.qos"] == "reliable"
-        mu_topic = replace(c.MU, qos=replace(c.MU.qos, reliable=reliable))
+        mu_topic = replace(contract.MU, qos=replace(contract.MU.qos, reliable=reliable))
         self.mu_pin = self.guard.subscribe(mu_topic, self._on_mu, vals["security.mu_sources"])
         # /clock is not pinned: rclpy's own time source reads it unpinned anyway (docs/security.md)
-        subscription(self, c.CLOCK, self._on_clock)
+        subscription(self, contract.CLOCK, self._on_clock)
 
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._answered_ns = -1  # newest sample whose tau was published
@@ -117,7 +117,7 @@ class ActuatorChannelNode(Node):
         table = node_params("actuator_channel", vals)
         new = build_chain(table)
         changed = {p.name for p in params}
-        for i, ch in enumerate(c.CHANNELS):
+        for i, ch in enumerate(contract.CHANNELS):
             old = self.chain.channels[i]
             if not any(n.startswith("quantizer.") for n in changed):
                 new.channels[i].quantizer = old.quantizer  # keep the relay's state
@@ -213,7 +213,7 @@ class ActuatorChannelNode(Node):
             age_s,
             *map(float, self.link.stats),
         )
-        self.pub_fault.publish(pack_labelled(c.FAULT_TRUTH_LABEL, truth))
+        self.pub_fault.publish(pack_labelled(contract.FAULT_TRUTH_LABEL, truth))
 
     def _publish_safe(self, ns: int, why: str, level: bytes = LEVEL_WARN) -> None:
         """Fail safe for sample ``ns``: publish ``failsafe.tau`` and say why."""

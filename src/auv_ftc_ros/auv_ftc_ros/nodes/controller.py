@@ -16,7 +16,7 @@ from auv_ftc_ros.core.controllers.base import Controller
 from auv_ftc_ros.core.trajectories import RefSample
 from auv_ftc_ros.node_params import controller_specs
 from auv_ftc_ros.scenario import build_controller, node_params
-from auv_msgs_py import contract as c
+from auv_msgs_py import contract
 from auv_msgs_py.cdr import pack_labelled, pack_wrench, unpack_odometry, unpack_reference
 from auv_msgs_py.errors import SimulationDiverged
 from auv_msgs_py.node_tools import (
@@ -52,13 +52,13 @@ class ControllerNode(Node):
         self.frame = vals["body_frame"].encode()
         self.add_on_set_parameters_callback(validator(self, self.specs, _build))
         self.add_post_set_parameters_callback(self._on_changed)
-        self.pub_mu = publisher(self, c.MU)
-        self.pub_int = publisher(self, c.INTERNALS)
+        self.pub_mu = publisher(self, contract.MU)
+        self.pub_int = publisher(self, contract.INTERNALS)
         self.pub_diag = diagnostics_publisher(self)
         # odometry from the plant only, the reference from the reference
         self.guard = SourceGuard(self, self.pub_diag, vals["security.resolve_timeout"])
-        self.guard.subscribe(c.ODOMETRY, self._on_odom)
-        self.guard.subscribe(c.REFERENCE, self._on_ref)
+        self.guard.subscribe(contract.ODOMETRY, self._on_odom)
+        self.guard.subscribe(contract.REFERENCE, self._on_ref)
         self._refs: dict[int, RefSample] = {}
         self._odom: dict[int, list[float]] = {}
         self.diverged = False
@@ -100,7 +100,7 @@ class ControllerNode(Node):
             )
             return
         self.pub_mu.publish(pack_wrench(ns, out.mu, self.frame))
-        self.pub_int.publish(pack_labelled(*c.internals_message(seconds(ns), out.internals)))
+        self.pub_int.publish(pack_labelled(*contract.internals_message(seconds(ns), out.internals)))
 
 
 def main(args: list[str] | None = None) -> int:

@@ -32,7 +32,7 @@ from rclpy.parameter import parameter_value_to_python
 import foxglove
 from auv_ftc_ros.node_params import foxglove_specs
 from auv_ftc_ros.recording.scene import SCENE_INPUTS, SceneBuilder, SceneTracker, ros2msg_schema
-from auv_msgs_py import contract as c
+from auv_msgs_py import contract
 from auv_msgs_py.node_tools import (
     as_declared_type,
     declare,
@@ -67,18 +67,21 @@ class LiveView:
         self.tracker = SceneTracker()
         self.builder = SceneBuilder()
         self._wall = Clock(clock_type=ClockType.SYSTEM_TIME)
-        self.topics = {c.resolve(t.name, ns): t for t in (*c.TOPICS, c.PARAMETER_EVENTS)}
+        self.topics = {
+            contract.resolve(t.name, ns): t for t in (*contract.TOPICS, contract.PARAMETER_EVENTS)
+        }
         self.channels = {name: self._channel(name, t.type_name) for name, t in self.topics.items()}
         self.scene_channels = {
-            t.name: self._channel(c.resolve(t.name, ns), t.type_name) for t in c.SCENE_TOPICS
+            t.name: self._channel(contract.resolve(t.name, ns), t.type_name)
+            for t in contract.SCENE_TOPICS
         }
-        self.scene_names = {c.resolve(t.name, ns) for t in c.SCENE_TOPICS}
-        self.scene_inputs = {c.resolve(t.name, ns) for t in SCENE_INPUTS}
+        self.scene_names = {contract.resolve(t.name, ns) for t in contract.SCENE_TOPICS}
+        self.scene_inputs = {contract.resolve(t.name, ns) for t in SCENE_INPUTS}
         self._watchers: dict[str, set[int]] = {}  # resolved topic -> client ids (server thread)
         self._lock = threading.Lock()
         self._param_clients = {
-            (n, srv): node.create_client(srv_type, f"{c.resolve(n, ns)}/{srv}")
-            for n in c.NODES
+            (n, srv): node.create_client(srv_type, f"{contract.resolve(n, ns)}/{srv}")
+            for n in contract.NODES
             for srv, srv_type in _services().items()
         }
         self.server = foxglove.start_server(
@@ -164,7 +167,7 @@ class FoxgloveNode(Node):
     """
 
     def __init__(self, **kwargs: Any) -> None:
-        super().__init__(c.FOXGLOVE, **kwargs)
+        super().__init__(contract.FOXGLOVE, **kwargs)
         vals = declare(self, foxglove_specs())
         self.view = LiveView(self, vals["host"], vals["port"], vals["scene.rate"], vals["backlog"])
         self._readers: dict[str, Tap] = {}
@@ -181,8 +184,8 @@ class FoxgloveNode(Node):
             topic = self.view.topics[name]
             # per-sample topics: only the newest sample matters to a viewer, and a depth-1
             # reader lets DDS overwrite the rest without a Python callback each
-            depth = 1 if topic in c.PER_SAMPLE else 50
-            qos = c.QosSpec(reliable=False, depth=depth, transient_local=False)
+            depth = 1 if topic in contract.PER_SAMPLE else 50
+            qos = contract.QosSpec(reliable=False, depth=depth, transient_local=False)
             sub = self._tap_host.create_subscription(
                 msg_class(topic.type_name), name, lambda _m: None, qos_profile(qos), raw=True
             )
@@ -215,8 +218,8 @@ def _services() -> dict[str, Any]:
 def _split(name: str) -> tuple[str, str]:
     """``/actuator_channel.fault.u.loe`` -> (``actuator_channel``, ``fault.u.loe``)."""
     node, _, param = name.lstrip("/").partition(".")
-    if node not in c.NODES or not param:
-        raise KeyError(f"{name}: expected /NODE.NAME with NODE one of {', '.join(c.NODES)}")
+    if node not in contract.NODES or not param:
+        raise KeyError(f"{name}: expected /NODE.NAME with NODE one of {', '.join(contract.NODES)}")
     return node, param
 
 
@@ -240,7 +243,7 @@ class _Listener(ServerListener):
 
         wanted: dict[str, list[str]] = {}
         if not param_names:
-            for node in c.NODES:
+            for node in contract.NODES:
                 res = self.view.call(node, "list_parameters", ListParameters.Request())
                 wanted[node] = list(res.result.names)
         for name in param_names:

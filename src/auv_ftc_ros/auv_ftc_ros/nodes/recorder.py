@@ -30,7 +30,7 @@ from rclpy.qos import DurabilityPolicy, ReliabilityPolicy
 from auv_ftc_ros.node_params import recorder_specs
 from auv_ftc_ros.recording.bag import BagWriter
 from auv_ftc_ros.recording.scene import SCENE_INPUTS, SceneTracker, write_scene
-from auv_msgs_py import contract as c
+from auv_msgs_py import contract
 from auv_msgs_py.node_tools import (
     LEVEL_OK,
     SourceGuard,
@@ -50,7 +50,7 @@ class RecorderNode(Node):
         super().__init__("recorder", **kwargs)
         self.specs = recorder_specs()
         vals = declare(self, self.specs)
-        by_name = {t.name: t for t in c.RECORDED}
+        by_name = {t.name: t for t in contract.RECORDED}
         unknown = set(vals["topics"]) - set(by_name)
         if unknown:
             raise ValueError(f"recorder: unknown topics {sorted(unknown)}")
@@ -74,11 +74,11 @@ class RecorderNode(Node):
             )
         rate = vals["scene.rate"]
         self.scene = SceneTracker(round(1e9 / rate)) if rate > 0.0 else None
-        pinned = {t.name for t in c.PER_SAMPLE}
+        pinned = {t.name for t in contract.PER_SAMPLE}
         for name in vals["topics"]:
             topic = by_name[name]
             if name in pinned:
-                sources = vals["security.mu_sources"] if topic is c.MU else None
+                sources = vals["security.mu_sources"] if topic is contract.MU else None
                 self._subs[name] = self.guard.subscribe(
                     topic, self._callback(topic), sources, self._foreign_callback(topic)
                 ).doorbell
@@ -97,16 +97,18 @@ class RecorderNode(Node):
             self.create_timer(1.0 / vals["foxglove.relay.rate"], self._relay_newest, clock=steady)
         # "ready" once every per-sample topic of the graph has a matched publisher, so a run
         # started after it loses nothing to late matching
-        required = {t.name for t in c.PER_SAMPLE if t not in c.OPTIONAL}
+        required = {t.name for t in contract.PER_SAMPLE if t not in contract.OPTIONAL}
         self._per_sample = required & set(vals["topics"])
         self.ready = False
         self._ready_timer = self.create_timer(0.1, self._check_ready, clock=steady)
         self.get_logger().info(f"recording {len(vals['topics'])} topics into {vals['output']}")
 
-    def _offered_qos(self, topic: c.Topic) -> list[c.QosSpec]:
-        infos = self.get_publishers_info_by_topic(c.resolve(topic.name, self.get_namespace()))
+    def _offered_qos(self, topic: contract.Topic) -> list[contract.QosSpec]:
+        infos = self.get_publishers_info_by_topic(
+            contract.resolve(topic.name, self.get_namespace())
+        )
         specs = [
-            c.QosSpec(
+            contract.QosSpec(
                 reliable=i.qos_profile.reliability == ReliabilityPolicy.RELIABLE,
                 transient_local=i.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL,
                 depth=int(i.qos_profile.depth),
@@ -115,14 +117,14 @@ class RecorderNode(Node):
         ]
         return specs or [topic.qos]
 
-    def _callback(self, topic: c.Topic) -> Any:
+    def _callback(self, topic: contract.Topic) -> Any:
         bag = self.bag
         now = self._wall.now
-        name = c.resolve(topic.name, self.get_namespace())  # as ros2 bag record names it
+        name = contract.resolve(topic.name, self.get_namespace())  # as ros2 bag record names it
 
         scene = self.scene if topic in SCENE_INPUTS else None
         live, view, newest = self._live, self.view, self._newest
-        per_sample = topic in c.PER_SAMPLE
+        per_sample = topic in contract.PER_SAMPLE
 
         def cb(data: bytes) -> None:
             if name not in bag.counts:
@@ -152,8 +154,8 @@ class RecorderNode(Node):
         self._live.intersection_update(wanted)
         self._live.update(wanted)
 
-    def _foreign_callback(self, topic: c.Topic) -> Any:
-        name = c.resolve(topic.name, self.get_namespace()) + c.FOREIGN
+    def _foreign_callback(self, topic: contract.Topic) -> Any:
+        name = contract.resolve(topic.name, self.get_namespace()) + contract.FOREIGN
 
         def cb(data: bytes, _pub: Any) -> None:
             if name not in self.bag.counts:

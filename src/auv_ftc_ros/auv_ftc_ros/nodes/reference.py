@@ -13,7 +13,7 @@ from rclpy.node import Node
 
 from auv_ftc_ros.node_params import reference_specs
 from auv_ftc_ros.scenario import build_trajectory, node_params
-from auv_msgs_py import contract as c
+from auv_msgs_py import contract
 from auv_msgs_py.cdr import pack_reference, unpack_clock
 from auv_msgs_py.node_tools import declare, publisher, run, subscription
 from auv_msgs_py.timebase import period_ns, seconds
@@ -29,8 +29,8 @@ class ReferenceNode(Node):
         self.traj = build_trajectory(node_params("reference", vals))
         self.ts_ns = period_ns(vals["scenario.control_period"], "scenario.control_period")
         self.frame = vals["world_frame"].encode()
-        self.pub = publisher(self, c.REFERENCE)
-        subscription(self, c.CLOCK, self._on_clock)  # unpinned, as rclpy's time source
+        self.pub = publisher(self, contract.REFERENCE)
+        subscription(self, contract.CLOCK, self._on_clock)  # unpinned, as rclpy's time source
         self._sent = -1
         self._last_clock = -1
 

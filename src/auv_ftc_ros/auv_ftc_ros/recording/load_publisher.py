@@ -13,11 +13,11 @@ import time
 
 import rclpy
 
-from auv_msgs_py import contract as c
+from auv_msgs_py import contract
 from auv_msgs_py.cdr import pack_wrench
 from auv_msgs_py.node_tools import publisher
 
-TOPICS = (c.MU, c.TAU, c.QUANTIZED, c.DEAD_ZONE, c.DISTURBANCE)
+TOPICS = (contract.MU, contract.TAU, contract.QUANTIZED, contract.DEAD_ZONE, contract.DISTURBANCE)
 
 
 def main(argv: list[str]) -> int:
@@ -32,7 +32,7 @@ def main(argv: list[str]) -> int:
     while min(p.get_subscription_count() for p in pubs) < 1 and time.monotonic() < deadline:
         time.sleep(0.05)
     time.sleep(0.5)  # matching in the other direction
-    info = node.get_publishers_info_by_topic(c.resolve(c.MU.name))
+    info = node.get_publishers_info_by_topic(contract.resolve(contract.MU.name))
     print("HASH", str(info[0].topic_type_hash), flush=True)
     t0 = time.monotonic()
     k = 0

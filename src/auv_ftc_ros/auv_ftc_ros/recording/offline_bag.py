@@ -15,8 +15,7 @@ from auv_ftc_ros.recording.scene import (
     write_scene,
 )
 from auv_ftc_ros.scenario import build_trajectory
-from auv_msgs_py import cdr
-from auv_msgs_py import contract as c
+from auv_msgs_py import cdr, contract
 from auv_msgs_py.contract import BAG_SCENE_RATE_HZ
 
 
@@ -27,8 +26,8 @@ def write_offline_bag(run: OfflineRun, path: Path) -> None:
     traj = build_trajectory(scn.params("reference"))
     m = run.metrics
     bag = BagWriter(path)
-    name = {t: c.resolve(t.name) for t in c.TOPICS}
-    for topic in c.TOPICS:
+    name = {t: contract.resolve(t.name) for t in contract.TOPICS}
+    for topic in contract.TOPICS:
         bag.add_topic(name[topic], topic.type_name)
     info = {
         "scenario": m["scenario"],
@@ -43,23 +42,30 @@ def write_offline_bag(run: OfflineRun, path: Path) -> None:
         "source": "auv-ftc sim",
         "namespace": "",
     }
-    diagnostics = name[c.DIAGNOSTICS]
+    diagnostics = name[contract.DIAGNOSTICS]
     bag.write(diagnostics, 0, run_diagnostic(RUN_INFO, info))
-    world, body = c.DEFAULT_WORLD_FRAME.encode(), c.DEFAULT_BODY_FRAME.encode()
-    reported = c.reported_internals(k[:-2] for k in s if k.endswith("_1"))
-    wrenches = ((c.MU, "mu"), (c.TAU, "tau"), (c.QUANTIZED, "q"), (c.DEAD_ZONE, "tau_f"))
+    world, body = contract.DEFAULT_WORLD_FRAME.encode(), contract.DEFAULT_BODY_FRAME.encode()
+    reported = contract.reported_internals(k[:-2] for k in s if k.endswith("_1"))
+    wrenches = (
+        (contract.MU, "mu"),
+        (contract.TAU, "tau"),
+        (contract.QUANTIZED, "q"),
+        (contract.DEAD_ZONE, "tau_f"),
+    )
     for k in range(len(s["t"])):
         ns = round(float(s["t"][k]) * 1e9)
         ref = traj.sample(float(s["t"][k]))
         state = [s["x"][k], s["y"][k], s["psi"][k], s["u"][k], s["v"][k], s["r"][k]]
-        bag.write(name[c.CLOCK], ns, cdr.pack_clock(ns))
-        bag.write(name[c.ODOMETRY], ns, cdr.pack_odometry(ns, state, world, body))
-        bag.write(name[c.REFERENCE], ns, cdr.pack_reference(ns, ref.pos, ref.vel, ref.acc, world))
+        bag.write(name[contract.CLOCK], ns, cdr.pack_clock(ns))
+        bag.write(name[contract.ODOMETRY], ns, cdr.pack_odometry(ns, state, world, body))
+        bag.write(
+            name[contract.REFERENCE], ns, cdr.pack_reference(ns, ref.pos, ref.vel, ref.acc, world)
+        )
         for topic, key in wrenches:
             pair = (s[f"{key}_u"][k], s[f"{key}_r"][k])
             bag.write(name[topic], ns, cdr.pack_wrench(ns, pair, body))
         bag.write(
-            name[c.DISTURBANCE],
+            name[contract.DISTURBANCE],
             ns,
             cdr.pack_wrench(ns, (s["d_u"][k], s["d_r"][k]), body, force_y=float(s["d_v"][k])),
         )
@@ -72,12 +78,16 @@ def write_offline_bag(run: OfflineRun, path: Path) -> None:
             0.0,
             0.0,
             0.0,
-            *(s[f][k] for f in c.LINK_FIELDS),
+            *(s[f][k] for f in contract.LINK_FIELDS),
         ]
-        bag.write(name[c.FAULT_TRUTH], ns, cdr.pack_labelled(c.FAULT_TRUTH_LABEL, fault))
+        bag.write(
+            name[contract.FAULT_TRUTH], ns, cdr.pack_labelled(contract.FAULT_TRUTH_LABEL, fault)
+        )
         internals = {n: (float(s[f"{n}_1"][k]), float(s[f"{n}_2"][k])) for n in reported}
         bag.write(
-            name[c.INTERNALS], ns, cdr.pack_labelled(*c.internals_message(ns / 1e9, internals))
+            name[contract.INTERNALS],
+            ns,
+            cdr.pack_labelled(*contract.internals_message(ns / 1e9, internals)),
         )
     every = scene_every(float(m["control_period_s"]), BAG_SCENE_RATE_HZ)
     write_scene(bag, [state_from_series(s, k) for k in range(0, len(s["t"]), every)])

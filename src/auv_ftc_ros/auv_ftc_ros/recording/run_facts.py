@@ -12,7 +12,7 @@ from typing import Any
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.serialization import serialize_message
 
-from auv_msgs_py import contract as c
+from auv_msgs_py import contract
 from auv_msgs_py.timebase import stamp_parts
 
 RUN_INFO, RUN_END = "run_info", "run_end"
@@ -24,7 +24,7 @@ def run_diagnostic(
     """Serialized ``diagnostics`` message of the supervisor carrying run facts (JSON values)."""
     arr = DiagnosticArray()
     arr.header.stamp.sec, arr.header.stamp.nanosec = stamp_parts(stamp_ns)
-    name = c.resolve(c.SUPERVISOR, namespace)
+    name = contract.resolve(contract.SUPERVISOR, namespace)
     st = DiagnosticStatus(level=DiagnosticStatus.OK, name=name, message=message)
     st.values = [KeyValue(key=k, value=json.dumps(v)) for k, v in values.items()]
     arr.status = [st]

@@ -27,8 +27,7 @@ from typing import Any
 import numpy as np
 
 from auv_ftc_ros.recording.bag import jazzy_typestore
-from auv_msgs_py import cdr
-from auv_msgs_py import contract as c
+from auv_msgs_py import cdr, contract
 from auv_msgs_py.contract import (
     DEFAULT_BODY_FRAME,
     DEFAULT_WORLD_FRAME,
@@ -143,34 +142,48 @@ class SceneBuilder:
         self._trail.append((s.x, s.y))
         self._ref_trail.append((s.x_d, s.y_d))
         color = FAILSAFE if s.failsafe else FAULT if s.fault_active else HEALTHY
-        c, sn = math.cos(s.psi), math.sin(s.psi)
+        cos_psi, sin_psi = math.cos(s.psi), math.sin(s.psi)
         markers = [
             self._marker(header, 0, 1, _pose(s.x, s.y, s.psi), (2.0, 0.6, 0.4), color),
             self._marker(header, 1, 0, _pose(s.x, s.y, s.psi), (3.0, 0.15, 0.15), (0, 0, 0, 0.8)),
             self._marker(header, 2, 2, _pose(s.x_d, s.y_d, 0.0), (0.6, 0.6, 0.6), (0, 0, 0, 1)),
             self._arrow(
-                header, 3, s.x, s.y, c, sn, s.tau[0] * FORCE_SCALE_M_PER_N, (0.1, 0.3, 0.9, 1.0)
+                header,
+                3,
+                s.x,
+                s.y,
+                cos_psi,
+                sin_psi,
+                s.tau[0] * FORCE_SCALE_M_PER_N,
+                (0.1, 0.3, 0.9, 1.0),
             ),
             self._arrow(
-                header, 4, s.x, s.y, c, sn, s.mu[0] * FORCE_SCALE_M_PER_N, (0.1, 0.3, 0.9, 0.35)
+                header,
+                4,
+                s.x,
+                s.y,
+                cos_psi,
+                sin_psi,
+                s.mu[0] * FORCE_SCALE_M_PER_N,
+                (0.1, 0.3, 0.9, 0.35),
             ),
             self._arrow(
                 header,
                 5,
-                s.x + c,
-                s.y + sn,
-                -sn,
-                c,
+                s.x + cos_psi,
+                s.y + sin_psi,
+                -sin_psi,
+                cos_psi,
                 s.tau[1] * MOMENT_SCALE_M_PER_NM,
                 (0.6, 0.1, 0.7, 1.0),
             ),
             self._arrow(
                 header,
                 6,
-                s.x + c,
-                s.y + sn,
-                -sn,
-                c,
+                s.x + cos_psi,
+                s.y + sin_psi,
+                -sin_psi,
+                cos_psi,
                 s.mu[1] * MOMENT_SCALE_M_PER_NM,
                 (0.6, 0.1, 0.7, 0.35),
             ),
@@ -263,7 +276,13 @@ def state_from_series(series: Mapping[str, Any], k: int) -> SceneState:
 
 
 # the per-sample topics a scene frame is made of
-SCENE_INPUTS = (c.ODOMETRY, c.REFERENCE, c.TAU, c.MU, c.FAULT_TRUTH)
+SCENE_INPUTS = (
+    contract.ODOMETRY,
+    contract.REFERENCE,
+    contract.TAU,
+    contract.MU,
+    contract.FAULT_TRUTH,
+)
 
 
 class SceneTracker:
@@ -287,7 +306,7 @@ class SceneTracker:
         """One raw message of contract topic ``topic`` (relative name), received at ``log_ns``
         (the bag's log time of the scene frame when the message is the sample's odometry).
         """
-        if topic == c.FAULT_TRUTH.name:
+        if topic == contract.FAULT_TRUTH.name:
             v = cdr.unpack_labelled(data)
             ns = round(v["stamp_s"] * 1e9)
             if self._wanted(ns):
@@ -297,13 +316,13 @@ class SceneTracker:
         if not self._wanted(ns):
             return
         part = self._part(ns)
-        if topic == c.ODOMETRY.name:
+        if topic == contract.ODOMETRY.name:
             part["pose"] = cdr.unpack_odometry(data)[1][:3]
             part["log_ns"] = log_ns
             self._complete(ns)
-        elif topic == c.REFERENCE.name:
+        elif topic == contract.REFERENCE.name:
             part["ref"] = cdr.unpack_reference(data)[1]
-        elif topic in (c.TAU.name, c.MU.name):
+        elif topic in (contract.TAU.name, contract.MU.name):
             w = cdr.unpack_wrench(data)[1]
             part[topic] = (w[0], w[5])
 
@@ -348,7 +367,7 @@ def _state(ns: int, part: dict[str, Any]) -> SceneState:
         fault.get("chi_u", 0.0),
         fault.get("chi_r", 0.0),
     )
-    tau, mu = part.get(c.TAU.name, (0.0, 0.0)), part.get(c.MU.name, (0.0, 0.0))
+    tau, mu = part.get(contract.TAU.name, (0.0, 0.0)), part.get(contract.MU.name, (0.0, 0.0))
     return SceneState(
         ns,
         x,
@@ -375,7 +394,7 @@ def write_scene(
     (topics resolved in ``namespace``); returns the number of frames.
     """
     builder = SceneBuilder(world_frame, body_frame)
-    names = {t.name: c.resolve(t.name, namespace) for t in (SCENE_TF, SCENE_MARKERS)}
+    names = {t.name: contract.resolve(t.name, namespace) for t in (SCENE_TF, SCENE_MARKERS)}
     for t in (SCENE_TF, SCENE_MARKERS):
         bag.add_topic(names[t.name], t.type_name)
     for st in states:
