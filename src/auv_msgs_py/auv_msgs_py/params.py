@@ -170,10 +170,12 @@ def specs_from_dataclass(
     return out
 
 
-def specs_from_fields(cls: type, prefix: str, exclude: Sequence[str] = ()) -> list[ParamSpec]:
+def specs_from_fields(
+    cls: type, prefix: str, instance: Any = None, exclude: Sequence[str] = ()
+) -> list[ParamSpec]:
     """:func:`specs_from_dataclass` for a dataclass whose fields carry their own description,
-    unit, range, choices and mutability as metadata (:func:`param`); defaults from the fields;
-    ``exclude`` names fields stated elsewhere (a nested dataclass).
+    unit, range, choices and mutability as metadata (:func:`param`); defaults from ``instance``
+    (default: the fields'); ``exclude`` names fields stated elsewhere (a nested dataclass).
     """
     meta = {
         f.name: f.metadata
@@ -185,7 +187,7 @@ def specs_from_fields(cls: type, prefix: str, exclude: Sequence[str] = ()) -> li
         text = str(m.get("description") or name.replace("_", " "))
         texts[name] = f"{text} ({m['unit']})" if m.get("unit") else text
     return specs_from_dataclass(
-        cls(),
+        cls() if instance is None else instance,
         prefix,
         texts,
         ranges={n: (m.get("lo"), m.get("hi")) for n, m in meta.items()},

@@ -32,25 +32,34 @@ from auv_ftc_ros.core.rbf import RBFBasis
 from auv_ftc_ros.core.trajectories import RefSample
 from auv_ftc_ros.core.yaw_damping import lateral_damping, reference_turn_rate
 from auv_msgs_py.errors import SimulationDiverged
+from auv_msgs_py.params import param
 
 
 @dataclass(frozen=True)
 class BaselineGains:
     """Linear backstepping gains and the sigma-modified NN law."""
 
-    k1: tuple[float, float] = (0.5, 0.5)
-    k2: tuple[float, float] = (2.0, 2.0)
-    gamma: float = 5.0  # 1/s; 20 let the NN learn the spin on slow paths (controller.md sec. 6)
-    sigma: float = 0.05
-    l: float = 0.12
-    nodes: int = 64
-    nn_width: float = 0.5
-    m11_nominal: float = 200.0
-    m33_nominal: float = 80.0
-    mu_max: tuple[float, float] = (2000.0, 1500.0)
-    alpha_bound: float = 3.9  # m/s, same smooth bound on the feedback velocity as fxtnn/practical
-    yaw_damping: float = 1.0  # s, the practical variant's yaw-rate damping (yaw_damping.py)
-    yaw_damping_deadband: float = 0.5  # rad/s
+    k1: tuple[float, float] = param((0.5, 0.5), "K1 diagonal: position feedback of alpha")
+    k2: tuple[float, float] = param((2.0, 2.0), "K2 diagonal: velocity-error feedback of mu")
+    gamma: float = param(
+        5.0, "NN adaptation gain Gamma"
+    )  # 1/s; 20 let the NN learn the spin on slow paths (controller.md sec. 6)
+    sigma: float = param(0.05, "sigma-modification leak")
+    l: float = param(0.12, "hand-position offset l (m), eq. (8)")
+    nodes: int = param(64, "RBF nodes per channel (structural)", read_only=True)
+    nn_width: float = param(0.5, "RBF width")
+    m11_nominal: float = param(200.0, "nominal m11 of the inverse gain (kg)")
+    m33_nominal: float = param(80.0, "nominal m33 of the inverse gain (kg m^2)")
+    mu_max: tuple[float, float] = param((2000.0, 1500.0), "bound on |mu| per channel (N, N m)")
+    alpha_bound: float = param(
+        3.9, "bound on the feedback velocity of alpha (m/s)"
+    )  # m/s, same smooth bound on the feedback velocity as fxtnn/practical
+    yaw_damping: float = param(
+        1.0, "kappa (s) of the yaw-rate damping beyond the dead band; 0 = off"
+    )  # s, the practical variant's yaw-rate damping (yaw_damping.py)
+    yaw_damping_deadband: float = param(
+        0.5, "its dead band r0 around the reference's turn rate (rad/s)"
+    )  # rad/s
 
     def __post_init__(self) -> None:
         for name in ("k1", "k2", "mu_max"):

@@ -32,6 +32,7 @@ from auv_ftc_ros.core.rbf import RBFBasis
 from auv_ftc_ros.core.trajectories import RefSample
 from auv_ftc_ros.core.yaw_damping import lateral_damping, reference_turn_rate
 from auv_msgs_py.errors import SimulationDiverged
+from auv_msgs_py.params import param
 
 GAIN_SCALINGS = ("none", "output", "estimate")
 NN_INPUTS = ("raw_velocity", "ref_velocity", "velocity")
@@ -42,23 +43,25 @@ VARIANTS = ("paper", "practical")
 class FxtnnGains:
     """Design parameters, Section IV values. Pairs are the diagonals of the paper's matrices."""
 
-    k11: tuple[float, float] = (2.0, 2.0)
-    k12: tuple[float, float] = (0.3, 0.3)
-    k21: tuple[float, float] = (6.0, 2.0)
-    k22: tuple[float, float] = (0.6, 0.6)
-    aleph: float = 0.2  # tanh width in (26), (29)
-    l: float = 0.12  # hand-position offset, eq. (8)
-    iota: float = 3.0  # smoothing constant in (22), (25), (26)
-    gamma: float = 120.0  # Gamma = 120 I (64 nodes per channel), (27)
-    sigma1: float = 0.005
-    sigma2: float = 0.005
-    phi: tuple[float, float] = (20.0, 20.0)  # Phi, (29)
-    theta1: float = 0.01  # vartheta_1
-    theta2: float = 0.005  # vartheta_2
-    h: tuple[float, float] = (18.0, 18.0)  # H, (28)
-    xi1: float = 0.02  # Xi_1
-    xi2: float = 0.1  # Xi_2
-    nodes: int = 64
+    k11: tuple[float, float] = param((2.0, 2.0), "k11 diagonal (22)")
+    k12: tuple[float, float] = param((0.3, 0.3), "k12 diagonal (22); condition (50): > 0.25")
+    k21: tuple[float, float] = param((6.0, 2.0), "k21 diagonal (26)")
+    k22: tuple[float, float] = param((0.6, 0.6), "k22 diagonal (26); condition (51): > 0.5")
+    aleph: float = param(0.2, "tanh width aleph (26), (29)")
+    l: float = param(0.12, "hand-position offset l (m), eq. (8)")
+    iota: float = param(3.0, "smoothing constant iota (22), (25), (26)")
+    gamma: float = param(
+        120.0, "NN adaptation gain Gamma (27)"
+    )  # Gamma = 120 I (64 nodes per channel), (27)
+    sigma1: float = param(0.005, "sigma1 leak (27)")
+    sigma2: float = param(0.005, "sigma2 cubic leak (27)")
+    phi: tuple[float, float] = param((20.0, 20.0), "Phi diagonal (29)")
+    theta1: float = param(0.01, "vartheta1 leak (29)")
+    theta2: float = param(0.005, "vartheta2 cubic leak (29)")
+    h: tuple[float, float] = param((18.0, 18.0), "H diagonal (28)")
+    xi1: float = param(0.02, "Xi1 leak (28)")
+    xi2: float = param(0.1, "Xi2 cubic leak (28)")
+    nodes: int = param(64, "RBF nodes per channel (structural)", read_only=True)
 
     def __post_init__(self) -> None:
         validate_gains(self)
@@ -110,17 +113,27 @@ class FxtnnOptions:
 
     """
 
-    gain_scaling: str = "none"
-    m11_nominal: float = 200.0
-    m33_nominal: float = 80.0
-    mu_max: tuple[float, float] = (0.0, 0.0)
-    integrator: str = "euler"
-    nn_input: str = "raw_velocity"
-    nn_width: float = 0.5
-    alpha_bound: float = 0.0
-    xi_init: float = 1.0
-    yaw_damping: float = 0.0
-    yaw_damping_deadband: float = 0.5
+    gain_scaling: str = param(
+        "none", "none | output | estimate (docs/controller.md, section 4)", choices=GAIN_SCALINGS
+    )
+    m11_nominal: float = param(200.0, "nominal m11 for the gain scaling (kg)")
+    m33_nominal: float = param(80.0, "nominal m33 for the gain scaling (kg m^2)")
+    mu_max: tuple[float, float] = param((0.0, 0.0), "bound on |mu| per channel; 0 = unbounded")
+    integrator: str = param("euler", "euler | implicit, for (27)-(29)", choices=INTEGRATORS)
+    nn_input: str = param(
+        "raw_velocity", "raw_velocity | ref_velocity | velocity", choices=NN_INPUTS
+    )
+    nn_width: float = param(0.5, "RBF width b of (7b)")
+    alpha_bound: float = param(0.0, "bound on the feedback velocity of (22) (m/s); 0 = unbounded")
+    xi_init: float = param(1.0, "initial xi (or theta)")
+    yaw_damping: float = param(
+        0.0,
+        "kappa (s) of the yaw-rate damping beyond the dead band (docs/controller.md, "
+        "sec. 8); 0 = off, as printed",
+    )
+    yaw_damping_deadband: float = param(
+        0.5, "its dead band r0 around the reference's turn rate (rad/s)"
+    )
 
     def __post_init__(self) -> None:
         if self.integrator not in INTEGRATORS:
