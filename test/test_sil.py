@@ -9,6 +9,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 from auv_ftc_ros.offline import configure, run_offline
 from auv_ftc_ros.recording.bag import read_bag
@@ -125,9 +126,14 @@ def test_killing_the_controller_fails_safe_and_names_it(tmp_path):
     events = json.loads((tmp_path / "events.json").read_text())
     failsafe = [e for e in events if e["kind"] == "failsafe"]
     assert failsafe, events
-    timeout = 0.5  # failsafe.timeout default
-    assert failsafe[0]["wall_time"] - killed_at <= timeout + 0.5
     assert "stale" in failsafe[0]["message"]
+    # the first sample the dead controller left unanswered is the one the channel answered
+    # with the fail-safe: nothing else was applied in between. (How soon after the kill it did
+    # is the channel's steady-clock failsafe.timeout plus how late a loaded host runs its
+    # watchdog and tells the launcher: the host's speed, so not asserted here.)
+    series = np.load(tmp_path / "timeseries.npz")
+    assert float(failsafe[0]["t"]) == pytest.approx(float(series["t"][-1]) + 0.01)
+    assert failsafe[0]["wall_time"] > killed_at
     codes = next(e for e in events if e["kind"] == "stopped")["exit_codes"]
     assert codes["controller"] == -signal.SIGKILL
 

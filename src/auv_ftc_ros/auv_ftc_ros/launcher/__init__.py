@@ -12,8 +12,8 @@ codes), and :func:`run_sil` here, which runs them in order:
   the scenario's faults through the actuator channel's ``fault.*`` parameters (so they appear on
   ``/parameter_events``), calls ``plant/start`` and watches ``diagnostics`` until the plant
   reports ``finished`` or ``diverged`` (exit 0), Ctrl-C (130), a node dies (3, naming it; the run
-  goes on for the actuator channel's fail-safe timeout first, so the fail-safe shows in the
-  record) or nothing advances (4);
+  goes on for the actuator channel's fail-safe timeout first, and a dead controller's until the
+  channel has failed safe, so the fail-safe shows in the record) or nothing advances (4);
 - collection (``collection.py``, :func:`collect`): read the recorder's bag through the same
   code as ``auv-ftc analyze``, so the live ``metrics.json`` and the bag's agree by construction.
 

@@ -18,6 +18,8 @@ from auv_ftc_ros.recording.run_facts import run_diagnostic
 from auv_msgs_py import contract
 
 STALL_S = 30.0  # wall seconds without simulated progress before the run is declared stalled
+# s past failsafe.timeout a dead controller's run waits, at most, for the channel to fail safe
+FAILSAFE_WAIT_S = 10.0
 
 
 # --- supervision --------------------------------------------------------------------------
@@ -248,6 +250,12 @@ class Supervisor:
         self.rclpy.try_shutdown(context=self.context)
 
 
+def _failed_safe(rec: Recording) -> bool:
+    """Whether the actuator channel has reported a fail-safe since a node died."""
+    died = next(i for i, e in enumerate(rec.events) if e["kind"] == "node_died")
+    return any(e["kind"] == "failsafe" for e in rec.events[died:])
+
+
 def supervise(
     sup: Supervisor,
     graph: Graph,
@@ -259,13 +267,15 @@ def supervise(
 
     Raises:
         KeyboardInterrupt: on SIGINT / SIGTERM (a flag set by the caller's handler).
-        LaunchError: a node died (after the fail-safe timeout, so it shows in the record) or
+        LaunchError: a node died (after ``failsafe.timeout`` + 1 s, so the fail-safe shows in
+            the record; a dead controller's run also waits for the channel's fail-safe, up to
+            :data:`FAILSAFE_WAIT_S` more) or
             the simulated time stopped advancing for :data:`STALL_S`.
 
     """
     rec = sup.rec
     dead: str | None = None
-    grace_end = 0.0
+    grace_end = cap = 0.0
     progress_at, last_t = time.monotonic(), -1.0
     while rec.plant_status in ("waiting", "running"):
         sup.spin(0.1)
@@ -287,9 +297,15 @@ def supervise(
                 if p.poll() is not None:
                     dead = name
                     rec.event("node_died", node=name, exit_code=p.returncode)
+                    # the channel fails safe once failsafe.timeout passes without a mu; a
+                    # loaded host can take longer than that to run its watchdog and to tell
+                    # us, so a dead controller's run waits for the fail-safe (to a cap)
                     grace_end = time.monotonic() + failsafe_timeout + 1.0
+                    cap = time.monotonic() + failsafe_timeout + FAILSAFE_WAIT_S
                     break
-        elif time.monotonic() > grace_end:
+        elif time.monotonic() > grace_end and (
+            dead != "controller" or _failed_safe(rec) or time.monotonic() > cap
+        ):
             rc = graph.watched[dead].returncode
             how = (
                 f"signal {signal.Signals(-rc).name}"
