@@ -79,10 +79,6 @@ class FaultSpec:
                 raise ValueError(f"{name} {what}, got {getattr(self, name)!r}")
         check_fields(self, "")
 
-    def activation(self, t: float) -> float:
-        """``a(t)`` in [0, 1]."""
-        return float(fault_activation(SCALAR, self, t))
-
 
 def fault_activation(ops: Ops, f: FaultSpec, t: float) -> Any:
     """``a(t)`` of the fault ``f`` (a :class:`FaultSpec`, or one whose fields hold arrays over
