@@ -12,8 +12,8 @@ from pathlib import Path
 
 import numpy as np
 
-from auv_ftc_ros.offline import configure, run_offline
-from auv_ftc_ros.scenario import Scenario, list_scenarios
+from auv_ftc_ros.builders.offline import configure, run_offline
+from auv_ftc_ros.builders.scenario import Scenario, list_scenarios
 
 CHAIN = "actuator_channel"
 CASES: list[tuple[str, str | None, tuple[str, ...]]] = [(n, None, ()) for n in list_scenarios()] + [

@@ -28,11 +28,11 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
-from auv_ftc_ros.analysis.figures import CONTROLLER_COLORS
-from auv_ftc_ros.campaign.runner import read_rows
-from auv_ftc_ros.campaign.spec import CampaignSpec
+from auv_ftc_ros.apps.analysis.figures import CONTROLLER_COLORS
+from auv_ftc_ros.apps.campaign.runner import read_rows
+from auv_ftc_ros.apps.campaign.spec import CampaignSpec
+from auv_ftc_ros.builders.scenario import build_plant, build_trajectory
 from auv_ftc_ros.core.metrics import SETTLE_BAND_M
-from auv_ftc_ros.scenario import build_plant, build_trajectory
 
 FIGURE = Path(__file__).parent / "figures" / "fixed_time.png"
 BINS = (1.0, 3.0, 10.0, 30.0, 100.0, 300.0, 1000.0)

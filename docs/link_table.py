@@ -25,7 +25,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
-from auv_ftc_ros.campaign.runner import read_rows
+from auv_ftc_ros.apps.campaign.runner import read_rows
 
 FIGURE = Path(__file__).parent / "figures" / "link_grid.png"
 LOSS, DELAY = "actuator_channel.link.loss", "actuator_channel.link.delay"

@@ -25,10 +25,10 @@ from typing import Any
 
 import numpy as np
 
-from auv_ftc_ros.campaign.runner import read_rows, wilson
-from auv_ftc_ros.campaign.spec import CampaignSpec
-from auv_ftc_ros.offline import configure, run_offline
-from auv_ftc_ros.scenario import Scenario
+from auv_ftc_ros.apps.campaign.runner import read_rows, wilson
+from auv_ftc_ros.apps.campaign.spec import CampaignSpec
+from auv_ftc_ros.builders.offline import configure, run_offline
+from auv_ftc_ros.builders.scenario import Scenario
 
 HEADER = (
     "| case | controller | converged | settle p50 / p95 (s) | rms p50 (m) | "

@@ -19,8 +19,8 @@ from pathlib import Path
 
 import pytest
 
-from auv_ftc_ros.offline import OfflineRun, configure, run_offline
-from auv_ftc_ros.scenario import Scenario
+from auv_ftc_ros.builders.offline import OfflineRun, configure, run_offline
+from auv_ftc_ros.builders.scenario import Scenario
 
 if "ROS_DOMAIN_ID" not in os.environ:
     os.environ["ROS_DOMAIN_ID"] = str(random.randint(100, 199))
@@ -48,7 +48,16 @@ def long_sil_run(out: Path, *args: str, env: dict[str, str]) -> Iterator[subproc
     """A running ``auv-ftc sil`` writing into ``out``, longer (3000 s) than any test waits on
     any machine, yielded once its plant has started; killed on exit if the test left it running.
     """
-    cmd = [sys.executable, "-m", "auv_ftc_ros.cli", "sil", "--duration", "3000", "--out", str(out)]
+    cmd = [
+        sys.executable,
+        "-m",
+        "auv_ftc_ros.apps.cli",
+        "sil",
+        "--duration",
+        "3000",
+        "--out",
+        str(out),
+    ]
     proc = subprocess.Popen(
         [*cmd, *args], env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
     )
@@ -135,7 +144,7 @@ def shared_sil_run(tmp_path_factory) -> SharedRun:
     out = tmp_path_factory.mktemp("sil_run")
     env = dict(os.environ, ROS_DOMAIN_ID=str(fresh_domain()))
     res = subprocess.run(
-        [sys.executable, "-m", "auv_ftc_ros.cli", "sil", "--duration", "3", "--out", str(out)],
+        [sys.executable, "-m", "auv_ftc_ros.apps.cli", "sil", "--duration", "3", "--out", str(out)],
         env=env,
         capture_output=True,
         text=True,

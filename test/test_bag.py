@@ -40,7 +40,7 @@ TOPIC_FIELDS = {
 
 def cli(*args, env=None, timeout=180):
     return subprocess.run(
-        [sys.executable, "-m", "auv_ftc_ros.cli", *args],
+        [sys.executable, "-m", "auv_ftc_ros.apps.cli", *args],
         env=env,
         capture_output=True,
         text=True,
@@ -198,7 +198,7 @@ def test_recorder_keeps_up_with_a_1khz_loop_and_closes_on_sigint(tmp_path):
     env = dict(os.environ, ROS_DOMAIN_ID=str(fresh_domain()))
     rec = _recorder(tmp_path / "bag", env)
     pub = subprocess.run(
-        [sys.executable, "-m", "auv_ftc_ros.recording.load_publisher", "1000", "3"],
+        [sys.executable, "-m", "auv_ftc_ros.builders.recording.load_publisher", "1000", "3"],
         env=env,
         capture_output=True,
         text=True,
@@ -269,8 +269,8 @@ def test_a_run_without_a_usable_bag_still_says_how_it_ended(tmp_path):
     """A recorder killed before it put anything on disk: ``metrics.json`` holds what the
     launcher knows (exit codes, wall time) and why there is no record.
     """
-    from auv_ftc_ros.launcher.codes import EXIT_NODE_DIED
-    from auv_ftc_ros.launcher.collection import collect
+    from auv_ftc_ros.apps.launcher.codes import EXIT_NODE_DIED
+    from auv_ftc_ros.apps.launcher.collection import collect
 
     (tmp_path / "bag").mkdir()
     (tmp_path / "bag" / "bag.mcap").write_bytes(b"")  # opened, never written

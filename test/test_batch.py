@@ -7,15 +7,15 @@ import math
 import numpy as np
 import pytest
 
-from auv_ftc_ros.campaign.batch_engine import run_metrics, simulate_scenarios
-from auv_ftc_ros.campaign.spec import start_state
+from auv_ftc_ros.apps.campaign.batch_engine import run_metrics, simulate_scenarios
+from auv_ftc_ros.apps.campaign.spec import start_state
+from auv_ftc_ros.builders.offline import build_all, configure, run_offline
+from auv_ftc_ros.builders.scenario import Scenario
 from auv_ftc_ros.core.batch.chain import BatchChain
 from auv_ftc_ros.core.batch.controllers import batch_controller
 from auv_ftc_ros.core.batch.reference import BatchReference
 from auv_ftc_ros.core.metrics import MetricsAccumulator, compute_metrics, tracking_error
 from auv_ftc_ros.core.trajectories import Circle, Lemniscate, RefSample, StraightLine
-from auv_ftc_ros.offline import build_all, configure, run_offline
-from auv_ftc_ros.scenario import Scenario
 from auv_msgs_py.contract import LINK_FIELDS
 from auv_plant_sim.batch import BatchPlant
 

@@ -19,10 +19,10 @@ import psutil
 import pytest
 import yaml
 
-from auv_ftc_ros.campaign.batch_engine import simulate_scenarios
-from auv_ftc_ros.campaign.rows import run_scenario
-from auv_ftc_ros.campaign.runner import Execution, run_campaign
-from auv_ftc_ros.campaign.spec import CampaignSpec, yaml_value
+from auv_ftc_ros.apps.campaign.batch_engine import simulate_scenarios
+from auv_ftc_ros.apps.campaign.rows import run_scenario
+from auv_ftc_ros.apps.campaign.runner import Execution, run_campaign
+from auv_ftc_ros.apps.campaign.spec import CampaignSpec, yaml_value
 from auv_msgs_py.params import ScenarioError
 
 SPEC = {
@@ -53,7 +53,7 @@ def write_spec(path: Path, **changes) -> Path:
 
 def cli(*args: str, timeout: float = 300) -> subprocess.CompletedProcess[str]:
     return subprocess.run(
-        [sys.executable, "-m", "auv_ftc_ros.cli", *args],
+        [sys.executable, "-m", "auv_ftc_ros.apps.cli", *args],
         capture_output=True,
         text=True,
         timeout=timeout,
@@ -295,7 +295,7 @@ def test_a_killed_worker_loses_no_run(reference, tmp_path, dask_cluster, where):
         [
             sys.executable,
             "-m",
-            "auv_ftc_ros.cli",
+            "auv_ftc_ros.apps.cli",
             "campaign",
             str(spec),
             "--out",
@@ -333,7 +333,7 @@ def test_resume_after_ctrl_c_computes_each_chunk_once(reference, tmp_path):
     cmd = [
         sys.executable,
         "-m",
-        "auv_ftc_ros.cli",
+        "auv_ftc_ros.apps.cli",
         "campaign",
         str(spec),
         "--out",

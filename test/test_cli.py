@@ -8,7 +8,7 @@ import sys
 import numpy as np
 import pytest
 
-from auv_ftc_ros.benchmarks import breakdown
+from auv_ftc_ros.apps.benchmarks import breakdown
 from conftest import run_scenario
 
 REQUIRED_METRICS = {
@@ -54,7 +54,7 @@ REQUIRED_SERIES = {
 
 def cli(*args: str) -> subprocess.CompletedProcess[str]:
     return subprocess.run(
-        [sys.executable, "-m", "auv_ftc_ros.cli", *args],
+        [sys.executable, "-m", "auv_ftc_ros.apps.cli", *args],
         capture_output=True,
         text=True,
         timeout=300,

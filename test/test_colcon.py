@@ -10,8 +10,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from auv_ftc_ros.launcher import run_sil
-from auv_ftc_ros.offline import configure, run_offline
+from auv_ftc_ros.apps.launcher import run_sil
+from auv_ftc_ros.builders.offline import configure, run_offline
 from conftest import fresh_domain
 
 ROOT = Path(__file__).resolve().parents[1]

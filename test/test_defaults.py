@@ -10,12 +10,9 @@ import pytest
 import rclpy
 from rclpy.parameter import Parameter
 
-from auv_ftc_ros.node_params import NODE_SPECS, controller_specs
-from auv_ftc_ros.nodes.actuator_channel import ActuatorChannelNode
-from auv_ftc_ros.nodes.controller import ControllerNode
-from auv_ftc_ros.nodes.reference import ReferenceNode
-from auv_ftc_ros.offline import build_all
-from auv_ftc_ros.scenario import (
+from auv_ftc_ros.builders.node_params import NODE_SPECS, controller_specs
+from auv_ftc_ros.builders.offline import build_all
+from auv_ftc_ros.builders.scenario import (
     Scenario,
     build_chain,
     build_controller,
@@ -24,6 +21,9 @@ from auv_ftc_ros.scenario import (
     config_dirs,
     list_scenarios,
 )
+from auv_ftc_ros.nodes.actuator_channel import ActuatorChannelNode
+from auv_ftc_ros.nodes.controller import ControllerNode
+from auv_ftc_ros.nodes.reference import ReferenceNode
 from auv_msgs_py.node_tools import values
 from auv_plant_sim.plant_node import PlantNode
 

@@ -11,8 +11,8 @@ from pathlib import Path
 
 import pytest
 
-from auv_ftc_ros.params_doc import LISTED, node_table, render
-from auv_ftc_ros.scenario import Scenario
+from auv_ftc_ros.apps.params_doc import LISTED, node_table, render
+from auv_ftc_ros.builders.scenario import Scenario
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -39,7 +39,7 @@ REFUSALS = [
 
 def cli(*args: str) -> subprocess.CompletedProcess[str]:
     return subprocess.run(
-        [sys.executable, "-m", "auv_ftc_ros.cli", *args],
+        [sys.executable, "-m", "auv_ftc_ros.apps.cli", *args],
         capture_output=True,
         text=True,
         timeout=120,
@@ -95,7 +95,7 @@ def test_params_lists_every_declared_parameter_with_the_scenario_values():
 
 
 def test_each_controller_has_one_colour_and_a_diverged_run_says_why():
-    from auv_ftc_ros.analysis.figures import CONTROLLER_COLORS, color_for, divergence_note
+    from auv_ftc_ros.apps.analysis.figures import CONTROLLER_COLORS, color_for, divergence_note
 
     for name, colour in CONTROLLER_COLORS.items():
         for label in (name, f"{name}/practical (SIL)", f"{name} (offline)", f"{name} (bag)"):

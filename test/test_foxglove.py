@@ -190,7 +190,7 @@ def test_a_busy_port_is_a_refused_configuration(tmp_path):
             [
                 sys.executable,
                 "-m",
-                "auv_ftc_ros.cli",
+                "auv_ftc_ros.apps.cli",
                 "sil",
                 "--out",
                 str(tmp_path / "x"),

@@ -20,52 +20,16 @@ BOTTOM = {
     for m in ("contract", "frames", "timebase", "state", "errors", "params", "source_gate")
 }
 ADAPTERS = {"auv_msgs_py." + m for m in ("node_tools", "cdr", "convert", "pinned")}
-# what the nodes build with: scenarios, parameter tables, plug-ins, the offline builder, bags
-BUILDERS = {
-    "auv_ftc_ros." + m
-    for m in (
-        "api",
-        "builtin_controllers",
-        "plugins",
-        "node_params",
-        "scenario",
-        "offline",
-        "recording",
-        "recording.bag",
-        "recording.scene",
-        "recording.run_facts",
-        "recording.load_publisher",
-        "recording.offline_bag",
-    )
+# one folder per layer in auv_ftc_ros (its package docstring says so): a module is placed by the
+# folder it sits in; ``api`` (the public controller API) is a builder at the package's top
+FOLDERS = {
+    "auv_ftc_ros.core": "core",
+    "auv_ftc_ros.builders": "builders",
+    "auv_ftc_ros.nodes": "nodes",
+    "auv_ftc_ros.apps": "apps",
+    "auv_plant_sim": "plant",
 }
-# the applications: the CLI and what it runs (SIL launcher, campaigns, analysis, benchmarks)
-APPS = {
-    "auv_ftc_ros." + m
-    for m in (
-        "cli",
-        "launcher",
-        "launcher.codes",
-        "launcher.graph",
-        "launcher.supervision",
-        "launcher.collection",
-        "benchmarks",
-        "param_cli",
-        "params_doc",
-        "progress",
-        "analysis",
-        "analysis.bag_run",
-        "analysis.figures",
-        "analysis.scene_figure",
-        "analysis.series",
-        "campaign",
-        "campaign.batch_engine",
-        "campaign.engine",
-        "campaign.figures",
-        "campaign.rows",
-        "campaign.runner",
-        "campaign.spec",
-    )
-}
+BUILDERS = {"auv_ftc_ros.api"}
 NODES = {"auv_plant_sim.plant_node"}
 ROS = {
     "rclpy",
@@ -124,16 +88,13 @@ def layer(module: str) -> str:
         return "bottom"
     if module in ADAPTERS:
         return "adapters"
-    if module in NODES or module.startswith("auv_ftc_ros.nodes"):
+    if module in NODES:
         return "nodes"
     if module in BUILDERS:
         return "builders"
-    if module in APPS:
-        return "apps"
-    if module.startswith("auv_plant_sim."):
-        return "plant"
-    if module.startswith("auv_ftc_ros.core"):
-        return "core"
+    for folder, name in FOLDERS.items():
+        if module == folder or module.startswith(folder + "."):
+            return name
     raise LookupError(f"{module}: in no layer (test/test_layout.py, docs/architecture.md)")
 
 
@@ -161,7 +122,8 @@ def test_every_module_is_placed_in_a_layer():
             except LookupError as exc:
                 unplaced.append(str(exc))
     assert not unplaced, "\n".join(unplaced)
-    assert all(m in modules() for m in BOTTOM | ADAPTERS | BUILDERS | APPS | NODES)  # no stale
+    named = BOTTOM | ADAPTERS | BUILDERS | NODES | set(FOLDERS)
+    assert all(m in modules() for m in named)  # no stale name
 
 
 def test_every_module_has_a_layer_and_the_arrows_go_down():

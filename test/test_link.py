@@ -11,11 +11,11 @@ import math
 import numpy as np
 import pytest
 
-from auv_ftc_ros.campaign.batch_engine import run_metrics, simulate_scenarios
+from auv_ftc_ros.apps.campaign.batch_engine import run_metrics, simulate_scenarios
+from auv_ftc_ros.builders.offline import configure, run_offline
+from auv_ftc_ros.builders.scenario import Scenario
 from auv_ftc_ros.core.batch.link import BatchLink
 from auv_ftc_ros.core.link import BurstSpec, LinkModel, LinkSpec
-from auv_ftc_ros.offline import configure, run_offline
-from auv_ftc_ros.scenario import Scenario
 from auv_msgs_py.params import ScenarioError
 
 TS = 0.01

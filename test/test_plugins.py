@@ -99,7 +99,7 @@ def plugin_env(tmp_path_factory) -> dict[str, str]:
 
 def cli(env: dict[str, str], *args: str, timeout: float = 300) -> subprocess.CompletedProcess[str]:
     return subprocess.run(
-        [sys.executable, "-m", "auv_ftc_ros.cli", *args],
+        [sys.executable, "-m", "auv_ftc_ros.apps.cli", *args],
         env=env,
         capture_output=True,
         text=True,
@@ -259,7 +259,7 @@ def test_the_plug_in_gains_are_live_parameters(plugin_env):
     import rclpy
     from rclpy.parameter import Parameter
 
-    from auv_ftc_ros import plugins
+    from auv_ftc_ros.builders import plugins
     from auv_ftc_ros.nodes.controller import ControllerNode
 
     site = plugin_env["PYTHONPATH"].split(os.pathsep)[0]

@@ -96,7 +96,7 @@ def adapt(words: list[str], tmp: Path) -> list[str]:
             ("--workers", "1"),
         ):
             words = _set(words, flag, value)
-    return [sys.executable, "-m", "auv_ftc_ros.cli", *words]
+    return [sys.executable, "-m", "auv_ftc_ros.apps.cli", *words]
 
 
 def run_block(block: Block, tmp: Path, env: dict[str, str]) -> None:

@@ -12,12 +12,12 @@ from typing import Any
 import numpy as np
 import pytest
 
-from auv_ftc_ros.campaign.batch_engine import run_metrics, simulate_scenarios
-from auv_ftc_ros.campaign.rows import converged, flatten_metrics, run_scenario
-from auv_ftc_ros.campaign.spec import CampaignSpec
+from auv_ftc_ros.apps.campaign.batch_engine import run_metrics, simulate_scenarios
+from auv_ftc_ros.apps.campaign.rows import converged, flatten_metrics, run_scenario
+from auv_ftc_ros.apps.campaign.spec import CampaignSpec
+from auv_ftc_ros.builders.offline import configure, run_offline
+from auv_ftc_ros.builders.scenario import Scenario
 from auv_ftc_ros.core.yaw_damping import lateral_damping, reference_turn_rate
-from auv_ftc_ros.offline import configure, run_offline
-from auv_ftc_ros.scenario import Scenario
 
 LATERAL_START = "plant.initial_state=[0.0, 103.0, 0.0, 0.0, 0.0, 0.0]"  # 3 m beside the circle
 NO_FAULT_BEFORE_80 = ["actuator_channel.fault.u.start=80.0", "actuator_channel.fault.r.start=80.0"]

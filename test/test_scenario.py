@@ -1,8 +1,8 @@
 import numpy as np
 import pytest
 
-from auv_ftc_ros.offline import configure, run_offline
-from auv_ftc_ros.scenario import Scenario, ScenarioError, flatten, list_scenarios
+from auv_ftc_ros.builders.offline import configure, run_offline
+from auv_ftc_ros.builders.scenario import Scenario, ScenarioError, flatten, list_scenarios
 
 
 def test_paper_scenario_is_section_iv(paper):

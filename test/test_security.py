@@ -13,8 +13,8 @@ from pathlib import Path
 
 import numpy as np
 
-from auv_ftc_ros.offline import configure, run_offline
-from auv_ftc_ros.scenario import Scenario
+from auv_ftc_ros.builders.offline import configure, run_offline
+from auv_ftc_ros.builders.scenario import Scenario
 from conftest import fresh_domain
 
 HERE = Path(__file__).parent
@@ -35,7 +35,7 @@ def test_a_stray_commander_changes_nothing_and_is_named(tmp_path):
             [
                 sys.executable,
                 "-m",
-                "auv_ftc_ros.cli",
+                "auv_ftc_ros.apps.cli",
                 "sil",
                 "--duration",
                 "6",

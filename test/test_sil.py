@@ -11,9 +11,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from auv_ftc_ros.offline import configure, run_offline
-from auv_ftc_ros.recording.bag import read_bag
-from auv_ftc_ros.scenario import Scenario
+from auv_ftc_ros.builders.offline import configure, run_offline
+from auv_ftc_ros.builders.recording.bag import read_bag
+from auv_ftc_ros.builders.scenario import Scenario
 from conftest import fresh_domain, long_sil_run, wait_simulated
 
 
@@ -75,7 +75,7 @@ def test_fault_injected_live_with_param_set(tmp_path):
 
         def cli(*args: str) -> subprocess.Popen[str]:
             return subprocess.Popen(
-                [sys.executable, "-m", "auv_ftc_ros.cli", "param", *args, "--timeout", "30"],
+                [sys.executable, "-m", "auv_ftc_ros.apps.cli", "param", *args, "--timeout", "30"],
                 env=env,
                 stdout=subprocess.PIPE,
                 stderr=subprocess.PIPE,
@@ -171,7 +171,7 @@ def test_two_namespaced_graphs_share_a_domain(tmp_path):
             [
                 sys.executable,
                 "-m",
-                "auv_ftc_ros.cli",
+                "auv_ftc_ros.apps.cli",
                 "sil",
                 "--scenario",
                 scn,
@@ -229,7 +229,7 @@ def test_lockstep_with_an_impaired_link_equals_the_offline_run(tmp_path):
         [
             sys.executable,
             "-m",
-            "auv_ftc_ros.cli",
+            "auv_ftc_ros.apps.cli",
             "sil",
             "--duration",
             "3",

@@ -13,8 +13,8 @@ from collections.abc import Iterator
 
 import numpy as np
 
-from auv_ftc_ros.offline import configure, run_offline
-from auv_ftc_ros.scenario import Scenario
+from auv_ftc_ros.builders.offline import configure, run_offline
+from auv_ftc_ros.builders.scenario import Scenario
 from conftest import fresh_domain
 
 RUNS = 3
@@ -43,7 +43,7 @@ def test_the_graph_is_right_with_every_core_busy(tmp_path):
                 [
                     sys.executable,
                     "-m",
-                    "auv_ftc_ros.cli",
+                    "auv_ftc_ros.apps.cli",
                     "sil",
                     "--duration",
                     str(DURATION_S),

@@ -31,7 +31,7 @@ setup(
     license="Apache-2.0",
     entry_points={
         "console_scripts": [
-            "auv-ftc = auv_ftc_ros.cli:main",
+            "auv-ftc = auv_ftc_ros.apps.cli:main",
             "reference = auv_ftc_ros.nodes.reference:main",
             "actuator_channel = auv_ftc_ros.nodes.actuator_channel:main",
             "controller = auv_ftc_ros.nodes.controller:main",
@@ -39,10 +39,10 @@ setup(
         ],
         # the built-in controllers, registered as any plug-in is (docs/your-controller.md)
         "auv_ftc.controllers": [
-            "fxtnn = auv_ftc_ros.builtin_controllers:FXTNN",
-            "baseline = auv_ftc_ros.builtin_controllers:BASELINE",
-            "los_pid = auv_ftc_ros.builtin_controllers:LOS_PID",
-            "open_loop = auv_ftc_ros.builtin_controllers:OPEN_LOOP",
+            "fxtnn = auv_ftc_ros.builders.builtin_controllers:FXTNN",
+            "baseline = auv_ftc_ros.builders.builtin_controllers:BASELINE",
+            "los_pid = auv_ftc_ros.builders.builtin_controllers:LOS_PID",
+            "open_loop = auv_ftc_ros.builders.builtin_controllers:OPEN_LOOP",
         ],
     },
 )

@@ -1,7 +1,8 @@
 """auv-ftc: SIL testbed for fixed-time adaptive NN fault-tolerant control of underactuated AUVs.
 
-``core/`` is the ROS-free numerical core (numpy only); ``nodes/`` the rclpy nodes; the builders
-they use (``api``, ``plugins``, ``scenario``, ``node_params``, ``offline``, ``recording/``) and the
-applications (``cli``, ``launcher/``, ``campaign/``, ``analysis/``, ``benchmarks``) are the other
-two layers (docs/architecture.md, held by test/test_layout.py).
+One folder per layer, bottom to top (docs/architecture.md, held by test/test_layout.py):
+``core/`` the ROS-free numerical core (numpy only); ``builders/`` what the nodes build with
+(scenarios, parameter tables, plug-ins, the offline builder, bags); ``nodes/`` the rclpy nodes;
+``apps/`` the applications (CLI, launcher, campaigns, analysis, benchmarks). ``api`` is the public
+controller API a plug-in imports (docs/your-controller.md).
 """

@@ -164,8 +164,8 @@ DIAGNOSTICS = Topic(
     "status of every node: run state, fail-safe events, link statistics, loop latency",
 )
 
-# The 3D scene (standard types, recording/scene.py): written into every bag by the recorder
-# (and by sim --bag), sent to Foxglove clients by the live view; not published on DDS
+# The 3D scene (standard types, auv_ftc_ros/builders/recording/scene.py): written into every bag by
+# the recorder (and by sim --bag), sent to Foxglove clients by the live view; not published on DDS
 # (tf2_msgs has no Python wheel). Relative names: /tf in the default graph, /NAME/tf otherwise.
 SCENE_TF = Topic(
     "tf",

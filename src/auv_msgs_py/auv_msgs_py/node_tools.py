@@ -223,7 +223,7 @@ LEVEL_OK, LEVEL_WARN, LEVEL_ERROR = (
 
 
 TEARDOWN_REPORT_S = (
-    4.0  # s after Ctrl-C, well before the launcher's SIGKILL (launcher/graph.py: _stop)
+    4.0  # s after Ctrl-C, well before the launcher's SIGKILL (apps/launcher/graph.py: _stop)
 )
 
 

@@ -1,8 +1,8 @@
 """The plant's parameter table (the scenario files' ``plant`` section) and the simulator it builds.
 
 The table is the one statement of every plant default: the plant node declares its ROS
-parameters from it and the offline runner (``auv_ftc_ros.scenario``) reads scenario files through
-it, so both build the same plant from the same names. Defaults come from the model's own
+parameters from it and the offline runner (``auv_ftc_ros.builders.scenario``) reads scenario files
+through it, so both build the same plant from the same names. Defaults come from the model's own
 dataclasses.
 """
 

@@ -25,10 +25,10 @@ from typing import Any
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 
+from auv_ftc_ros.builders.node_params import channel_specs
+from auv_ftc_ros.builders.scenario import build_chain, fault_spec, link_spec, node_params
 from auv_ftc_ros.core.actuator_chain import ActuatorChain, ActuatorOutput, failsafe_output
 from auv_ftc_ros.core.link import LinkModel
-from auv_ftc_ros.node_params import channel_specs
-from auv_ftc_ros.scenario import build_chain, fault_spec, link_spec, node_params
 from auv_msgs_py import contract
 from auv_msgs_py.cdr import pack_labelled, pack_wrench, unpack_clock, unpack_wrench
 from auv_msgs_py.node_tools import (

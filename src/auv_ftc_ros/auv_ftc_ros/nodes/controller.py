@@ -12,10 +12,10 @@ from typing import Any
 
 from rclpy.node import Node
 
+from auv_ftc_ros.builders.node_params import controller_specs
+from auv_ftc_ros.builders.scenario import build_controller, node_params
 from auv_ftc_ros.core.controllers.base import Controller
 from auv_ftc_ros.core.trajectories import RefSample
-from auv_ftc_ros.node_params import controller_specs
-from auv_ftc_ros.scenario import build_controller, node_params
 from auv_msgs_py import contract
 from auv_msgs_py.cdr import pack_labelled, pack_wrench, unpack_odometry, unpack_reference
 from auv_msgs_py.errors import SimulationDiverged

@@ -6,8 +6,8 @@
   is advertised; a DDS reader exists only while some client subscribes to its channel, and it
   is read ``relay.rate`` times per wall second (no callback per sample): of a per-sample topic
   the newest sample, of the others every message.
-- The 3D scene (:mod:`auv_ftc_ros.recording.scene`: ``/tf`` and ``auv/scene/markers``) is built
-  from the newest sample at ``scene.rate`` frames per wall second, whatever the control rate.
+- The 3D scene (:mod:`auv_ftc_ros.builders.recording.scene`: ``/tf`` and ``auv/scene/markers``) is
+  built from the newest sample at ``scene.rate`` frames per wall second, whatever the control rate.
 - The graph's parameters are the server's parameters (``/NODE.NAME``, as foxglove_bridge names
   them): a change from the Parameters panel is a ``SetParameters`` call on the node, so it goes
   through the node's own validation; a refusal comes back as an error status with the node's
@@ -30,8 +30,13 @@ from rclpy.parameter import Parameter as RosParameter
 from rclpy.parameter import parameter_value_to_python
 
 import foxglove
-from auv_ftc_ros.node_params import foxglove_specs
-from auv_ftc_ros.recording.scene import SCENE_INPUTS, SceneBuilder, SceneTracker, ros2msg_schema
+from auv_ftc_ros.builders.node_params import foxglove_specs
+from auv_ftc_ros.builders.recording.scene import (
+    SCENE_INPUTS,
+    SceneBuilder,
+    SceneTracker,
+    ros2msg_schema,
+)
 from auv_msgs_py import contract
 from auv_msgs_py.node_tools import (
     as_declared_type,

@@ -13,7 +13,7 @@ evidence, under the hidden sibling topic ``TOPIC/_foreign`` (:data:`auv_msgs_py.
 so the bag's own topics hold exactly what the graph used and ``auv-ftc analyze`` counts the rest.
 
 When it closes the bag it adds the run's 3D scene (``/tf``, ``auv/scene/markers``,
-:mod:`auv_ftc_ros.recording.scene`) at ``scene.rate`` frames per simulated second, from the
+:mod:`auv_ftc_ros.builders.recording.scene`) at ``scene.rate`` frames per simulated second, from the
 samples it recorded. With ``foxglove.enabled`` (``auv-ftc sil --foxglove``) it also serves the
 live view (:class:`auv_ftc_ros.nodes.foxglove.LiveView`) from the messages it reads anyway: of a
 per-sample topic a client watches, the newest sample ``foxglove.relay.rate`` times a second.
@@ -27,9 +27,9 @@ from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, ReliabilityPolicy
 
-from auv_ftc_ros.node_params import recorder_specs
-from auv_ftc_ros.recording.bag import BagWriter
-from auv_ftc_ros.recording.scene import SCENE_INPUTS, SceneTracker, write_scene
+from auv_ftc_ros.builders.node_params import recorder_specs
+from auv_ftc_ros.builders.recording.bag import BagWriter
+from auv_ftc_ros.builders.recording.scene import SCENE_INPUTS, SceneTracker, write_scene
 from auv_msgs_py import contract
 from auv_msgs_py.node_tools import (
     LEVEL_OK,

@@ -11,8 +11,8 @@ from typing import Any
 
 from rclpy.node import Node
 
-from auv_ftc_ros.node_params import reference_specs
-from auv_ftc_ros.scenario import build_trajectory, node_params
+from auv_ftc_ros.builders.node_params import reference_specs
+from auv_ftc_ros.builders.scenario import build_trajectory, node_params
 from auv_msgs_py import contract
 from auv_msgs_py.cdr import pack_reference, unpack_clock
 from auv_msgs_py.node_tools import declare, publisher, run, subscription

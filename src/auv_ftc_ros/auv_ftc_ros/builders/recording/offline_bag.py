@@ -6,15 +6,15 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from auv_ftc_ros.offline import OfflineRun
-from auv_ftc_ros.recording.bag import BagWriter
-from auv_ftc_ros.recording.run_facts import RUN_END, RUN_INFO, run_diagnostic
-from auv_ftc_ros.recording.scene import (
+from auv_ftc_ros.builders.offline import OfflineRun
+from auv_ftc_ros.builders.recording.bag import BagWriter
+from auv_ftc_ros.builders.recording.run_facts import RUN_END, RUN_INFO, run_diagnostic
+from auv_ftc_ros.builders.recording.scene import (
     scene_every,
     state_from_series,
     write_scene,
 )
-from auv_ftc_ros.scenario import build_trajectory
+from auv_ftc_ros.builders.scenario import build_trajectory
 from auv_msgs_py import cdr, contract
 from auv_msgs_py.contract import BAG_SCENE_RATE_HZ
 

@@ -1,8 +1,8 @@
 """One chunk of a campaign: its runs simulated, each turned into one row of ``runs.csv``.
 
 Two engines compute the same rows. ``scalar``: each run through ``auv-ftc sim``'s own loop
-(:func:`auv_ftc_ros.offline.run_offline`), one after the other. ``batch``: every run of the chunk
-advanced at once with numpy arrays over the run axis (:mod:`auv_ftc_ros.core.batch`), no time
+(:func:`auv_ftc_ros.builders.offline.run_offline`), one after the other. ``batch``: every run of the
+chunk advanced at once with numpy arrays over the run axis (:mod:`auv_ftc_ros.core.batch`), no time
 series kept. ``auto`` takes ``batch`` when the chunk's scenario is one it covers, else ``scalar``.
 A chunk function is a plain function of picklable arguments, so a process pool or a Dask worker
 can run it.
@@ -16,11 +16,11 @@ from typing import Any
 
 import numpy as np
 
-from auv_ftc_ros.campaign.batch_engine import batch_chunk, unsupported
-from auv_ftc_ros.campaign.rows import converged, flatten_metrics, new_row, run_scenario
-from auv_ftc_ros.campaign.spec import CampaignSpec
+from auv_ftc_ros.apps.campaign.batch_engine import batch_chunk, unsupported
+from auv_ftc_ros.apps.campaign.rows import converged, flatten_metrics, new_row, run_scenario
+from auv_ftc_ros.apps.campaign.spec import CampaignSpec
+from auv_ftc_ros.builders.offline import build_all, run_offline
 from auv_ftc_ros.core.metrics import MetricsAccumulator, tracking_error
-from auv_ftc_ros.offline import build_all, run_offline
 from auv_msgs_py.params import ScenarioError
 
 ENGINES = ("auto", "batch", "scalar")

@@ -1,7 +1,7 @@
 """Supervision: the launcher's own rclpy node waits until every topic of the contract has its
 publisher and subscribers, injects the scenario's faults through the actuator channel's
 ``fault.*`` parameters, calls ``plant/start`` and watches ``diagnostics`` to the end of the run
-(see :mod:`auv_ftc_ros.launcher` for the exit codes).
+(see :mod:`auv_ftc_ros.apps.launcher` for the exit codes).
 """
 
 from __future__ import annotations
@@ -12,9 +12,9 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
-from auv_ftc_ros.launcher.codes import EXIT_CONFIG, EXIT_NO_GRAPH, EXIT_NODE_DIED, LaunchError
-from auv_ftc_ros.launcher.graph import DISCOVERY_RANGE, Graph, check_alive, death_note
-from auv_ftc_ros.recording.run_facts import run_diagnostic
+from auv_ftc_ros.apps.launcher.codes import EXIT_CONFIG, EXIT_NO_GRAPH, EXIT_NODE_DIED, LaunchError
+from auv_ftc_ros.apps.launcher.graph import DISCOVERY_RANGE, Graph, check_alive, death_note
+from auv_ftc_ros.builders.recording.run_facts import run_diagnostic
 from auv_msgs_py import contract
 
 STALL_S = 30.0  # wall seconds without simulated progress before the run is declared stalled

@@ -1,9 +1,9 @@
 """The parameter table of every auv_ftc_ros node (the plant's is ``auv_plant_sim.config``).
 
 One statement of each name, type, range, description and default: the nodes declare their ROS
-parameters from these tables, the scenario builders (:mod:`auv_ftc_ros.scenario`) read scenario
-files through them, and ``auv-ftc params`` / ``docs/parameters.md`` print them. Defaults come from
-the core's dataclasses wherever the core has one.
+parameters from these tables, the scenario builders (:mod:`auv_ftc_ros.builders.scenario`) read
+scenario files through them, and ``auv-ftc params`` / ``docs/parameters.md`` print them. Defaults
+come from the core's dataclasses wherever the core has one.
 """
 
 from __future__ import annotations
@@ -153,10 +153,10 @@ def channel_specs() -> list[ParamSpec]:
 
 def controller_specs(variant: str = "practical") -> list[ParamSpec]:
     """Every controller parameter: the common ones, then each installed controller's
-    (:mod:`auv_ftc_ros.plugins`: the built-ins and every plug-in); fxtnn's option defaults are
-    the preset of ``variant``.
+    (:mod:`auv_ftc_ros.builders.plugins`: the built-ins and every plug-in); fxtnn's option defaults
+    are the preset of ``variant``.
     """
-    from auv_ftc_ros.plugins import controller_names, plugin_specs
+    from auv_ftc_ros.builders.plugins import controller_names, plugin_specs
 
     names = controller_names()
     specs = [

@@ -28,9 +28,9 @@ from typing import Any
 
 import numpy as np
 
+from auv_ftc_ros.builders.offline import OfflineRun, build_all, configure, run_offline
+from auv_ftc_ros.builders.scenario import Scenario
 from auv_ftc_ros.core.trajectories import RefSample
-from auv_ftc_ros.offline import OfflineRun, build_all, configure, run_offline
-from auv_ftc_ros.scenario import Scenario
 from auv_msgs_py.state import measured_state
 
 
@@ -197,8 +197,8 @@ def bench_sil(args: argparse.Namespace) -> int:
     """``auv-ftc bench sil``: lock-step real-time factor and equivalence with ``auv-ftc sim``, or
     the real-time loop latency.
     """
-    from auv_ftc_ros.launcher import run_sil
-    from auv_ftc_ros.progress import Progress
+    from auv_ftc_ros.apps.launcher import run_sil
+    from auv_ftc_ros.apps.progress import Progress
 
     scenario = _scenario(args, 200.0 if args.mode == "lockstep" else 30.0)
     if args.foxglove:
@@ -250,7 +250,7 @@ def _bench_sil_foxglove(args: argparse.Namespace, scenario: Any) -> int:
     """Lock-step RTF without and with the live view and one client showing the shipped layout."""
     import threading
 
-    from auv_ftc_ros.launcher import run_sil
+    from auv_ftc_ros.apps.launcher import run_sil
 
     rates, received = [], 0
     for with_view in (False, True):
@@ -284,7 +284,7 @@ def _layout_topics() -> set[str]:
     """The topics the shipped layout (``foxglove/auv_ftc.json``) shows: a user's client."""
     import json
 
-    from auv_ftc_ros.scenario import share_dirs
+    from auv_ftc_ros.builders.scenario import share_dirs
 
     layout = json.loads((share_dirs("foxglove")[0] / "auv_ftc.json").read_text())
     topics: set[str] = set()
@@ -306,7 +306,7 @@ def _layout_client(out: Path, stop: Any, counts: list[int]) -> None:
     from websockets.sync.client import connect
     from websockets.typing import Subprotocol
 
-    from auv_ftc_ros.launcher.graph import foxglove_url_in
+    from auv_ftc_ros.apps.launcher.graph import foxglove_url_in
 
     shown, log, url = _layout_topics(), out / "logs" / "recorder.log", None
     while url is None and not stop.is_set():
@@ -342,7 +342,7 @@ def bench_recorder(args: argparse.Namespace) -> int:
     """
     import yaml
 
-    from auv_ftc_ros.launcher.graph import child_environment, pick_domain_id
+    from auv_ftc_ros.apps.launcher.graph import child_environment, pick_domain_id
 
     env = child_environment(pick_domain_id())
     with tempfile.TemporaryDirectory(prefix="auv-ftc-bench-rec-") as tmp:
@@ -368,7 +368,7 @@ def bench_recorder(args: argparse.Namespace) -> int:
             [
                 sys.executable,
                 "-m",
-                "auv_ftc_ros.recording.load_publisher",
+                "auv_ftc_ros.builders.recording.load_publisher",
                 str(args.rate),
                 str(args.seconds),
                 str(args.topics),
@@ -404,8 +404,8 @@ def bench_campaign(args: argparse.Namespace) -> int:
     paper-scenario runs (batch engine, local pool) against the single-run loop of ``bench sim``,
     both measured in this invocation.
     """
-    from auv_ftc_ros.campaign.runner import Execution, run_campaign
-    from auv_ftc_ros.campaign.spec import CampaignSpec
+    from auv_ftc_ros.apps.campaign.runner import Execution, run_campaign
+    from auv_ftc_ros.apps.campaign.spec import CampaignSpec
 
     scenario = _scenario(args)
     _stage(f"bench campaign: the single-run loop, {args.repeat} x {scenario.duration:g} s")

@@ -14,11 +14,11 @@ import matplotlib.pyplot as plt
 import numpy as np
 import yaml
 
-from auv_ftc_ros.analysis.figures import color_for
-from auv_ftc_ros.campaign.engine import rerun_series
-from auv_ftc_ros.campaign.spec import CampaignSpec
+from auv_ftc_ros.apps.analysis.figures import color_for
+from auv_ftc_ros.apps.campaign.engine import rerun_series
+from auv_ftc_ros.apps.campaign.spec import CampaignSpec
+from auv_ftc_ros.builders.scenario import build_trajectory
 from auv_ftc_ros.core.metrics import tracking_error
-from auv_ftc_ros.scenario import build_trajectory
 
 Row = Mapping[str, Any]
 OUTCOME_COLORS = {

@@ -4,8 +4,8 @@ A scenario file has one section per node, ``node_name: ros__parameters: {...}``,
 parameters every node shares (``scenario.duration`` and friends). Nested mappings flatten to
 dotted names exactly as rcl does, so the same file configures ``auv-ftc sim`` and the ROS nodes
 (``--ros-args --params-file``). Every builder reads its keys through the node's parameter table
-(:mod:`auv_ftc_ros.node_params`, :mod:`auv_plant_sim.config`), which checks each value and knows
-each default; a name no table has is refused with a suggestion (:func:`check_known`).
+(:mod:`auv_ftc_ros.builders.node_params`, :mod:`auv_plant_sim.config`), which checks each value and
+knows each default; a name no table has is refused with a suggestion (:func:`check_known`).
 """
 
 from __future__ import annotations
@@ -21,6 +21,8 @@ from typing import Any
 
 import yaml
 
+from auv_ftc_ros.builders.node_params import NODE_SPECS, controller_specs
+from auv_ftc_ros.builders.plugins import build_plugin, on_refresh
 from auv_ftc_ros.core.actuator_chain import ActuatorChain, ActuatorChannel
 from auv_ftc_ros.core.controllers.base import Controller
 from auv_ftc_ros.core.controllers.fxtnn import VARIANTS
@@ -30,8 +32,6 @@ from auv_ftc_ros.core.faults import ChannelFault, FaultSpec
 from auv_ftc_ros.core.link import BurstSpec, LinkSpec
 from auv_ftc_ros.core.quantizer import make_quantizer
 from auv_ftc_ros.core.trajectories import Circle, Lemniscate, StraightLine, Trajectory, WaypointPath
-from auv_ftc_ros.node_params import NODE_SPECS, controller_specs
-from auv_ftc_ros.plugins import build_plugin, on_refresh
 from auv_msgs_py import contract
 from auv_msgs_py.contract import CHANNELS, NODES
 from auv_msgs_py.params import (
@@ -218,11 +218,11 @@ def share_dirs(sub: str) -> list[Path]:
     ``share/auv_ftc_ros/SUB`` of the install prefix (colcon and pip installs put ``data_files``
     there), then the source tree next to the package (editable installs, a checkout).
     """
-    here = Path(__file__).resolve().parent
+    package = Path(__file__).resolve().parents[1]  # the auv_ftc_ros package folder
     candidates = [
-        here.parents[3] / "share" / "auv_ftc_ros" / sub,  # <prefix>/lib/pythonX/site-packages
+        package.parents[3] / "share" / "auv_ftc_ros" / sub,  # <prefix>/lib/pythonX/site-packages
         Path(sys.prefix) / "share" / "auv_ftc_ros" / sub,
-        here.parent / sub,  # src/auv_ftc_ros/SUB in a checkout
+        package.parent / sub,  # src/auv_ftc_ros/SUB in a checkout
     ]
     return [d for d in candidates if d.is_dir()]
 
@@ -333,7 +333,7 @@ def fault_time(p: Params) -> float | None:
 
 def build_controller(p: Params, control_period: float, ref_speed: float = 0.0) -> Controller:
     """Controller from ``controller`` parameters: ``type`` (any installed controller,
-    :mod:`auv_ftc_ros.plugins`) and its gains and options.
+    :mod:`auv_ftc_ros.builders.plugins`) and its gains and options.
 
     ``ref_speed`` (m/s, normalises the NN input) is the parameter of that name when it is > 0,
     else the argument (the offline runner passes the reference's top speed). The keys of the

@@ -29,13 +29,13 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from auv_ftc_ros.launcher.codes import EXIT_INTERNAL, EXIT_INTERRUPTED, EXIT_OK, LaunchError
-from auv_ftc_ros.launcher.collection import SilResult, collect
-from auv_ftc_ros.launcher.graph import NODE_MODULES, Graph, child_environment, pick_domain_id
-from auv_ftc_ros.launcher.supervision import Recording, Supervisor, supervise
-from auv_ftc_ros.offline import write_json
-from auv_ftc_ros.recording.run_facts import RUN_END, RUN_INFO
-from auv_ftc_ros.scenario import (
+from auv_ftc_ros.apps.launcher.codes import EXIT_INTERNAL, EXIT_INTERRUPTED, EXIT_OK, LaunchError
+from auv_ftc_ros.apps.launcher.collection import SilResult, collect
+from auv_ftc_ros.apps.launcher.graph import NODE_MODULES, Graph, child_environment, pick_domain_id
+from auv_ftc_ros.apps.launcher.supervision import Recording, Supervisor, supervise
+from auv_ftc_ros.builders.offline import write_json
+from auv_ftc_ros.builders.recording.run_facts import RUN_END, RUN_INFO
+from auv_ftc_ros.builders.scenario import (
     FAULT_SPEC_FIELDS,
     Scenario,
     build_trajectory,

@@ -15,9 +15,9 @@ from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-from auv_ftc_ros.plugins import find_plugin
-from auv_ftc_ros.progress import Progress
-from auv_ftc_ros.scenario import Scenario, list_scenarios
+from auv_ftc_ros.apps.progress import Progress
+from auv_ftc_ros.builders.plugins import find_plugin
+from auv_ftc_ros.builders.scenario import Scenario, list_scenarios
 from auv_msgs_py.params import ScenarioError
 
 
@@ -49,7 +49,7 @@ def _configured(args: argparse.Namespace) -> tuple[Scenario, list[str]]:
     """The run's scenario and the ``--compare`` list, every configuration built and checked
     (exit 2 with the reason, before anything runs or is written).
     """
-    from auv_ftc_ros.offline import check_configurations, configure
+    from auv_ftc_ros.builders.offline import check_configurations, configure
 
     scenario = configure(
         Scenario.load(args.scenario), args.controller, args.variant, args.duration, args.overrides
@@ -61,14 +61,14 @@ def _configured(args: argparse.Namespace) -> tuple[Scenario, list[str]]:
 
 def _notes(runs: Iterable[tuple[str, Mapping[str, Any]]]) -> list[str]:
     """What the figures must say about the runs (a divergence: where and why)."""
-    from auv_ftc_ros.analysis.figures import divergence_note
+    from auv_ftc_ros.apps.analysis.figures import divergence_note
 
     return [n for label, m in runs if (n := divergence_note(label, m)) is not None]
 
 
 def _cmd_sim(args: argparse.Namespace) -> int:
-    from auv_ftc_ros.analysis.figures import write_figures
-    from auv_ftc_ros.offline import run_comparison, run_offline, summary_line, write_run
+    from auv_ftc_ros.apps.analysis.figures import write_figures
+    from auv_ftc_ros.builders.offline import run_comparison, run_offline, summary_line, write_run
 
     scenario, compared = _configured(args)
     out = Path(args.out)
@@ -79,7 +79,7 @@ def _cmd_sim(args: argparse.Namespace) -> int:
     progress.done()
     write_run(run, out)
     if args.bag:
-        from auv_ftc_ros.recording.offline_bag import write_offline_bag
+        from auv_ftc_ros.builders.recording.offline_bag import write_offline_bag
 
         write_offline_bag(run, out / "bag")
     runs = [run]
@@ -103,10 +103,10 @@ def _cmd_sim(args: argparse.Namespace) -> int:
 
 
 def _cmd_analyze(args: argparse.Namespace) -> int:
-    from auv_ftc_ros.analysis.bag_run import analyze_bag, link_traffic
-    from auv_ftc_ros.analysis.figures import write_figures, write_link_traffic
-    from auv_ftc_ros.analysis.scene_figure import write_scene_figure
-    from auv_ftc_ros.offline import save_series, summary_line, write_json
+    from auv_ftc_ros.apps.analysis.bag_run import analyze_bag, link_traffic
+    from auv_ftc_ros.apps.analysis.figures import write_figures, write_link_traffic
+    from auv_ftc_ros.apps.analysis.scene_figure import write_scene_figure
+    from auv_ftc_ros.builders.offline import save_series, summary_line, write_json
     from auv_msgs_py import contract
 
     out = Path(args.out)
@@ -154,11 +154,11 @@ def _cmd_analyze(args: argparse.Namespace) -> int:
 
 
 def _cmd_sil(args: argparse.Namespace) -> int:
-    from auv_ftc_ros.analysis.figures import write_figures
-    from auv_ftc_ros.launcher import parse_endpoint, run_sil
-    from auv_ftc_ros.launcher.codes import EXIT_CONFIG, EXIT_OK
-    from auv_ftc_ros.launcher.graph import pick_domain_id
-    from auv_ftc_ros.offline import run_comparison, summary_line
+    from auv_ftc_ros.apps.analysis.figures import write_figures
+    from auv_ftc_ros.apps.launcher import parse_endpoint, run_sil
+    from auv_ftc_ros.apps.launcher.codes import EXIT_CONFIG, EXIT_OK
+    from auv_ftc_ros.apps.launcher.graph import pick_domain_id
+    from auv_ftc_ros.builders.offline import run_comparison, summary_line
 
     scenario, compared = _configured(args)  # a bad parameter is refused before any process starts
     foxglove = parse_endpoint(args.foxglove) if args.foxglove else None
@@ -234,14 +234,14 @@ def _compare_list(value: str | None) -> list[str]:
 
 
 def _cmd_campaign(args: argparse.Namespace) -> int:
-    from auv_ftc_ros.campaign.runner import (
+    from auv_ftc_ros.apps.campaign.runner import (
         Execution,
         compare_spec,
         run_campaign,
         side_by_side,
         write_outputs,
     )
-    from auv_ftc_ros.campaign.spec import CampaignSpec
+    from auv_ftc_ros.apps.campaign.spec import CampaignSpec
 
     spec = CampaignSpec.load(args.spec, args.overrides, args.seed)
     if args.chunk_size is not None:
@@ -281,7 +281,7 @@ def _cmd_campaign(args: argparse.Namespace) -> int:
 
 
 def _cmd_bench(args: argparse.Namespace) -> int:
-    from auv_ftc_ros import benchmarks
+    from auv_ftc_ros.apps import benchmarks
 
     command: int = getattr(benchmarks, f"bench_{args.what}")(args)
     return command
@@ -299,8 +299,8 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True)
     for add in (_add_sim, _add_analyze, _add_sil, _add_campaign):
         add(sub)
-    from auv_ftc_ros.param_cli import add_parser as add_param_parser
-    from auv_ftc_ros.params_doc import add_parser as add_params_doc_parser
+    from auv_ftc_ros.apps.param_cli import add_parser as add_param_parser
+    from auv_ftc_ros.apps.params_doc import add_parser as add_params_doc_parser
 
     add_param_parser(sub)
     add_params_doc_parser(sub)

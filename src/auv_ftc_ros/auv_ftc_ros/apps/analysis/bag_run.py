@@ -19,10 +19,10 @@ from diagnostic_msgs.msg import DiagnosticArray
 from rcl_interfaces.msg import ParameterEvent
 from rclpy.serialization import deserialize_message
 
-from auv_ftc_ros.analysis.series import series_from_raw, switches_from_series
-from auv_ftc_ros.offline import assemble_metrics
-from auv_ftc_ros.recording.bag import BagContents, read_bag
-from auv_ftc_ros.recording.run_facts import RUN_END, RUN_INFO
+from auv_ftc_ros.apps.analysis.series import series_from_raw, switches_from_series
+from auv_ftc_ros.builders.offline import assemble_metrics
+from auv_ftc_ros.builders.recording.bag import BagContents, read_bag
+from auv_ftc_ros.builders.recording.run_facts import RUN_END, RUN_INFO
 from auv_msgs_py import contract
 from auv_msgs_py.cdr import unpack_wrench
 

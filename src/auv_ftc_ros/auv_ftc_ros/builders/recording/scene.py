@@ -26,7 +26,7 @@ from typing import Any
 
 import numpy as np
 
-from auv_ftc_ros.recording.bag import jazzy_typestore
+from auv_ftc_ros.builders.recording.bag import jazzy_typestore
 from auv_msgs_py import cdr, contract
 from auv_msgs_py.contract import (
     DEFAULT_BODY_FRAME,
@@ -390,8 +390,9 @@ def write_scene(
     world_frame: str = DEFAULT_WORLD_FRAME,
     body_frame: str = DEFAULT_BODY_FRAME,
 ) -> int:
-    """Write the scene frames of ``states`` into a :class:`~auv_ftc_ros.recording.bag.BagWriter`
-    (topics resolved in ``namespace``); returns the number of frames.
+    """Write the scene frames of ``states`` into a
+    :class:`~auv_ftc_ros.builders.recording.bag.BagWriter` (topics resolved in ``namespace``);
+    returns the number of frames.
     """
     builder = SceneBuilder(world_frame, body_frame)
     names = {t.name: contract.resolve(t.name, namespace) for t in (SCENE_TF, SCENE_MARKERS)}

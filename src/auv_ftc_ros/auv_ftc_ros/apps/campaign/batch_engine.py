@@ -11,8 +11,10 @@ from typing import Any
 
 import numpy as np
 
-from auv_ftc_ros.campaign.rows import converged, flatten_metrics, new_row, run_scenario
-from auv_ftc_ros.campaign.spec import CampaignSpec
+from auv_ftc_ros.apps.campaign.rows import converged, flatten_metrics, new_row, run_scenario
+from auv_ftc_ros.apps.campaign.spec import CampaignSpec
+from auv_ftc_ros.builders.offline import Parts, build_all, metrics_record
+from auv_ftc_ros.builders.scenario import Scenario
 from auv_ftc_ros.core.batch.chain import BatchChain
 from auv_ftc_ros.core.batch.controllers import batch_controller
 from auv_ftc_ros.core.batch.link import BatchLink
@@ -20,8 +22,6 @@ from auv_ftc_ros.core.batch.loop import BatchResult, simulate_batch
 from auv_ftc_ros.core.batch.reference import BatchReference
 from auv_ftc_ros.core.controllers.plugin import PluginBatch, PluginController
 from auv_ftc_ros.core.link import LinkModel
-from auv_ftc_ros.offline import Parts, build_all, metrics_record
-from auv_ftc_ros.scenario import Scenario
 from auv_msgs_py.contract import CHANNELS
 from auv_msgs_py.params import ScenarioError
 from auv_plant_sim.batch import BatchPlant

@@ -1,7 +1,7 @@
 """Fig. 9: what a Foxglove 3D panel shows, drawn from a bag's scene topics alone (the
-``visualization_msgs/MarkerArray`` of :mod:`auv_ftc_ros.recording.scene`): the travelled and the
-reference trails, and the hull (in its fault-state colour), heading and thrust arrows (applied
-``tau`` solid, commanded ``mu`` pale) at a few instants.
+``visualization_msgs/MarkerArray`` of :mod:`auv_ftc_ros.builders.recording.scene`): the travelled
+and the reference trails, and the hull (in its fault-state colour), heading and thrust arrows
+(applied ``tau`` solid, commanded ``mu`` pale) at a few instants.
 """
 
 from __future__ import annotations
@@ -17,7 +17,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 from matplotlib.patches import Polygon
 
-from auv_ftc_ros.recording.bag import BagContents
+from auv_ftc_ros.builders.recording.bag import BagContents
 
 MARKERS = "visualization_msgs/msg/MarkerArray"
 HULL, HEADING, REFERENCE, TAU_U, MU_U, TAU_R, MU_R = range(7)
@@ -33,8 +33,8 @@ def write_scene_figure(
     """Draw the scene of ``topic`` (resolved markers topic) into ``path``; ``None`` when the
     bag has no scene.
     """
-    from auv_ftc_ros.recording.bag import jazzy_typestore
-    from auv_ftc_ros.recording.scene import TRAIL_SEGMENT_S
+    from auv_ftc_ros.builders.recording.bag import jazzy_typestore
+    from auv_ftc_ros.builders.recording.scene import TRAIL_SEGMENT_S
 
     raw = contents.messages(topic)
     if not raw:

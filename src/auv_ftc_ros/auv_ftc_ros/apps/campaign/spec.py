@@ -24,9 +24,9 @@ from typing import Any
 import numpy as np
 import yaml
 
-from auv_ftc_ros.offline import build_all, configure
-from auv_ftc_ros.plugins import controller_names, find_plugin
-from auv_ftc_ros.scenario import Scenario, build_trajectory
+from auv_ftc_ros.builders.offline import build_all, configure
+from auv_ftc_ros.builders.plugins import controller_names, find_plugin
+from auv_ftc_ros.builders.scenario import Scenario, build_trajectory
 from auv_msgs_py.contract import NODES
 from auv_msgs_py.params import ScenarioError
 

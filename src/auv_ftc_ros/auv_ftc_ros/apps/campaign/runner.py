@@ -33,10 +33,10 @@ from typing import Any
 import numpy as np
 import yaml
 
-from auv_ftc_ros.campaign.batch_engine import unsupported
-from auv_ftc_ros.campaign.engine import run_chunk
-from auv_ftc_ros.campaign.spec import CampaignSpec
-from auv_ftc_ros.progress import Progress
+from auv_ftc_ros.apps.campaign.batch_engine import unsupported
+from auv_ftc_ros.apps.campaign.engine import run_chunk
+from auv_ftc_ros.apps.campaign.spec import CampaignSpec
+from auv_ftc_ros.apps.progress import Progress
 from auv_msgs_py.params import ScenarioError
 
 QUANTILE_KEYS = (
@@ -116,7 +116,7 @@ def finished_chunks(out: Path, n: int) -> set[int]:
 
 class RunTally:
     """The runs done and converged, shown as ``campaign: 384/1000 runs (38 %), 812 runs/min,
-    ETA 45 s, converged 380/384`` (:class:`auv_ftc_ros.progress.Progress`: every 2 s off a
+    ETA 45 s, converged 380/384`` (:class:`auv_ftc_ros.apps.progress.Progress`: every 2 s off a
     terminal, and the last line always).
     """
 
@@ -422,7 +422,7 @@ def compare_spec(spec: CampaignSpec, controller: str) -> CampaignSpec:
 
 def write_outputs(spec: CampaignSpec, out: Path, summary: Mapping[str, Any]) -> None:
     """The figures of a finished campaign (the worst runs are re-run for their time series)."""
-    from auv_ftc_ros.campaign.figures import write_campaign_figures
+    from auv_ftc_ros.apps.campaign.figures import write_campaign_figures
 
     rows = read_rows(out)
     write_campaign_figures(spec, rows, summary, out / "figures")
@@ -439,7 +439,7 @@ def side_by_side(
     specs: Mapping[str, CampaignSpec], outs: Mapping[str, Path], out: Path
 ) -> dict[str, Any]:
     """``compare.json`` and the overlaid settle-time figure of a ``--compare`` campaign."""
-    from auv_ftc_ros.campaign.figures import settle_vs_distance
+    from auv_ftc_ros.apps.campaign.figures import settle_vs_distance
 
     rows = {label: read_rows(o) for label, o in outs.items()}
     table = {}

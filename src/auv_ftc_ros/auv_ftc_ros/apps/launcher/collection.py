@@ -11,9 +11,9 @@ from typing import Any
 
 import numpy as np
 
-from auv_ftc_ros.analysis.bag_run import BagRun, analyze_bag
-from auv_ftc_ros.launcher.codes import EXIT_BAD_RECORD, EXIT_NODE_DIED, EXIT_OK
-from auv_ftc_ros.offline import save_series, write_json
+from auv_ftc_ros.apps.analysis.bag_run import BagRun, analyze_bag
+from auv_ftc_ros.apps.launcher.codes import EXIT_BAD_RECORD, EXIT_NODE_DIED, EXIT_OK
+from auv_ftc_ros.builders.offline import save_series, write_json
 from auv_msgs_py import contract
 
 # --- collection ---------------------------------------------------------------------------

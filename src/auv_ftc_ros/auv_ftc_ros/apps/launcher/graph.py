@@ -17,7 +17,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from auv_ftc_ros.launcher.codes import EXIT_NO_GRAPH, EXIT_NODE_DIED, LaunchError
+from auv_ftc_ros.apps.launcher.codes import EXIT_NO_GRAPH, EXIT_NODE_DIED, LaunchError
 from auv_msgs_py import contract
 from auv_msgs_py.params import ScenarioError
 

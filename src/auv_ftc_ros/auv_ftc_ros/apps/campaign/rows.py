@@ -7,9 +7,9 @@ from __future__ import annotations
 from collections.abc import Mapping
 from typing import Any
 
-from auv_ftc_ros.campaign.spec import CampaignSpec
-from auv_ftc_ros.offline import configure
-from auv_ftc_ros.scenario import Scenario
+from auv_ftc_ros.apps.campaign.spec import CampaignSpec
+from auv_ftc_ros.builders.offline import configure
+from auv_ftc_ros.builders.scenario import Scenario
 
 WALL_CLOCK_KEYS = ("wall_time_s", "real_time_factor")
 

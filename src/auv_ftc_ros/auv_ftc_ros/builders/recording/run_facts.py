@@ -1,7 +1,7 @@
 """The run facts the supervisor puts into a bag: two ``/diagnostics`` messages from
 ``/sil_supervisor``, ``run_info`` (scenario, controller, variant, Ts, duration, fault time,
 ``l``) at the start and ``run_end`` (wall time, exit codes) at the end. Written by the launcher
-and by ``auv-ftc sim --bag``; read by :mod:`auv_ftc_ros.analysis.bag_run`.
+and by ``auv-ftc sim --bag``; read by :mod:`auv_ftc_ros.apps.analysis.bag_run`.
 """
 
 from __future__ import annotations

@@ -11,13 +11,7 @@ from typing import Any
 
 import numpy as np
 
-from auv_ftc_ros.core.actuator_chain import ActuatorChain
-from auv_ftc_ros.core.closed_loop import RunResult, simulate
-from auv_ftc_ros.core.controllers.base import Controller
-from auv_ftc_ros.core.link import LinkModel, LinkSpec
-from auv_ftc_ros.core.metrics import TRANSIENT_END_S, compute_metrics
-from auv_ftc_ros.core.trajectories import Trajectory
-from auv_ftc_ros.scenario import (
+from auv_ftc_ros.builders.scenario import (
     CONTROLLER_PRESETS,
     Scenario,
     build_chain,
@@ -28,6 +22,12 @@ from auv_ftc_ros.scenario import (
     fault_time,
     link_spec,
 )
+from auv_ftc_ros.core.actuator_chain import ActuatorChain
+from auv_ftc_ros.core.closed_loop import RunResult, simulate
+from auv_ftc_ros.core.controllers.base import Controller
+from auv_ftc_ros.core.link import LinkModel, LinkSpec
+from auv_ftc_ros.core.metrics import TRANSIENT_END_S, compute_metrics
+from auv_ftc_ros.core.trajectories import Trajectory
 from auv_msgs_py.contract import NODES
 from auv_msgs_py.params import ScenarioError
 from auv_plant_sim.simulator import PlantSimulator
