@@ -2,6 +2,8 @@
 #   make run   - the paper scenario over the ROS 2 node graph (four processes, lock-step):
 #                metrics, time series, Figures 1-7 in results/paper
 #   make test  - every test
+#   make docker-test - the pip image built and the graph of containers driven (test/docker/);
+#                skips with one line where no Docker engine can run
 # Both create .venv/ first when it is missing (make setup).
 
 PYTHON ?= python3
@@ -11,7 +13,7 @@ STAMP := $(VENV)/.installed
 PKGS := src/auv_msgs_py src/auv_plant_sim src/auv_ftc_ros
 OUT ?= results/paper
 
-.PHONY: setup run test lint bench clean
+.PHONY: setup run test docker-test lint bench clean
 
 setup: $(STAMP)
 
@@ -28,6 +30,9 @@ run: setup
 
 test: setup
 	$(PY) -m pytest
+
+docker-test: setup
+	docker/test.sh
 
 lint: setup
 	$(VENV)/bin/ruff check src test docs examples

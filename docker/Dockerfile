@@ -1,34 +1,35 @@
-# auv-ftc on the official ROS 2 Jazzy image: the three packages built with colcon.
-#   docker build -f docker/Dockerfile -t auv-ftc .        (from the repository root)
-FROM ros:jazzy-ros-base-noble
+# auv-ftc without a ROS install: the pinned PyPI route (the ros-jazzy-* wheels: real rclpy with
+# Fast DDS), the three packages installed, `auv-ftc` and every node on the PATH.
+#   docker build -f docker/Dockerfile -t auv-ftc .                     (from the repository root)
+#   docker build --build-arg BASE=auv-ftc-base:bookworm -f docker/Dockerfile -t auv-ftc .
+#                       (no registry reachable: a base built locally, `make docker-base`)
+# Runtime packages only (no test or lint tools); their versions come from constraints.txt, the
+# same pins as `make setup`. Behind a proxy that re-signs HTTPS, put its CA certificates (*.crt)
+# into docker/ca-certificates/ before building (docker/ca-certificates/README.md).
+ARG BASE=python:3.11-slim-bookworm
+FROM ${BASE}
 
-SHELL ["/bin/bash", "-o", "pipefail", "-c"]
+COPY docker/ca-certificates/ /usr/local/share/ca-certificates/extra/
+RUN update-ca-certificates
+ENV PIP_CERT=/etc/ssl/certs/ca-certificates.crt \
+    PIP_DISABLE_PIP_VERSION_CHECK=1 \
+    PIP_NO_CACHE_DIR=1
 
-# Python dependencies of the packages (package.xml exec_depend), from Ubuntu's archive
-RUN apt-get update \
- && apt-get install -y --no-install-recommends \
-      python3-numpy \
-      python3-yaml \
-      python3-matplotlib \
-      ros-jazzy-rosbag2-storage-mcap \
- && rm -rf /var/lib/apt/lists/*
-# the live view's server (the foxglove node); not in Ubuntu's archive
-RUN pip3 install --no-cache-dir --break-system-packages foxglove-sdk==0.30.3
+COPY requirements.txt constraints.txt /opt/auv-ftc-pins/
+RUN python3 -m venv /opt/auv-ftc \
+ && /opt/auv-ftc/bin/pip install --quiet -c /opt/auv-ftc-pins/constraints.txt \
+      "ros-jazzy-rclpy[fastrtps]" ros-jazzy-common-interfaces numpy PyYAML matplotlib \
+      rosbags mcap mcap-ros2-support foxglove-sdk setuptools wheel
 
-WORKDIR /ws
-COPY src /ws/src
-RUN source /opt/ros/jazzy/setup.bash \
- && colcon build --base-paths src --event-handlers console_direct+
+COPY src /opt/auv-ftc-src
+RUN /opt/auv-ftc/bin/pip install --quiet --no-deps --no-build-isolation \
+      /opt/auv-ftc-src/auv_msgs_py /opt/auv-ftc-src/auv_plant_sim /opt/auv-ftc-src/auv_ftc_ros \
+ && rm -rf /opt/auv-ftc-src
 
 COPY docker/entrypoint.sh /entrypoint.sh
-# `docker compose exec SERVICE ros2 ...` does not run the entrypoint: a ros2 on the default PATH
-# (/usr/local/bin comes first) that sources the environment and runs the real one, and
-# `ros-env CMD ...` for any other command (python3, colcon, ...)
-RUN ln -s /entrypoint.sh /usr/local/bin/ros-env \
- && printf '#!/bin/bash\nexec /entrypoint.sh /opt/ros/jazzy/bin/ros2 "$@"\n' > /usr/local/bin/ros2 \
- && chmod +x /usr/local/bin/ros2
-ENV ROS_DOMAIN_ID=42 \
-    FASTDDS_BUILTIN_TRANSPORTS=UDPv4 \
-    ROS_DISTRO=jazzy
+ENV PATH=/opt/auv-ftc/bin:$PATH \
+    MPLBACKEND=Agg \
+    FASTDDS_BUILTIN_TRANSPORTS=UDPv4
+WORKDIR /runs
 ENTRYPOINT ["/entrypoint.sh"]
-CMD ["ros2", "launch", "auv_ftc_ros", "sil.launch.py"]
+CMD ["auv-ftc", "--help"]

@@ -26,6 +26,8 @@ if "ROS_DOMAIN_ID" not in os.environ:
     os.environ["ROS_DOMAIN_ID"] = str(random.randint(100, 199))
 os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
 _SESSION_DOMAIN = int(os.environ["ROS_DOMAIN_ID"])
+# the containers' tests need an image: `make docker-test` builds one and names it (docker/test.sh)
+collect_ignore = [] if os.environ.get("AUV_FTC_DOCKER_IMAGE") else ["docker"]
 _next = itertools.count(1)
 
 

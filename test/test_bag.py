@@ -280,3 +280,28 @@ def test_a_run_without_a_usable_bag_still_says_how_it_ended(tmp_path):
     assert m["exit_code"] == EXIT_NODE_DIED and m["node_exit_codes"] == {"recorder": -9}
     assert m["record_complete"] is False and "no usable bag" in m["record_problem"]
     assert m["wall_time_s"] == 2.5 and not (tmp_path / "timeseries.npz").exists()
+
+
+def test_scene_frames_survive_a_reference_far_ahead_of_the_odometry():
+    """The reference's samples can reach the recorder tens of frames before the odometry of the
+    same stamps (a pinned reader holds, containers add latency): every frame is still built
+    from its pose (a reference that came more than ``KEEP`` stamps early is dropped, not the
+    frame), and the tracker never fails on a stamp it has already let go (it once did).
+    """
+    from auv_ftc_ros.builders.recording.scene import SceneTracker
+    from auv_msgs_py.cdr import pack_odometry, pack_reference
+
+    every = 100_000_000  # a frame every 0.1 s
+    tracker = SceneTracker(every)
+    stamps = [k * every for k in range(3 * SceneTracker.KEEP)]
+    ahead = SceneTracker.KEEP + 10  # more stamps ahead than the tracker keeps in flight
+    for i, ns in enumerate(stamps):
+        for later in stamps[i : i + ahead] if i == 0 else stamps[i + ahead - 1 : i + ahead]:
+            pos = (float(later), 1.0, 0.0)
+            tracker.feed(contract.REFERENCE.name, pack_reference(later, pos, pos, pos, b"world"))
+        state = (1.0 + i, 2.0, 0.1, 0.0, 0.0, 0.0)
+        tracker.feed(contract.ODOMETRY.name, pack_odometry(ns, state, b"world", b"base_link"), ns)
+    frames = tracker.close()
+    assert [f.t_ns for f in frames] == stamps
+    assert [f.x for f in frames] == [1.0 + i for i in range(len(stamps))]
+    assert tracker.newest is not None and tracker.newest.t_ns == stamps[-1]

@@ -1,4 +1,6 @@
-"""Lint of docker/Dockerfile and docker/compose.yaml (no Docker engine on these machines)."""
+"""Lint of the ROS route's docker/ros/Dockerfile and docker/ros/compose.yaml (its base image,
+ros:jazzy, is on Docker Hub, which this machine cannot reach: it is not built here), and of the
+pip route's docker/compose.yaml, whose containers `make docker-test` runs (test/docker/)."""
 
 import ast
 import json
@@ -13,8 +15,9 @@ import pytest
 import yaml
 
 ROOT = Path(__file__).resolve().parents[1]
-DOCKERFILE = ROOT / "docker" / "Dockerfile"
-COMPOSE = ROOT / "docker" / "compose.yaml"
+DOCKERFILE = ROOT / "docker" / "ros" / "Dockerfile"
+COMPOSE = ROOT / "docker" / "ros" / "compose.yaml"
+PIP_COMPOSE = ROOT / "docker" / "compose.yaml"
 NODE_SERVICES = {"plant", "reference", "actuator_channel", "controller"}
 
 
@@ -136,7 +139,7 @@ def test_ros2_works_in_compose_exec_without_the_entrypoint():
     assert script.startswith("#!/bin/bash\n")
     assert 'exec /entrypoint.sh /opt/ros/jazzy/bin/ros2 "$@"' in script  # absolute: no recursion
     assert "chmod +x /usr/local/bin/ros2" in runs
-    entry = (ROOT / "docker" / "entrypoint.sh").read_text()
+    entry = (ROOT / "docker" / "ros" / "entrypoint.sh").read_text()
     assert "source /opt/ros/jazzy/setup.bash" in entry and 'exec "$@"' in entry
 
 
@@ -149,7 +152,7 @@ def test_each_compose_up_records_a_fresh_bag(compose):
     out = " ".join(inner[inner.index("--output") + 1 :])
     # $$ is compose's escape for a literal $: the shell in the container expands the date
     assert out.startswith("/bags/run_$$(date") and out.endswith(")"), out
-    assert "./bags:/bags" in compose["services"]["recorder"]["volumes"]
+    assert "../bags:/bags" in compose["services"]["recorder"]["volumes"]  # docker/bags
 
 
 def test_the_live_view_is_an_optional_service_on_the_loopback(compose):
@@ -163,3 +166,34 @@ def test_the_live_view_is_an_optional_service_on_the_loopback(compose):
     assert "foxglove-sdk==0.30.3" in runs
     layout = json.loads((ROOT / "src/auv_ftc_ros/foxglove/auv_ftc.json").read_text())
     assert (ROOT / "docs/foxglove_layout.json").read_text() == json.dumps(layout, indent=2) + "\n"
+
+
+def test_the_pip_compose_runs_each_node_in_its_own_container_on_an_internal_network():
+    """docker/compose.yaml: `auv-ftc node NAME` per node service, the launcher supervising them
+    (`--external all`) with its run directory on the host; no route out of the DDS network, so
+    discovery by static peers that name every service of the graph.
+    """
+    compose = yaml.safe_load(PIP_COMPOSE.read_text())
+    services = compose["services"]
+    assert NODE_SERVICES | {"launcher"} <= set(services)
+    for name in NODE_SERVICES:
+        assert shlex.split(services[name]["command"])[:2] == ["node", name]
+    launcher = shlex.split(services["launcher"]["command"])
+    assert launcher[:2] == ["sh", "-c"] and "--external all" in launcher[2]
+    assert "--out /runs/run_$$(date" in launcher[2]  # a fresh run directory per up
+    assert services["launcher"]["volumes"] == ["${AUV_FTC_RUNS:-./runs}:/runs"]
+    assert compose["networks"]["dds"]["internal"] is True
+    addresses = set()
+    for name in NODE_SERVICES | {"launcher"}:
+        env = services[name]["environment"]
+        assert env == services["plant"]["environment"]  # one environment, one list of peers
+        addresses.add(services[name]["networks"]["dds"]["ipv4_address"])
+        assert env["FASTDDS_BUILTIN_TRANSPORTS"] == "UDPv4"
+    # every fixed address is a peer of every container, and outside the dynamic range
+    peers = services["launcher"]["environment"]["ROS_STATIC_PEERS"].split(";")
+    assert set(peers) == addresses and len(addresses) == 5
+    (ipam,) = compose["networks"]["dds"]["ipam"]["config"]
+    net = "${AUV_FTC_NET:-10.231.7}"
+    assert ipam == {"subnet": f"{net}.0/24", "ip_range": f"{net}.128/25"}
+    assert all(a.startswith(net + ".") and int(a.rsplit(".", 1)[1]) < 128 for a in addresses)
+    assert services["foxglove"]["ports"] == ["127.0.0.1:8765:8765"]

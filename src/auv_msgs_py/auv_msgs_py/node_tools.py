@@ -347,18 +347,14 @@ class SourceGuard:
         return sum(p.dropped for p in self.subs.values())
 
     def stats(self) -> dict[str, Any]:
-        """``foreign_samples``, ``held_samples``, ``longest_hold_s`` and the two readers'
-        differences (``tap_missed``: samples the GID reader lost, not delivered; ``tap_only``:
-        samples the executor's reader lost or had later; ``tap_waits``: samples that waited for
-        their GID past the first spin) over every topic.
+        """``foreign_samples``, ``held_samples``, ``longest_hold_s`` and ``tap_waits`` (samples
+        the GID reader had later than the executor's, past the first spin) over every topic.
         """
         gates = [p.gate.stats for p in self.subs.values()]
         return {
             "foreign_samples": self.dropped,
             "held_samples": sum(g.held for g in gates),
             "longest_hold_s": max((g.longest_hold_s for g in gates), default=0.0),
-            "tap_missed": sum(p.missed for p in self.subs.values()),
-            "tap_only": sum(p.tap_only for p in self.subs.values()),
             "tap_waits": sum(p.waits for p in self.subs.values()),
         }
 

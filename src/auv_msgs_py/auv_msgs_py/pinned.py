@@ -8,12 +8,16 @@ DDS knows: every sample carries its writer's GID, and rcl's take returns it in
 EventsExecutor cannot call a message-info callback at all (``SystemError``). So a
 :class:`PinnedSubscription` reads the topic twice in the node's process (one DDS participant):
 
-- the executor's subscription is a doorbell: its callback gets the sample's bytes;
+- the executor's subscription is a doorbell: its callback says that a sample has arrived (its
+  copy of the bytes is not used);
 - a tap, a second subscription on a helper node that no executor spins, from which the samples
-  are taken with ``rcl_take_serialized_message`` (through ``ctypes``), GID included; the
-  doorbell's sample takes the GID of the tapped sample with the same bytes (the two readers may
-  each lose samples the other has: paired by count, one lost sample shifted every later GID and
-  payload by one, and a lock-step graph then waited on a sample that sat in the tap).
+  are taken with ``rcl_take_serialized_message`` (through ``ctypes``), bytes and GID of the same
+  sample together. Each ring (and each guard tick) delivers every sample the tap holds, so a
+  sample is never paired with another's GID. (Pairing the doorbell's bytes with a tapped
+  sample's was tried twice: by count, one sample lost by either reader shifted every later GID
+  by one; by content, the two readers see two writers' samples in different orders, and under
+  a flood across containers the tapped samples waiting for their doorbell overflowed and
+  genuine commands were lost, a lock-step run then waited on the plant's resends.)
 
 Each tapped sample's GID goes to a :class:`auv_msgs_py.source_gate.SourceGate`, which looks
 it up in the graph (``get_publishers_info_by_topic``, whose ``endpoint_gid`` is the same DDS
@@ -29,7 +33,6 @@ from __future__ import annotations
 
 import ctypes
 import time
-from collections import deque
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -43,14 +46,10 @@ RCL_RET_OK = 0
 RCL_RET_SUBSCRIPTION_TAKE_FAILED = 401
 GID_SIZE = 16  # RMW_GID_STORAGE_SIZE in Jazzy's rmw/types.h
 # The tap's reader usually has a sample microseconds after the doorbell's, but each reader has
-# its own delivery in Fast DDS, and on a loaded machine the second can lag by much more: a
-# doorbell's sample first spins this long for its GID, then waits (in order, the node free to
-# run its other callbacks) and is paired at the next doorbell or guard tick, for at most
-# TAP_WAIT_S. (A 0.25 s spin, then a drop, cost a lock-step graph the plant's 1 s resend, and
-# a dead controller's fail-safe came later than its timeout says.)
+# its own delivery in Fast DDS, and on a loaded machine the second can lag by much more: a ring
+# whose sample the tap does not have yet spins this long for it; past that, the node runs its
+# other callbacks and the next ring or guard tick delivers it.
 TAP_SPIN_S = 0.005
-TAP_WAIT_S = 2.0
-MAX_UNMATCHED = 64  # tapped samples kept for a doorbell that may still ring
 
 
 class _Allocator(ctypes.Structure):
@@ -212,15 +211,10 @@ class PinnedSubscription:
             self.publishers, node.get_namespace(), sources, callback, self._drop, resolve_timeout
         )
         self.foreign: dict[bytes, ForeignPublisher] = {}
-        # tapped samples the doorbell has not rung for (yet): each reader has its own delivery,
-        # so one may lose a sample the other has (best effort, a full history) or see two
-        # writers' samples in another order; pairing by content, not by count, keeps the GIDs
-        # with their samples whatever either reader lost
-        self._unmatched: deque[tuple[bytes, bytes]] = deque()
-        self._awaiting: deque[tuple[bytes, float]] = deque()  # doorbell samples without a GID yet
-        self.waits = 0  # doorbell samples that had to wait past the spin for their GID
-        self.missed = 0  # samples the tap never had (best effort): not delivered
-        self.tap_only = 0  # tapped samples the doorbell had not rung for when the next came
+        # samples the tap delivered minus rings: below 0, a ring's sample is still in flight to
+        # the tap (spin for it); above 0, the tap was ahead of the doorbell (no spin)
+        self._balance = 0
+        self.waits = 0  # rings whose sample the tap did not have within the spin
 
     def set_sources(self, sources: Sequence[str]) -> None:
         """Trust these node names from now on (known GIDs are looked up again)."""
@@ -238,58 +232,36 @@ class PinnedSubscription:
             for i in self.node.get_publishers_info_by_topic(self.resolved)
         ]
 
-    def _rung(self, data: bytes) -> None:
-        """The doorbell's sample ``data``: its GID is the tap's sample of the same bytes."""
-        self._awaiting.append((data, time.monotonic()))
-        if len(self._awaiting) == 1:
-            self.waits += not self._pair_awaiting(spin=TAP_SPIN_S)
-        else:
-            self._pair_awaiting()  # behind one that waits: in order
+    def _rung(self, _doorbell_copy: bytes) -> None:
+        """A sample has arrived: deliver every sample the tap holds, each with its own GID;
+        when the tap has not got this one yet, spin up to :data:`TAP_SPIN_S` for it.
+        """
+        self._balance += self._drain() - 1
+        if self._balance >= 0:  # this ring's sample is delivered (now or by an earlier drain)
+            return
+        end = time.monotonic() + TAP_SPIN_S
+        while self._balance < 0 and time.monotonic() < end:
+            time.sleep(0.0001)  # let the other processes of a busy machine run
+            self._balance += self._drain()
+        self.waits += self._balance < 0  # the next ring or guard tick delivers it
 
     def pair_pending(self) -> None:
-        """Pair the samples still waiting for their GID (called by the node's guard tick)."""
-        if self._awaiting:
-            self._pair_awaiting()
-
-    def _pair_awaiting(self, spin: float = 0.0) -> bool:
-        """Offer the waiting samples, in order, as their GIDs come from the tap; drop the first
-        after :data:`TAP_WAIT_S` without one (nothing is applied unverified). ``True`` when
-        none waits any more.
+        """Deliver what the tap holds (called by the node's guard tick). A ring still owed its
+        sample after a whole tick without one is forgiven (too late, or never tapped), so that
+        later rings do not spin for it.
         """
-        end = time.monotonic() + spin
-        while self._awaiting:
-            data, since = self._awaiting[0]
-            gid = self._tapped_gid(data)
-            if gid is not None:
-                self._awaiting.popleft()
-                self.gate.offer(data, gid)
-                continue
-            now = time.monotonic()
-            if now - since > TAP_WAIT_S:
-                self._awaiting.popleft()
-                self.missed += 1
-                continue
-            if now >= end:
-                return False
-            time.sleep(0.0001)  # let the other processes of a busy machine run
-        return True
+        drained = self._drain()
+        self._balance += drained
+        if not drained and self._balance < 0:
+            self._balance = 0
 
-    def _tapped_gid(self, data: bytes) -> bytes | None:
-        """The GID of the tapped sample with these bytes (``None``: not tapped yet); tapped
-        samples taken on the way wait for their own doorbell (at most :data:`MAX_UNMATCHED`).
-        """
-        for i, (tapped, gid) in enumerate(self._unmatched):
-            if tapped == data:
-                del self._unmatched[i]
-                return gid
+    def _drain(self) -> int:
+        """Offer every sample the tap holds, in its order, to the gate; how many."""
+        n = 0
         while (got := self.tap.take()) is not None:
-            if got[0] == data:
-                return got[1]
-            self._unmatched.append(got)  # the readers disagree here, for now or for good
-            self.tap_only += 1
-            if len(self._unmatched) > MAX_UNMATCHED:
-                self._unmatched.popleft()  # never rung for: never delivered
-        return None
+            self.gate.offer(*got)
+            n += 1
+        return n
 
     def _drop(self, data: bytes, gid: bytes, node: str) -> None:
         pub = self.foreign.get(gid)

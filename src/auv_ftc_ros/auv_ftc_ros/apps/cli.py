@@ -1,8 +1,8 @@
-"""``auv-ftc``: command-line entry point.
-
-- ``auv-ftc sim``: offline closed loop of a scenario, writing metrics, time series and figures.
-- ``auv-ftc bench sim``: real-time factor and control steps per second of the offline loop
-  (``--breakdown``: the time per control period of each component).
+"""``auv-ftc``: command-line entry point, one function per command adding its parser
+(``_add_sim``, ...) and one running it (``_cmd_sim``, ...): ``sim`` (offline closed loop),
+``analyze`` (bags), ``sil`` (the node graph), ``node`` (one node of it, for a graph spread over
+containers), ``campaign``, ``param`` / ``params`` (live parameters, the parameter table) and
+``bench``.
 """
 
 from __future__ import annotations
@@ -11,6 +11,7 @@ import argparse
 import os
 import shlex
 import sys
+import tempfile
 from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -18,6 +19,7 @@ from typing import Any
 from auv_ftc_ros.apps.progress import Progress
 from auv_ftc_ros.builders.plugins import find_plugin
 from auv_ftc_ros.builders.scenario import Scenario, list_scenarios
+from auv_msgs_py import contract
 from auv_msgs_py.params import ScenarioError
 
 
@@ -175,6 +177,7 @@ def _cmd_sil(args: argparse.Namespace) -> int:
         f"auv-ftc sil: {scenario.name}, mode {args.mode}, ROS_DOMAIN_ID={domain}{where}",
         file=sys.stderr,
     )
+    external = _external_nodes(args.external)
     progress = Progress(f"sil {args.mode}", scenario.duration)
     res = run_sil(
         scenario,
@@ -185,6 +188,7 @@ def _cmd_sil(args: argparse.Namespace) -> int:
         domain_id=domain,
         namespace=args.namespace,
         foxglove=foxglove,
+        external=external,
     )
     progress.done()
     if res.metrics is not None and res.series is not None:
@@ -209,6 +213,39 @@ def _cmd_sil(args: argparse.Namespace) -> int:
     if res.code != EXIT_OK:
         print(f"auv-ftc sil: {res.message}", file=sys.stderr)
     return res.code
+
+
+def _external_nodes(items: Sequence[str]) -> list[str]:
+    """``--external plant,controller --external reference`` (or ``all``) as node names."""
+    from auv_ftc_ros.apps.launcher.graph import NODE_MODULES
+
+    names = [n.strip() for item in items for n in item.split(",") if n.strip()]
+    return list(NODE_MODULES) if "all" in names else names
+
+
+def _cmd_node(args: argparse.Namespace) -> int:
+    from auv_ftc_ros.apps.launcher import prepare
+    from auv_ftc_ros.apps.launcher.graph import node_command
+    from auv_ftc_ros.builders.offline import configure
+
+    scenario = configure(
+        Scenario.load(args.scenario), args.controller, args.variant, args.duration, args.overrides
+    )
+    node_scn, _ = prepare(scenario, args.mode)
+    try:
+        namespace = contract.normalize_namespace(args.namespace)
+    except ValueError as exc:
+        raise ScenarioError(str(exc)) from None
+    if args.params_out:
+        params_file = Path(args.params_out)
+    else:
+        fd, name = tempfile.mkstemp(prefix=f"auv-ftc-{args.node}-", suffix=".yaml")
+        os.close(fd)
+        params_file = Path(name)
+    params_file.write_text(node_scn.to_yaml(namespace))
+    cmd = node_command(args.node, params_file, namespace)
+    print(f"auv-ftc node: {' '.join(cmd)}", file=sys.stderr, flush=True)
+    os.execv(cmd[0], cmd)  # the node is this process from here on (signals reach it directly)
 
 
 def _add_compare(parser: argparse.ArgumentParser, text: str) -> None:
@@ -297,7 +334,7 @@ def build_parser() -> argparse.ArgumentParser:
         epilog="Each command has its own --help. Docs: README.md and docs/ in the repository.",
     )
     sub = parser.add_subparsers(dest="command", required=True)
-    for add in (_add_sim, _add_analyze, _add_sil, _add_campaign):
+    for add in (_add_sim, _add_analyze, _add_sil, _add_node, _add_campaign):
         add(sub)
     from auv_ftc_ros.apps.param_cli import add_parser as add_param_parser
     from auv_ftc_ros.apps.params_doc import add_parser as add_params_doc_parser
@@ -356,7 +393,38 @@ def _add_sil(sub: Any) -> None:
         metavar="[HOST:]PORT",
         help="serve the live view to Foxglove / Lichtblick (alone: 127.0.0.1:8765; port 0: any)",
     )
+    sil.add_argument(
+        "--external",
+        action="append",
+        default=[],
+        metavar="NODE[,NODE...]",
+        help="do not start these nodes (or 'all'): they run elsewhere (auv-ftc node, e.g. one "
+        "container each) and are waited for on the domain; discovery then as the environment "
+        "says (ROS_AUTOMATIC_DISCOVERY_RANGE, ROS_STATIC_PEERS)",
+    )
     sil.set_defaults(func=_cmd_sil)
+
+
+def _add_node(sub: Any) -> None:
+    """``auv-ftc node``."""
+    from auv_ftc_ros.apps.launcher.graph import NODE_MODULES
+
+    node = sub.add_parser(
+        "node",
+        help="run one node of the graph with the parameters auv-ftc sil gives it",
+        description="Run one node of the graph as auv-ftc sil would start it (the same scenario "
+        "options give the same parameters file), for a graph spread over containers or "
+        "machines: start each node with auv-ftc node and supervise them with auv-ftc sil "
+        "--external all. The process becomes the node.",
+    )
+    node.add_argument("node", choices=list(NODE_MODULES), help="which node")
+    _add_run_options(node)
+    node.add_argument("--mode", choices=("lockstep", "realtime"), default="lockstep")
+    node.add_argument("--namespace", default="", metavar="NAME", help="as auv-ftc sil's")
+    node.add_argument(
+        "--params-out", metavar="FILE", help="write the parameters file here (default: a temp file)"
+    )
+    node.set_defaults(func=_cmd_node)
 
 
 def _add_campaign(sub: Any) -> None:

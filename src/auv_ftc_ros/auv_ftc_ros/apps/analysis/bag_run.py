@@ -186,8 +186,8 @@ def record_counts(
     out["longest_hold_s"] = max(
         (float(v.get("longest_hold_s", 0.0)) for v in security.values()), default=0.0
     )
-    for key in ("tap_missed", "tap_only", "tap_waits"):  # the pinned readers (pinned.py)
-        out[f"{key}_samples"] = sum(int(v.get(key, 0)) for v in security.values())
+    # rings of the pinned readers whose sample came late from the GID reader (pinned.py)
+    out["tap_waits_samples"] = sum(int(v.get("tap_waits", 0)) for v in security.values())
     mu = contents.raw.get(contract.resolve(contract.MU.name, namespace), [])
     truth = contents.raw.get(contract.resolve(contract.FAULT_TRUTH.name, namespace), [])
     out["failsafe_without_command"] = 0

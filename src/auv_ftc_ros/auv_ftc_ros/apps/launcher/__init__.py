@@ -25,7 +25,7 @@ from __future__ import annotations
 import signal
 import sys
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -131,6 +131,7 @@ def run_sil(
     domain_id: int | None = None,
     namespace: str = "",
     foxglove: tuple[str, int] | None = None,
+    external: Sequence[str] = (),
 ) -> SilResult:
     """Run ``scenario`` over the node graph and write the run's files into ``out``.
 
@@ -138,9 +139,13 @@ def run_sil(
     your own node, or an installed one, runs against the others. It gets the same
     ``--ros-args ... --params-file ...`` arguments and must keep the contract. ``domain_id``
     defaults to :func:`pick_domain_id`; ``namespace`` puts the whole graph (nodes, topics,
-    clock) under ``/NAMESPACE``, so several graphs can share a domain.
+    clock) under ``/NAMESPACE``, so several graphs can share a domain. ``external`` nodes are
+    not started here: they run elsewhere (``auv-ftc node NAME`` with the same scenario options,
+    e.g. one container per node) and are waited for on the domain, discovered as the
+    environment says (:func:`~auv_ftc_ros.apps.launcher.graph.discovery_range`); the launcher
+    sees them over DDS only, so one that dies shows as a stall or as the channel's fail-safe.
     """
-    namespace = _checked_request(out, commands, namespace, foxglove)
+    namespace = _checked_request(out, commands, namespace, foxglove, external)
     node_scn, inject = prepare(scenario, mode)
     out.mkdir(parents=True, exist_ok=True)
     params_file = out / "params.yaml"
@@ -148,7 +153,14 @@ def run_sil(
     domain = pick_domain_id() if domain_id is None else domain_id
     sources = node_scn.params("actuator_channel").get("security.mu_sources")
     graph = Graph(
-        out, params_file, child_environment(domain), namespace, commands, sources, foxglove
+        out,
+        params_file,
+        child_environment(domain, external),
+        namespace,
+        commands,
+        sources,
+        foxglove,
+        external,
     )
     graph.start()
     rec = Recording()
@@ -161,7 +173,7 @@ def run_sil(
     sup: Supervisor | None = None
     code, message, wall0 = EXIT_OK, "", time.monotonic()
     try:
-        sup = Supervisor(rec, domain, namespace)
+        sup = Supervisor(rec, domain, namespace, external)
         wall0 = _run(
             sup,
             graph,
@@ -185,6 +197,11 @@ def run_sil(
         log = out / "logs" / "launcher.log"
         code, message = EXIT_INTERNAL, f"internal error {exc!r} (traceback in {log})"
     wall = time.monotonic() - wall0
+    if sup is not None and code == EXIT_OK and rec.plant_status == "finished":
+        try:  # before anything stops: samples in flight to the recorder would be lost
+            sup.wait_for_record(stop)
+        except KeyboardInterrupt:
+            code, message = EXIT_INTERRUPTED, "interrupted"
     exits = _stop_graph(graph, sup, rec, code, wall, domain)
     for s, handler in previous.items():
         signal.signal(s, handler)
@@ -198,13 +215,18 @@ def _checked_request(
     commands: dict[str, list[str]] | None,
     namespace: str,
     foxglove: tuple[str, int] | None,
+    external: Sequence[str] = (),
 ) -> str:
     """Refuse a run that cannot start (before any process does); the normalised namespace."""
-    unknown = set(commands or {}) - set(NODE_MODULES)
-    if unknown:
-        raise ScenarioError(
-            f"--exec: unknown node(s) {sorted(unknown)}; expected {list(NODE_MODULES)}"
-        )
+    for flag, names in (("--exec", set(commands or {})), ("--external", set(external))):
+        unknown = names - set(NODE_MODULES)
+        if unknown:
+            raise ScenarioError(
+                f"{flag}: unknown node(s) {sorted(unknown)}; expected {list(NODE_MODULES)}"
+            )
+    both = set(commands or {}) & set(external)
+    if both:
+        raise ScenarioError(f"{sorted(both)}: given to both --exec and --external")
     try:
         namespace = contract.normalize_namespace(namespace)
     except ValueError as exc:
@@ -238,7 +260,9 @@ def _run(
     sup.publish_run(RUN_INFO, info)
     if inject:
         sup.set_parameters("actuator_channel", inject)
-    rec.event("start", domain_id=sup.domain_id, namespace=info["namespace"])
+    rec.event(
+        "start", domain_id=sup.domain_id, namespace=info["namespace"], external=graph.external
+    )
     wall0 = time.monotonic()
     sup.start_plant()
     timeout = float(node_scn.params("actuator_channel").get("failsafe.timeout"))

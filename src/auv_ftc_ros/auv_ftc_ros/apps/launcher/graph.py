@@ -32,22 +32,58 @@ PINNED_NODES = ("plant", "actuator_channel", "controller")  # the reference subs
 DISCOVERY_RANGE = "LOCALHOST"  # no participant of a graph leaves this host
 
 
+def discovery_range(external: Sequence[str] = ()) -> str:
+    """How far the run's participants look for each other: this host only, unless some nodes
+    run elsewhere (``--external``: other containers or machines), where the environment's
+    ``ROS_AUTOMATIC_DISCOVERY_RANGE`` applies (ROS's default, ``SUBNET``, when unset; with
+    ``ROS_STATIC_PEERS`` for a network without multicast).
+    """
+    if not external:
+        return DISCOVERY_RANGE
+    return os.environ.get("ROS_AUTOMATIC_DISCOVERY_RANGE") or "SUBNET"
+
+
 def pick_domain_id() -> int:
     """``ROS_DOMAIN_ID`` from the environment, else a random one in 100..199 (0 is other users')."""
     env = os.environ.get("ROS_DOMAIN_ID")
     return int(env) if env else random.randint(100, 199)
 
 
-def child_environment(domain_id: int) -> dict[str, str]:
-    """The environment of every process of the graph: this one's, on ``domain_id``, discovery on
-    this host only.
+def child_environment(domain_id: int, external: Sequence[str] = ()) -> dict[str, str]:
+    """The environment of every process the launcher starts: this one's, on ``domain_id``,
+    discovery as far as :func:`discovery_range` says.
     """
     return dict(
-        os.environ, ROS_DOMAIN_ID=str(domain_id), ROS_AUTOMATIC_DISCOVERY_RANGE=DISCOVERY_RANGE
+        os.environ,
+        ROS_DOMAIN_ID=str(domain_id),
+        ROS_AUTOMATIC_DISCOVERY_RANGE=discovery_range(external),
     )
 
 
 # --- bring-up -----------------------------------------------------------------------------
+
+
+def node_ros_args(name: str, namespace: str = "") -> list[str]:
+    """``--ros-args`` of node ``name`` in a graph under ``namespace``: its name, namespace and
+    clock (the launcher's and ``auv-ftc node``'s, so a node started either way is the same).
+    """
+    args = ["--ros-args", "-r", f"__node:={name}"]
+    if namespace:
+        args += ["-r", f"__ns:={namespace}", *contract.clock_remap(namespace)]
+    return args
+
+
+def node_command(name: str, params_file: Path, namespace: str = "") -> list[str]:
+    """The command line of node ``name`` of the graph, loading ``params_file``."""
+    module = NODE_MODULES[name]
+    return [
+        sys.executable,
+        "-m",
+        module,
+        *node_ros_args(name, namespace),
+        "--params-file",
+        str(params_file),
+    ]
 
 
 def _die_with_parent() -> None:
@@ -93,6 +129,8 @@ class Graph:
         mu_sources: the channel's ``security.mu_sources``, which the recorder pins ``mu`` to.
         foxglove: ``(host, port)`` of the live view's server (hosted by the recorder), or
             ``None``.
+        external: nodes this launcher does not start: they run elsewhere (``auv-ftc node``
+            in other containers or on other machines) and are expected on the domain.
 
     """
 
@@ -105,8 +143,10 @@ class Graph:
         commands: dict[str, list[str]] | None = None,
         mu_sources: Sequence[str] = ("controller",),
         foxglove: tuple[str, int] | None = None,
+        external: Sequence[str] = (),
     ) -> None:
         self.out, self.params_file, self.env = out, params_file, env
+        self.external = list(external)
         self.foxglove = foxglove
         self.mu_sources = list(mu_sources)
         self.namespace = contract.normalize_namespace(namespace)
@@ -116,10 +156,7 @@ class Graph:
 
     def ros_args(self, name: str) -> list[str]:
         """``--ros-args`` of node ``name``: its name, the graph's namespace and clock."""
-        args = ["--ros-args", "-r", f"__node:={name}"]
-        if self.namespace:
-            args += ["-r", f"__ns:={self.namespace}", *contract.clock_remap(self.namespace)]
-        return args
+        return node_ros_args(name, self.namespace)
 
     def _popen(self, name: str, cmd: list[str]) -> subprocess.Popen[bytes]:
         log = (self.out / "logs" / f"{name}.log").open("wb")
@@ -161,12 +198,17 @@ class Graph:
                 *view,
             ],
         )
-        for name, module in NODE_MODULES.items():
-            exe = self.commands.get(name) or [sys.executable, "-m", module]
+        for name in NODE_MODULES:
+            if name in self.external:
+                continue
+            own = self.commands.get(name)
+            cmd = (
+                [*own, *self.ros_args(name), "--params-file", str(self.params_file)]
+                if own
+                else node_command(name, self.params_file, self.namespace)
+            )
             try:
-                self.nodes[name] = self._popen(
-                    name, [*exe, *self.ros_args(name), "--params-file", str(self.params_file)]
-                )
+                self.nodes[name] = self._popen(name, cmd)
             except OSError as exc:  # e.g. an --exec command that does not exist
                 self.stop()
                 raise ScenarioError(f"cannot start node '{name}': {exc}") from None
@@ -206,7 +248,7 @@ class Graph:
         return {**self.nodes, **recorder}
 
     def stop_nodes(self) -> dict[str, int | None]:
-        """Stop the four nodes (the recorder goes on); their exit codes."""
+        """Stop the nodes this launcher started (the recorder goes on); their exit codes."""
         return _stop(self.nodes)
 
     def stop(self) -> dict[str, int | None]:

@@ -13,13 +13,15 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from auv_ftc_ros.apps.launcher.codes import EXIT_CONFIG, EXIT_NO_GRAPH, EXIT_NODE_DIED, LaunchError
-from auv_ftc_ros.apps.launcher.graph import DISCOVERY_RANGE, Graph, check_alive, death_note
+from auv_ftc_ros.apps.launcher.graph import Graph, check_alive, death_note, discovery_range
 from auv_ftc_ros.builders.recording.run_facts import run_diagnostic
 from auv_msgs_py import contract
 
 STALL_S = 30.0  # wall seconds without simulated progress before the run is declared stalled
 # s past failsafe.timeout a dead controller's run waits, at most, for the channel to fail safe
 FAILSAFE_WAIT_S = 10.0
+# s without growth in the recorder's counts before a finished run stops waiting for its record
+RECORD_QUIET_S = 5.0
 
 
 # --- supervision --------------------------------------------------------------------------
@@ -34,6 +36,7 @@ class Recording:
     plant_summary: dict[str, str] = field(default_factory=dict)
     sim_time: float = 0.0
     recorder_ready: bool = False
+    recorded: dict[str, int] = field(default_factory=dict)  # the recorder's counts, by topic
     resolved: set[str] = field(default_factory=set)  # nodes whose pinned sources are named
     resolving: dict[str, dict[str, str]] = field(default_factory=dict)  # node -> what it lacks
     violation: str = ""  # the first contract violation a node reported
@@ -49,7 +52,9 @@ class Supervisor:
     for the recorder.
     """
 
-    def __init__(self, rec: Recording, domain_id: int, namespace: str = "") -> None:
+    def __init__(
+        self, rec: Recording, domain_id: int, namespace: str = "", external: Sequence[str] = ()
+    ) -> None:
         import rclpy
         from rclpy.executors import SingleThreadedExecutor
         from rclpy.signals import SignalHandlerOptions
@@ -65,7 +70,7 @@ class Supervisor:
         init_context(
             self.context,
             domain_id,
-            DISCOVERY_RANGE,
+            discovery_range(external),
             signal_handler_options=SignalHandlerOptions.NO,
         )
         self.node = rclpy.create_node(
@@ -101,6 +106,7 @@ class Supervisor:
                 self.rec.plant_summary = {"message": f"{st.name}: {st.message}", **values}
             if st.name == self._name[contract.RECORDER] and st.message == "ready":
                 self.rec.recorder_ready = True
+                self.rec.recorded = {k: int(v) for k, v in values.items() if v.isdigit()}
             if st.message == contract.SOURCES_RESOLVED:
                 self.rec.resolved.add(st.name)
                 self.rec.resolving.pop(st.name, None)
@@ -204,6 +210,34 @@ class Supervisor:
             contract.resolve(i.node_name, i.node_namespace.rstrip("/")) == recorder for i in infos
         )
         return listed and self.pub_diag.get_subscription_count() >= len(infos)
+
+    def wait_for_record(self, stop: dict[str, Any]) -> None:
+        """After the plant finished: until the recorder has every sample the plant published on
+        each per-sample topic (its counts, reported each second on ``diagnostics``), so that
+        stopping the graph loses none in flight (a reader that lags, as across containers, once
+        lost the run's last second that way); at most :data:`RECORD_QUIET_S` after its counts
+        stop growing (collection then says what the bag misses).
+        """
+        samples = int(self.rec.plant_summary.get("samples", "0"))
+        names = [
+            contract.resolve(t.name, self.namespace)
+            for t in contract.PER_SAMPLE
+            if t not in contract.OPTIONAL
+        ]
+        last: list[int] = []
+        start = quiet_since = time.monotonic()
+        complete = False
+        while not (complete := all(self.rec.recorded.get(n, 0) >= samples for n in names)):
+            if stop["signal"] is not None:
+                raise KeyboardInterrupt
+            counts = [self.rec.recorded.get(n, 0) for n in names]  # not diagnostics: it grows
+            if counts != last:
+                last, quiet_since = counts, time.monotonic()
+            elif time.monotonic() - quiet_since > RECORD_QUIET_S:
+                break
+            self.spin(0.05)
+        waited = round(time.monotonic() - start, 3)
+        self.rec.event("record_wait", samples=samples, complete=complete, waited_s=waited)
 
     def set_parameters(self, node: str, params: dict[str, Any], timeout: float = 10.0) -> None:
         """Set parameters on ``node`` atomically through its standard service."""

@@ -294,7 +294,9 @@ class SceneTracker:
 
     """
 
-    KEEP = 8  # stamps in flight: a sample's messages arrive within a few stamps of each other
+    # stamps in flight. A sample's messages do not arrive together: the reference runs ahead
+    # of a pinned reader's odometry, by tens of frames across containers (docker/compose.yaml)
+    KEEP = 64
 
     def __init__(self, every_ns: int = 0) -> None:
         self.every_ns = every_ns
@@ -335,7 +337,8 @@ class SceneTracker:
         part = self._partial.get(ns)
         if part is None:
             part = self._partial[ns] = {}
-            for old in sorted(self._partial)[: -self.KEEP]:
+            # the oldest go, never the stamp asked for (a late one is kept until the next)
+            for old in [s for s in sorted(self._partial)[: -self.KEEP] if s != ns]:
                 self._finish(old)
         return part
 
