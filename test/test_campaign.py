@@ -77,7 +77,12 @@ def reference(tmp_path_factory) -> Path:
     ("changes", "match"),
     [
         ({"runz": 3}, "unknown campaign key.*runz"),
-        ({"runs": 0}, "runs must be a positive integer"),
+        ({"runs": 0}, r"campaign\.runs = 0 is outside \[1, None\]"),
+        ({"runs": 2.5}, r"campaign\.runs must be an integer"),
+        ({"variant": "fast"}, r"campaign\.variant must be one of paper, practical"),
+        ({"duration": 0}, r"campaign\.duration must be > 0 s"),
+        ({"converge_window": [20.0, 10.0]}, r"converge_window must be \[start, end\]"),
+        ({"set": "controller.k21=1"}, r"campaign\.set must be a list of strings"),
         ({"vary": {"controller.k21[0]": {"gauss": [1, 2]}}}, "unknown distribution 'gauss'"),
         ({"vary": {"controller.k21[0]": {"uniform": [3.0, 1.0]}}}, "low <= high"),
         ({"vary": {"controller.k21[0]": {"loguniform": [0.0, 1.0]}}}, "0 < low"),
@@ -97,7 +102,7 @@ def reference(tmp_path_factory) -> Path:
         ({"set": ["controller.k22=[0.4, 0.6]"]}, r"condition \(51\)"),
         ({"controller": "pid"}, "unknown controller 'pid'; installed: fxtnn"),
         ({"converge_tol_for": {"pid": 0.5}}, "converge_tol_for maps controllers"),
-        ({"converge_tol_for": {"los_pid": -1.0}}, "los_pid must be > 0"),
+        ({"converge_tol_for": {"los_pid": -1.0}}, r"converge_tol_for\.los_pid = -1\.0 is outside"),
     ],
 )
 def test_a_bad_spec_is_refused_with_the_reason_and_nothing_written(tmp_path, changes, match):
@@ -360,7 +365,7 @@ def test_resume_after_ctrl_c_computes_each_chunk_once(reference, tmp_path):
 
 
 def test_spec_errors_are_scenario_errors():
-    with pytest.raises(ScenarioError, match="seed must be"):
+    with pytest.raises(ScenarioError, match=r"campaign\.seed = -1 is outside"):
         CampaignSpec.from_dict(SPEC | {"seed": -1})
 
 

@@ -152,7 +152,9 @@ def test_each_compose_up_records_a_fresh_bag(compose):
     out = " ".join(inner[inner.index("--output") + 1 :])
     # $$ is compose's escape for a literal $: the shell in the container expands the date
     assert out.startswith("/bags/run_$$(date") and out.endswith(")"), out
-    assert "../bags:/bags" in compose["services"]["recorder"]["volumes"]  # docker/bags
+    assert (
+        "../bags:/bags" in compose["services"]["recorder"]["volumes"]
+    )  # the bags folder next to docker/ros
 
 
 def test_the_live_view_is_an_optional_service_on_the_loopback(compose):

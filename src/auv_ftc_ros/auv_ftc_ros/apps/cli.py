@@ -19,6 +19,7 @@ from typing import Any
 from auv_ftc_ros.apps.progress import Progress
 from auv_ftc_ros.builders.plugins import find_plugin
 from auv_ftc_ros.builders.scenario import Scenario, list_scenarios
+from auv_ftc_ros.core.controllers.fxtnn import VARIANTS
 from auv_msgs_py import contract
 from auv_msgs_py.params import ScenarioError
 
@@ -36,7 +37,7 @@ def _add_run_options(p: argparse.ArgumentParser) -> None:
         help="override controller.type: a built-in (fxtnn, baseline, los_pid, open_loop) or an "
         "installed plug-in (auv-ftc params controller lists them; docs/your-controller.md)",
     )
-    p.add_argument("--variant", choices=("practical", "paper"), help="fxtnn variant")
+    p.add_argument("--variant", choices=VARIANTS, help="fxtnn variant")
     _add_set(p, "override a parameter, e.g. actuator_channel.fault.u.loe=0.5 (repeatable, YAML)")
 
 

@@ -154,13 +154,8 @@ def simulate(
             k += 1
             if progress is not None and k % every == 0:
                 progress(plant.t)
-    rows = np.fromiter(flat, np.float64, len(flat)).reshape(k, len(SIGNALS) + 2 * len(reported))
+    series = _series(flat, k, reported)
     wall = time.perf_counter() - wall0  # the recording is part of the run's cost
-    series = {name: rows[:k, j].copy() for j, name in enumerate(SIGNALS)}
-    for j, name in enumerate(reported):
-        col = len(SIGNALS) + 2 * j
-        series[name + "_1"] = rows[:k, col].copy()
-        series[name + "_2"] = rows[:k, col + 1].copy()
     return RunResult(
         series=series,
         switches=chain.switches,
@@ -171,6 +166,19 @@ def simulate(
         simulated_s=k * control_period,
         control_period_s=control_period,
     )
+
+
+def _series(flat: list[float], k: int, reported: list[str]) -> dict[str, FloatArray]:
+    """The run record of ``k`` samples from the loop's flat rows: one array per signal of
+    :data:`SIGNALS`, then ``NAME_1`` / ``NAME_2`` per reported internal pair.
+    """
+    rows = np.fromiter(flat, np.float64, len(flat)).reshape(k, len(SIGNALS) + 2 * len(reported))
+    series = {name: rows[:, j].copy() for j, name in enumerate(SIGNALS)}
+    for j, name in enumerate(reported):
+        col = len(SIGNALS) + 2 * j
+        series[name + "_1"] = rows[:, col].copy()
+        series[name + "_2"] = rows[:, col + 1].copy()
+    return series
 
 
 def controller_context(out: ControlOutput) -> str:

@@ -13,6 +13,7 @@ same list given to ``auv-ftc sim --set`` reproduces the run.
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 import math
 import re
@@ -27,8 +28,9 @@ import yaml
 from auv_ftc_ros.builders.offline import build_all, configure
 from auv_ftc_ros.builders.plugins import controller_names, find_plugin
 from auv_ftc_ros.builders.scenario import Scenario, build_trajectory
+from auv_ftc_ros.core.controllers.fxtnn import VARIANTS
 from auv_msgs_py.contract import NODES
-from auv_msgs_py.params import ScenarioError
+from auv_msgs_py.params import Params, ParamSpec, ScenarioError, check_value, spec_table
 
 DISTRIBUTIONS = ("uniform", "loguniform", "normal", "choice", "integers", "grid")
 START_OFFSET = "start_offset"
@@ -44,20 +46,33 @@ STRUCTURAL = frozenset(
         "actuator_channel.quantizer.levels",
     }
 )
-SPEC_KEYS = (
-    "scenario",
-    "controller",
-    "variant",
-    "duration",
-    "runs",
-    "seed",
-    "set",
-    "converge_tol",
-    "converge_tol_for",
-    "converge_window",
-    "vary",
-    "chunk_size",
+# The spec's keys, each stated once: type (from the default), range, meaning (docs/campaigns.md).
+# Checked by the same check_value as every node parameter; a key left out takes its default,
+# and an empty default ("", 0.0, []) means "the scenario's own".
+SPEC_FIELDS = spec_table(
+    [
+        ParamSpec("scenario", "paper", "packaged scenario name or path of a params-file YAML"),
+        ParamSpec("controller", "", "controller.type of every run; '': the scenario's"),
+        ParamSpec("variant", "", "fxtnn variant; '': the scenario's", choices=VARIANTS),
+        ParamSpec("duration", 0.0, "scenario.duration of every run (s); 0: the scenario's", lo=0.0),
+        ParamSpec("runs", 100, "how many runs (a grid: as many as its combinations)", lo=1),
+        ParamSpec(
+            "seed", 0, "seed of the draws: run i draws from SeedSequence(seed)'s child i", lo=0
+        ),
+        ParamSpec("set", ["NODE.NAME=VALUE"], "overrides every run shares", variable_length=True),
+        ParamSpec("converge_tol", 0.2, "converged: error <= this over the window (m)", lo=0.0),
+        ParamSpec(
+            "converge_window",
+            [0.0, 0.0],
+            "[start, end] of the convergence test (s); [0, 0]: the last 20 s",
+            lo=0.0,
+        ),
+        ParamSpec("chunk_size", 128, "runs per chunk (--chunk-size wins)", lo=1),
+    ]
 )
+# mappings, checked by their own rules below
+SPEC_MAPPINGS = ("converge_tol_for", "vary")
+SPEC_KEYS = (*SPEC_FIELDS, *SPEC_MAPPINGS)
 _ELEMENT = re.compile(r"^(?P<name>[a-z_][a-z0-9_.]*)\[(?P<index>\d+)\]$")
 
 
@@ -200,44 +215,30 @@ class CampaignSpec:
         unknown = sorted(set(doc) - set(SPEC_KEYS))
         if unknown:
             raise ScenarioError(f"unknown campaign key(s) {unknown}; known: {', '.join(SPEC_KEYS)}")
-        controller = doc.get("controller")
-        if controller is not None:
-            find_plugin(str(controller))  # unknown or broken: refused with the reason
-        variant = doc.get("variant")
-        if variant is not None and variant not in ("practical", "paper"):
-            raise ScenarioError(f"variant must be practical or paper, got {variant!r}")
-        duration = _number(doc, "duration", None, lo=0.0, strict=True)
-        runs = doc.get("runs", 100)
-        if isinstance(runs, bool) or not isinstance(runs, int) or runs < 1:
-            raise ScenarioError(f"runs must be a positive integer, got {runs!r}")
-        seed = doc.get("seed", 0)
-        if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
-            raise ScenarioError(f"seed must be an integer >= 0, got {seed!r}")
-        chunk = doc.get("chunk_size", 128)
-        if isinstance(chunk, bool) or not isinstance(chunk, int) or chunk < 1:
-            raise ScenarioError(f"chunk_size must be a positive integer, got {chunk!r}")
-        fixed = doc.get("set", []) or []
-        if not isinstance(fixed, list) or not all(isinstance(s, str) for s in fixed):
-            raise ScenarioError("set must be a list of NODE.NAME=VALUE strings")
-        tol = _number(doc, "converge_tol", 0.2, lo=0.0, strict=True)
+        given = {k: doc[k] for k in SPEC_FIELDS if doc.get(k) is not None}
+        p = Params("campaign", given, SPEC_FIELDS)
+        values = {k: p.get(k) for k in SPEC_FIELDS}
+        if values["controller"]:
+            find_plugin(values["controller"])  # unknown or broken: refused with the reason
+        if "duration" in given and values["duration"] == 0.0:
+            raise ScenarioError("campaign.duration must be > 0 s (leave it out: the scenario's)")
+        if "converge_tol" in given and values["converge_tol"] == 0.0:
+            raise ScenarioError("campaign.converge_tol must be > 0 m")
+        window = values["converge_window"]
+        if "converge_window" in given and not window[0] < window[1]:
+            raise ScenarioError(
+                f"campaign.converge_window must be [start, end] (s), got {window!r}"
+            )
         tol_for = doc.get("converge_tol_for") or {}
         if not isinstance(tol_for, Mapping) or not set(tol_for) <= set(controller_names()):
             raise ScenarioError(
                 f"converge_tol_for maps controllers ({', '.join(controller_names())}) to "
                 "tolerances (m)"
             )
-        for name in tol_for:
-            _number(tol_for, name, None, lo=0.0, strict=True)
-        window = doc.get("converge_window")
-        if window is not None:
-            if (
-                not isinstance(window, list)
-                or len(window) != 2
-                or not all(isinstance(v, int | float) and not isinstance(v, bool) for v in window)
-                or not 0.0 <= window[0] < window[1]
-            ):
-                raise ScenarioError(f"converge_window must be [start, end] (s), got {window!r}")
-            window = (float(window[0]), float(window[1]))
+        for name, tol in tol_for.items():  # each a converge_tol of its own
+            own = dataclasses.replace(SPEC_FIELDS["converge_tol"], name=str(name))
+            if check_value(own, tol, "campaign.converge_tol_for") == 0.0:
+                raise ScenarioError(f"campaign.converge_tol_for.{name} must be > 0 m")
         vary = doc.get("vary", {}) or {}
         if not isinstance(vary, Mapping):
             raise ScenarioError("vary must be a mapping of parameter names to distributions")
@@ -253,17 +254,17 @@ class CampaignSpec:
             else:
                 entries.append(_entry(name, body))
         spec = cls(
-            scenario=str(doc.get("scenario", "paper")),
-            controller=controller,
-            variant=variant,
-            duration=duration,
-            runs=runs,
-            seed=seed,
-            fixed=list(fixed),
-            converge_tol=tol,
-            converge_window=window,
+            scenario=values["scenario"],
+            controller=values["controller"] or None,
+            variant=values["variant"] or None,
+            duration=values["duration"] or None,
+            runs=values["runs"],
+            seed=values["seed"],
+            fixed=values["set"] if "set" in given else [],
+            converge_tol=values["converge_tol"],
+            converge_window=(window[0], window[1]) if "converge_window" in given else None,
             entries=entries,
-            chunk_size=chunk,
+            chunk_size=values["chunk_size"],
             source=dict(doc),
         )
         spec._check(tol_for)
@@ -397,16 +398,3 @@ def _split(column: str) -> tuple[str, int | None]:
     if m:
         return m.group("name"), int(m.group("index"))
     return column, None
-
-
-def _number(
-    doc: Mapping[str, Any], key: str, default: float | None, lo: float, strict: bool
-) -> Any:
-    value = doc.get(key, default)
-    if value is None:
-        return None
-    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
-        raise ScenarioError(f"{key} must be a number, got {value!r}")
-    if value < lo or (strict and value == lo):
-        raise ScenarioError(f"{key} must be > {lo}, got {value!r}")
-    return float(value)

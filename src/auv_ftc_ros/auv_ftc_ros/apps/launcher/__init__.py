@@ -22,10 +22,11 @@ Wall-clock stamps here are for the launcher's event log only; no control code re
 
 from __future__ import annotations
 
+import contextlib
 import signal
 import sys
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -164,18 +165,8 @@ def run_sil(
     )
     graph.start()
     rec = Recording()
-    stop: dict[str, Any] = {"signal": None}
-
-    def on_signal(signum: int, frame: Any) -> None:
-        stop["signal"] = signum
-
-    previous = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
-    sup: Supervisor | None = None
-    code, message, wall0 = EXIT_OK, "", time.monotonic()
-    try:
-        sup = Supervisor(rec, domain, namespace, external)
-        wall0 = _run(
-            sup,
+    with _stop_flag() as stop:
+        sup, code, message, wall = _supervised(
             graph,
             rec,
             stop,
@@ -186,6 +177,52 @@ def run_sil(
             progress,
             run_info(scenario, mode, namespace),
         )
+        exits = _stop_graph(graph, sup, rec, code, wall, domain)
+    write_json(out / "events.json", rec.events)
+    (out / "scenario.yaml").write_text(scenario.to_yaml())
+    return collect(out, code, message, exits, wall, rec.events)
+
+
+@contextlib.contextmanager
+def _stop_flag() -> Iterator[dict[str, Any]]:
+    """``{"signal": None}``, set to the signal's number on SIGINT / SIGTERM while inside (the
+    launcher's previous handlers come back afterwards): the run stops cleanly, never mid-call.
+    """
+    stop: dict[str, Any] = {"signal": None}
+
+    def on_signal(signum: int, frame: Any) -> None:
+        stop["signal"] = signum
+
+    previous = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        yield stop
+    finally:
+        for s, handler in previous.items():
+            signal.signal(s, handler)
+
+
+def _supervised(
+    graph: Graph,
+    rec: Recording,
+    stop: dict[str, Any],
+    node_scn: Scenario,
+    inject: dict[str, Any],
+    graph_timeout: float,
+    foxglove: tuple[str, int] | None,
+    progress: Callable[[float], None] | None,
+    info: dict[str, Any],
+) -> tuple[Supervisor | None, int, str, float]:
+    """The started graph's run, supervised to its end (:func:`_run`), then, for a finished run,
+    the wait for its record; the supervisor, exit code, message and the run's wall time.
+    """
+    sup: Supervisor | None = None
+    code, message, wall0 = EXIT_OK, "", time.monotonic()
+    domain = int(graph.env["ROS_DOMAIN_ID"])
+    try:
+        sup = Supervisor(rec, domain, graph.namespace, graph.external)
+        wall0 = _run(
+            sup, graph, rec, stop, node_scn, inject, graph_timeout, foxglove, progress, info
+        )
     except KeyboardInterrupt:
         code, message = EXIT_INTERRUPTED, "interrupted"
     except LaunchError as exc:
@@ -193,8 +230,8 @@ def run_sil(
     except Exception as exc:  # never leave the node processes behind
         import traceback
 
-        (out / "logs" / "launcher.log").write_text(traceback.format_exc())
-        log = out / "logs" / "launcher.log"
+        log = graph.out / "logs" / "launcher.log"
+        log.write_text(traceback.format_exc())
         code, message = EXIT_INTERNAL, f"internal error {exc!r} (traceback in {log})"
     wall = time.monotonic() - wall0
     if sup is not None and code == EXIT_OK and rec.plant_status == "finished":
@@ -202,12 +239,7 @@ def run_sil(
             sup.wait_for_record(stop)
         except KeyboardInterrupt:
             code, message = EXIT_INTERRUPTED, "interrupted"
-    exits = _stop_graph(graph, sup, rec, code, wall, domain)
-    for s, handler in previous.items():
-        signal.signal(s, handler)
-    write_json(out / "events.json", rec.events)
-    (out / "scenario.yaml").write_text(scenario.to_yaml())
-    return collect(out, code, message, exits, wall, rec.events)
+    return sup, code, message, wall
 
 
 def _checked_request(

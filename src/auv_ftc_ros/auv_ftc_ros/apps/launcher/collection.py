@@ -41,9 +41,10 @@ def collect(
     cannot hold when the recorder died first (the launcher's ``run_end``: exit codes, wall
     time) comes from the launcher itself.
 
-    A run that ended "well" (``code`` 0) but whose record could not be built, or in which the
-    actuator channel answered samples with its fail-safe although the controller sent no
-    command for them, gets :data:`EXIT_BAD_RECORD` and the reason in ``message``; its
+    A run that ended "well" (``code`` 0) but whose record could not be built or misses samples
+    the plant published, or in which the actuator channel answered samples with its fail-safe
+    although the controller sent no command for them, gets :data:`EXIT_BAD_RECORD` and the
+    reason in ``message``; its
     ``metrics.json`` then holds what the bag could count.
     """
     metrics, series = None, None
@@ -62,6 +63,8 @@ def collect(
         lost = metrics.get("samples_published", 0) - metrics.get("samples_recorded_complete", 0)
         if series is not None and lost > 0:
             notes.append(f"the bag misses {lost} samples")
+            if code == EXIT_OK:  # a finished run's record is every sample (the launcher waited)
+                code = EXIT_BAD_RECORD
         if run.truncated:
             notes.append(f"bag truncated: {run.note}")
         problem = record_problem(run, events)
