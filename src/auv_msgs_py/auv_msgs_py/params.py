@@ -12,7 +12,7 @@ import contextlib
 import difflib
 import math
 from collections.abc import Iterable, Iterator, Mapping, Sequence
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field, fields, replace
 from typing import Any
 
 from auv_msgs_py.source_gate import DEFAULT_RESOLVE_TIMEOUT_S
@@ -171,11 +171,17 @@ def specs_from_dataclass(
 
 
 def specs_from_fields(
-    cls: type, prefix: str, instance: Any = None, exclude: Sequence[str] = ()
+    cls: type,
+    prefix: str,
+    instance: Any = None,
+    exclude: Sequence[str] = (),
+    per_channel: bool = False,
 ) -> list[ParamSpec]:
     """:func:`specs_from_dataclass` for a dataclass whose fields carry their own description,
     unit, range, choices and mutability as metadata (:func:`param`); defaults from ``instance``
     (default: the fields'); ``exclude`` names fields stated elsewhere (a nested dataclass).
+    ``per_channel``: the dataclass describes one channel (a dead zone, a quantizer) and each
+    parameter is a pair, one value per channel, both defaulting to the field's.
     """
     meta = {
         f.name: f.metadata
@@ -186,7 +192,7 @@ def specs_from_fields(
     for name, m in meta.items():
         text = str(m.get("description") or name.replace("_", " "))
         texts[name] = f"{text} ({m['unit']})" if m.get("unit") else text
-    return specs_from_dataclass(
+    specs = specs_from_dataclass(
         cls() if instance is None else instance,
         prefix,
         texts,
@@ -195,6 +201,9 @@ def specs_from_fields(
         choices={n: tuple(m.get("choices", ())) for n, m in meta.items()},
         exclude=exclude,
     )
+    if per_channel:
+        specs = [replace(s, default=[float(s.default)] * 2) for s in specs]
+    return specs
 
 
 def dataclass_from(p: Params, cls: type, prefix: str = "") -> Any:

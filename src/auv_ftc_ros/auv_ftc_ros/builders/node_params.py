@@ -118,22 +118,18 @@ FAILSAFE_TIMEOUT_S = 0.5  # s of the steady clock without mu before the channel 
 
 def channel_specs() -> list[ParamSpec]:
     """Every parameter of the actuator channel."""
-    hq, uq, dz = HysteresisQuantizer(), UniformQuantizer(), DeadZone()
     specs = [
         *SCENARIO_SPECS,
         ParamSpec(
             "quantizer.type", "hysteresis", " | ".join(QUANTIZER_TYPES), choices=QUANTIZER_TYPES
         ),
-        ParamSpec("quantizer.u_min", _pair(hq.u_min), "smallest level u_min per channel (N, N m)"),
-        ParamSpec(
-            "quantizer.delta", _pair(hq.delta), "delta in (0, 1) per channel, rho = (1-d)/(1+d)"
+        # each from its field (core/quantizer.py, core/dead_zone.py): per channel, or shared
+        *specs_from_fields(
+            HysteresisQuantizer, "quantizer.", exclude=("levels",), per_channel=True
         ),
-        ParamSpec("quantizer.levels", hq.levels, "number of levels i", lo=1, hi=1000),
-        ParamSpec("quantizer.step", _pair(uq.step), "uniform quantizer step per channel"),
-        ParamSpec("dead_zone.a_right", _pair(dz.a_right), "slope for J >= b_A (eq. (11))"),
-        ParamSpec("dead_zone.a_left", _pair(dz.a_left), "slope for J <= b_P"),
-        ParamSpec("dead_zone.b_right", _pair(dz.b_right), "breakpoint b_A"),
-        ParamSpec("dead_zone.b_left", _pair(dz.b_left), "breakpoint b_P (<= b_A)"),
+        *specs_from_fields(HysteresisQuantizer, "quantizer.", exclude=("u_min", "delta")),
+        *specs_from_fields(UniformQuantizer, "quantizer.", per_channel=True),
+        *specs_from_fields(DeadZone, "dead_zone.", per_channel=True),
         ParamSpec("saturation", _pair(0.0), "|tau_f| limit per channel (N, N m); 0 = none"),
         ParamSpec(
             "failsafe.timeout",

@@ -12,6 +12,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from auv_ftc_ros.core.ops import SCALAR, Ops
+from auv_msgs_py.params import param
 
 
 @dataclass(frozen=True)
@@ -22,10 +23,10 @@ class DeadZone:
     Section IV: ``a = 1.2``, ``b_A = 10``, ``b_P = -5`` on both channels.
     """
 
-    a_right: float = 1.2
-    a_left: float = 1.2
-    b_right: float = 10.0  # b_A
-    b_left: float = -5.0  # b_P
+    a_right: float = param(1.2, "slope for J >= b_A (eq. (11))")
+    a_left: float = param(1.2, "slope for J <= b_P")
+    b_right: float = param(10.0, "breakpoint b_A")
+    b_left: float = param(-5.0, "breakpoint b_P (<= b_A)")
 
     def __post_init__(self) -> None:
         for name in ("a_right", "a_left", "b_right", "b_left"):

@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 from typing import Any, Protocol
 
 from auv_ftc_ros.core.ops import SCALAR, Ops
+from auv_msgs_py.params import param
 
 
 class Quantizer(Protocol):
@@ -56,9 +57,9 @@ class HysteresisQuantizer:
     undefined outputs 0. A sign change of ``mu`` restarts the relay from 0 (odd symmetry).
     """
 
-    u_min: float = 5.0
-    delta: float = 0.2
-    levels: int = 50
+    u_min: float = param(5.0, "smallest level u_min per channel (N, N m)")
+    delta: float = param(0.2, "delta in (0, 1) per channel, rho = (1-d)/(1+d)")
+    levels: int = param(50, "number of levels i", lo=1, hi=1000)
     # state: 0 = output 0; 2i-1 = output u_i; 2i = output u_i (1+delta), i = 1..levels
     _k: int = field(default=0, init=False)
     _sign: float = field(default=0.0, init=False)
@@ -206,7 +207,7 @@ class LogarithmicQuantizer(_StaticQuantizer):
 class UniformQuantizer(_StaticQuantizer):
     """Uniform (mid-tread) quantizer with step ``step``: ``Q = step round(mu / step)``."""
 
-    step: float = 5.0
+    step: float = param(5.0, "uniform quantizer step per channel")
     switches: int = field(default=0, init=False)
     _last: float = field(default=0.0, init=False)
 

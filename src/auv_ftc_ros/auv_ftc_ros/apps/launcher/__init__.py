@@ -27,6 +27,7 @@ import signal
 import sys
 import time
 from collections.abc import Callable, Iterator, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -166,17 +167,10 @@ def run_sil(
     graph.start()
     rec = Recording()
     with _stop_flag() as stop:
-        sup, code, message, wall = _supervised(
-            graph,
-            rec,
-            stop,
-            node_scn,
-            inject,
-            graph_timeout,
-            foxglove,
-            progress,
-            run_info(scenario, mode, namespace),
+        plan = _Plan(
+            node_scn, inject, graph_timeout, foxglove, progress, run_info(scenario, mode, namespace)
         )
+        sup, code, message, wall = _supervised(graph, rec, stop, plan)
         exits = _stop_graph(graph, sup, rec, code, wall, domain)
     write_json(out / "events.json", rec.events)
     (out / "scenario.yaml").write_text(scenario.to_yaml())
@@ -201,16 +195,20 @@ def _stop_flag() -> Iterator[dict[str, Any]]:
             signal.signal(s, handler)
 
 
+@dataclass(frozen=True)
+class _Plan:
+    """What the supervision of a started graph does (:func:`run_sil`'s choices)."""
+
+    node_scn: Scenario  # the scenario the nodes loaded (params.yaml)
+    inject: dict[str, Any]  # the channel's fault parameters, set once the graph is up
+    graph_timeout: float  # s for the graph to connect, and then to resolve its sources
+    foxglove: tuple[str, int] | None  # the live view's endpoint, or None
+    progress: Callable[[float], None] | None
+    info: dict[str, Any]  # the run facts the bag carries (run_info)
+
+
 def _supervised(
-    graph: Graph,
-    rec: Recording,
-    stop: dict[str, Any],
-    node_scn: Scenario,
-    inject: dict[str, Any],
-    graph_timeout: float,
-    foxglove: tuple[str, int] | None,
-    progress: Callable[[float], None] | None,
-    info: dict[str, Any],
+    graph: Graph, rec: Recording, stop: dict[str, Any], plan: _Plan
 ) -> tuple[Supervisor | None, int, str, float]:
     """The started graph's run, supervised to its end (:func:`_run`), then, for a finished run,
     the wait for its record; the supervisor, exit code, message and the run's wall time.
@@ -220,9 +218,7 @@ def _supervised(
     domain = int(graph.env["ROS_DOMAIN_ID"])
     try:
         sup = Supervisor(rec, domain, graph.namespace, graph.external)
-        wall0 = _run(
-            sup, graph, rec, stop, node_scn, inject, graph_timeout, foxglove, progress, info
-        )
+        wall0 = _run(sup, graph, rec, stop, plan)
     except KeyboardInterrupt:
         code, message = EXIT_INTERRUPTED, "interrupted"
     except LaunchError as exc:
@@ -270,35 +266,24 @@ def _checked_request(
     return namespace
 
 
-def _run(
-    sup: Supervisor,
-    graph: Graph,
-    rec: Recording,
-    stop: dict[str, Any],
-    node_scn: Scenario,
-    inject: dict[str, Any],
-    graph_timeout: float,
-    foxglove: tuple[str, int] | None,
-    progress: Callable[[float], None] | None,
-    info: dict[str, Any],
-) -> float:
+def _run(sup: Supervisor, graph: Graph, rec: Recording, stop: dict[str, Any], plan: _Plan) -> float:
     """Wait for the graph, announce the run, inject the faults, start the plant and supervise
     the run to its end; the wall-clock time the plant started.
     """
-    sup.wait_for_graph(graph_timeout, graph, stop)
-    sup.wait_for_nodes(graph_timeout, graph.pinned, stop)
-    if foxglove is not None:
+    sup.wait_for_graph(plan.graph_timeout, graph, stop)
+    sup.wait_for_nodes(plan.graph_timeout, graph.pinned, stop)
+    if plan.foxglove is not None:
         print(f"foxglove: {graph.foxglove_url()}", file=sys.stderr, flush=True)
-    sup.publish_run(RUN_INFO, info)
-    if inject:
-        sup.set_parameters("actuator_channel", inject)
+    sup.publish_run(RUN_INFO, plan.info)
+    if plan.inject:
+        sup.set_parameters("actuator_channel", plan.inject)
     rec.event(
-        "start", domain_id=sup.domain_id, namespace=info["namespace"], external=graph.external
+        "start", domain_id=sup.domain_id, namespace=plan.info["namespace"], external=graph.external
     )
     wall0 = time.monotonic()
     sup.start_plant()
-    timeout = float(node_scn.params("actuator_channel").get("failsafe.timeout"))
-    supervise(sup, graph, stop, timeout, progress)
+    timeout = float(plan.node_scn.params("actuator_channel").get("failsafe.timeout"))
+    supervise(sup, graph, stop, timeout, plan.progress)
     return wall0
 
 
