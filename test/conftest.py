@@ -14,7 +14,7 @@ import os
 import random
 import subprocess
 import sys
-from collections.abc import Iterator
+from collections.abc import Iterator, Sequence
 from pathlib import Path
 
 import pytest
@@ -101,6 +101,38 @@ def wait_simulated(env: dict[str, str], seconds: float, timeout: float = 300.0) 
     finally:
         rclpy.try_shutdown(context=ctx)
     return stamps[-1]
+
+
+def graph_node_names(
+    env: dict[str, str], expect: Sequence[str], timeout: float = 60.0
+) -> list[str]:
+    """The node names of the graph on ``env``'s domain, as ``ros2 node list`` would list them
+    (one entry per node, duplicates kept), once every name of ``expect`` is there and the list
+    has not changed for a second.
+    """
+    import time
+
+    import rclpy
+
+    from auv_msgs_py.node_tools import init_context
+
+    ctx = rclpy.Context()
+    init_context(ctx, int(env["ROS_DOMAIN_ID"]))
+    try:
+        node = rclpy.create_node("node_lister", context=ctx)
+        deadline = time.monotonic() + timeout
+        names: list[str] = []
+        stable_since = time.monotonic()
+        while time.monotonic() - stable_since < 1.0:
+            assert time.monotonic() < deadline, f"the node list never settled: {names}"
+            now = [n for n, _ in node.get_node_names_and_namespaces() if n != "node_lister"]
+            if sorted(now) != sorted(names) or not set(expect) <= set(now):
+                names, stable_since = now, time.monotonic()
+            time.sleep(0.1)
+        node.destroy_node()
+    finally:
+        rclpy.try_shutdown(context=ctx)
+    return names
 
 
 def fresh_domain() -> int:

@@ -14,7 +14,7 @@ import pytest
 from auv_ftc_ros.builders.offline import configure, run_offline
 from auv_ftc_ros.builders.recording.bag import read_bag
 from auv_ftc_ros.builders.scenario import Scenario
-from conftest import fresh_domain, long_sil_run, wait_simulated
+from conftest import fresh_domain, graph_node_names, long_sil_run, wait_simulated
 
 
 def env_for(domain: int) -> dict[str, str]:
@@ -142,9 +142,14 @@ def test_ctrl_c_shuts_the_graph_down_cleanly(tmp_path):
     env = env_for(fresh_domain())
     with long_sil_run(tmp_path, "--no-figures", env=env) as proc:
         wait_simulated(env, 1.5)
+        graph = ("plant", "reference", "actuator_channel", "controller", "recorder")
+        names = graph_node_names(env, graph)
         proc.send_signal(signal.SIGINT)
         _, err = proc.communicate(timeout=120)
     assert proc.returncode == 130, err
+    # each node of the graph once, as `ros2 node list` shows it (the pinned readers' helper
+    # nodes under names of their own)
+    assert len(names) == len(set(names)), names
     pids = json.loads((tmp_path / "pids.json").read_text())
     for name in ("plant", "reference", "actuator_channel", "controller", "recorder"):
         assert (

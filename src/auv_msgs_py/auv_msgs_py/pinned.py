@@ -32,6 +32,7 @@ friend is lost to a slow discovery.
 from __future__ import annotations
 
 import ctypes
+import dataclasses
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -161,13 +162,18 @@ class ForeignPublisher:
 
 
 def tap_node(node: Node) -> Node:
-    """A helper node for ``node``'s taps (same namespace and context; never spun)."""
+    """A helper node for ``node``'s taps (same namespace and context; never spun), named
+    ``NODE_source_pin`` in the graph: the process's command-line remaps (``__node:=controller``)
+    are not applied to it, or it would share its node's name (``ros2 node list`` showed each
+    node twice and warned of nodes sharing an exact name).
+    """
     return Node(
         f"{node.get_name()}_source_pin",
         namespace=node.get_namespace(),
         context=node.context,
         start_parameter_services=False,
         enable_rosout=False,
+        use_global_arguments=False,
     )
 
 
@@ -205,7 +211,9 @@ class PinnedSubscription:
         self.foreign_sample = foreign_sample
         self.on_foreign = on_foreign
         self.doorbell = make_subscription(node, topic, self._rung)
-        self.tap = Tap(make_subscription(tap_host, topic, lambda _msg: None))
+        # the bell's topic as resolved, remaps included (the helper node takes none of its own)
+        resolved = dataclasses.replace(topic, name=self.doorbell.topic_name)
+        self.tap = Tap(make_subscription(tap_host, resolved, lambda _msg: None))
         self.resolved = self.doorbell.topic_name
         self.gate = SourceGate(
             self.publishers, node.get_namespace(), sources, callback, self._drop, resolve_timeout
