@@ -12,6 +12,7 @@ unless ``record`` is set: the metrics accumulate as the loop goes
 
 from __future__ import annotations
 
+import functools
 import math
 import time
 from collections.abc import Callable
@@ -126,10 +127,7 @@ def simulate_batch(
     n_samples = round(duration / control_period)
     plant.substeps(control_period)
     acc = MetricsAccumulator(n, fault_time, window, tol)
-    alive = np.ones(n, dtype=bool)
-    samples = np.zeros(n, dtype=np.int64)
-    diverged_at: list[float | None] = [None] * n
-    reasons: list[str | None] = [None] * n
+    runs = _Stops.of(n)
     block = _MetricsBlock(acc)
     series = _SeriesRecorder(n) if record else None
     safe = np.zeros((n, 2)) if failsafe_tau is None else np.asarray(failsafe_tau, dtype=float)
@@ -138,16 +136,16 @@ def simulate_batch(
 
     with np.errstate(all="ignore"):
         for k in range(n_samples):
-            if not alive.any():
+            if not runs.alive.any():
                 break
             t = plant.t
             x, y, psi_true, u, v, r = plant.state
             psi = _yaw_through_quaternion(psi_true)
             ref = reference.sample(t)
-            out = controller.compute(t, (x, y, psi, u, v, r), ref, alive)
-            for i in np.nonzero(alive & out.bad)[0]:  # stops before this sample, not recorded
-                diverged_at[i], reasons[i] = t, controller.reason(int(i), out)
-            alive = alive & ~out.bad
+            out = controller.compute(t, (x, y, psi, u, v, r), ref, runs.alive)
+            # a command that is not finite stops its run before this sample (not recorded)
+            runs.stop(out.bad, t, functools.partial(controller.reason, out=out))
+            alive = runs.alive
             mu = (np.where(alive, out.mu[0], 0.0), np.where(alive, out.mu[1], 0.0))
             if link is None:
                 act = chain.apply(t, mu, alive)
@@ -162,40 +160,65 @@ def simulate_batch(
             ls = hand_offset
             x1, y1 = x + ls * np.cos(psi), y + ls * np.sin(psi)
             err = np.hypot(x1 - ref.pos[0], y1 - ref.pos[1])
-            # 0 * value is NaN exactly when the value is not finite: one check for every signal
-            probe = 0.0 * sum(
-                (x, y, psi, u, v, r, err, *mu, *act.q, *act.dead_zone, tau_u, tau_r, *d)
-            )
-            for a, b in out.internals.values():
-                probe = probe + 0.0 * (a + b)
             if series is not None:
                 # what the plant got: a stopped run's tau is 0
                 applied = act._replace(tau=(tau_u, tau_r))
                 row = series_row(t, (x, y, psi, u, v, r), (x1, y1), ref.pos, mu, applied, d, lk)
                 series.add(row, out.internals)
-            finite: BoolArray = np.equal(probe, 0.0)
+            signals = (x, y, psi, u, v, r, err, *mu, *act.q, *act.dead_zone, tau_u, tau_r, *d)
+            finite = _finite(signals, out.internals.values())
             block.add(t, (err, u, r, tau_u, tau_r), lk, alive, finite)
-            samples += alive
-            broke = alive & ~plant.within_limits()  # stops after this sample, recorded
-            for i in np.nonzero(broke)[0]:
-                why = _plant_reason(plant, int(i), t, mu, (tau_u, tau_r), out)
-                diverged_at[i], reasons[i] = plant.t, why
-            alive = alive & ~broke
+            runs.samples += alive
+            # a plant that leaves its limits stops its run after this sample (recorded)
+            why = functools.partial(_plant_reason, plant, t0=t, mu=mu, tau=(tau_u, tau_r), out=out)
+            runs.stop(~plant.within_limits(), plant.t, why)
             for arr in plant.state:  # stopped runs rest, so nothing non-finite spreads
-                arr[~alive] = 0.0
+                arr[~runs.alive] = 0.0
             if progress is not None and (k + 1) % every == 0:
                 progress(plant.t)
     block.flush()
     return BatchResult(
         metrics=acc,
-        samples=samples,
-        diverged_at_s=diverged_at,
-        reasons=reasons,
+        samples=runs.samples,
+        diverged_at_s=runs.diverged_at,
+        reasons=runs.reasons,
         switches=chain.switches,
         wall_time_s=time.perf_counter() - wall0,
         control_period_s=control_period,
-        series=None if series is None else series.per_run(samples),
+        series=None if series is None else series.per_run(runs.samples),
     )
+
+
+@dataclass
+class _Stops:
+    """Which runs still run, how many samples each has recorded, where and why each stopped."""
+
+    alive: BoolArray
+    samples: IntArray
+    diverged_at: list[float | None]
+    reasons: list[str | None]
+
+    @classmethod
+    def of(cls, n: int) -> _Stops:
+        """``n`` runs, all running."""
+        return cls(np.ones(n, dtype=bool), np.zeros(n, dtype=np.int64), [None] * n, [None] * n)
+
+    def stop(self, mask: BoolArray, t: float, why: Callable[[int], str]) -> None:
+        """Stop the running runs of ``mask`` at ``t``, each with its reason ``why(i)``."""
+        for i in np.nonzero(self.alive & mask)[0]:
+            self.diverged_at[i], self.reasons[i] = t, why(int(i))
+        self.alive = self.alive & ~mask
+
+
+def _finite(signals: Any, internals: Any) -> BoolArray:
+    """Per run, whether every signal and every internal pair of this sample is finite: ``0 *
+    value`` is NaN exactly when the value is not, so one sum checks them all.
+    """
+    probe = 0.0 * sum(signals)
+    for a, b in internals:
+        probe = probe + 0.0 * (a + b)
+    finite: BoolArray = np.equal(probe, 0.0)
+    return finite
 
 
 class _MetricsBlock:
