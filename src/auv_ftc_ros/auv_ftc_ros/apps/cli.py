@@ -218,10 +218,8 @@ def _cmd_sil(args: argparse.Namespace) -> int:
 
 def _external_nodes(items: Sequence[str]) -> list[str]:
     """``--external plant,controller --external reference`` (or ``all``) as node names."""
-    from auv_ftc_ros.apps.launcher.graph import NODE_MODULES
-
     names = [n.strip() for item in items for n in item.split(",") if n.strip()]
-    return list(NODE_MODULES) if "all" in names else names
+    return list(contract.NODES) if "all" in names else names
 
 
 def _cmd_node(args: argparse.Namespace) -> int:
@@ -408,8 +406,6 @@ def _add_sil(sub: Any) -> None:
 
 def _add_node(sub: Any) -> None:
     """``auv-ftc node``."""
-    from auv_ftc_ros.apps.launcher.graph import NODE_MODULES
-
     node = sub.add_parser(
         "node",
         help="run one node of the graph with the parameters auv-ftc sil gives it",
@@ -418,7 +414,8 @@ def _add_node(sub: Any) -> None:
         "machines: start each node with auv-ftc node and supervise them with auv-ftc sil "
         "--external all. The process becomes the node.",
     )
-    node.add_argument("node", choices=list(NODE_MODULES), help="which node")
+    # the contract's node names (the launcher, heavy to import, is not needed to parse)
+    node.add_argument("node", choices=contract.NODES, help="which node")
     _add_run_options(node)
     node.add_argument("--mode", choices=("lockstep", "realtime"), default="lockstep")
     node.add_argument("--namespace", default="", metavar="NAME", help="as auv-ftc sil's")
