@@ -134,8 +134,12 @@ class ActuatorChannelNode(Node):
     # --- the link ---------------------------------------------------------------------
     def _on_clock(self, data: bytes) -> None:
         ns = unpack_clock(data)
-        if ns == self._answered_ns and self._last_tau is not None:
-            self.pub_tau.publish(self._last_tau)  # the plant resent the sample: tau may be lost
+        # a stamp announced a second time: the plant resent the sample, and tau may be lost.
+        # The first /clock of a sample can come after its mu (across containers it does): that
+        # is no resend, and answering it again put a duplicate tau on the wire per sample.
+        resent = ns == self._waiting_ns
+        if resent and ns == self._answered_ns and self._last_tau is not None:
+            self.pub_tau.publish(self._last_tau)
             return
         if ns > self._waiting_ns:
             self._waiting_ns = ns
