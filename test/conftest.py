@@ -14,8 +14,9 @@ import os
 import random
 import subprocess
 import sys
-from collections.abc import Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
+from typing import Any
 
 import pytest
 
@@ -72,34 +73,60 @@ def long_sil_run(out: Path, *args: str, env: dict[str, str]) -> Iterator[subproc
             proc.communicate()
 
 
+class DomainNode:
+    """A node of the test process on a graph's domain (:func:`on_domain`), with its executor."""
+
+    def __init__(self, node: Any, executor: Any) -> None:
+        self.node, self.executor = node, executor
+
+    def spin_until(self, done: Callable[[], bool], timeout: float, why: Callable[[], str]) -> None:
+        """Process callbacks until ``done()``; fails with ``why()`` after ``timeout`` s."""
+        import time
+
+        deadline = time.monotonic() + timeout
+        while not done():
+            assert time.monotonic() < deadline, why()
+            self.executor.spin_once(timeout_sec=0.1)
+
+
+@contextlib.contextmanager
+def on_domain(env: dict[str, str], name: str) -> Iterator[DomainNode]:
+    """A node ``name`` on ``env``'s domain (discovery as the tests': this host), shut down on
+    exit: what the tests use to watch a graph from outside.
+    """
+    import rclpy
+
+    from auv_msgs_py.node_tools import init_context
+
+    ctx = rclpy.Context()
+    init_context(ctx, int(env["ROS_DOMAIN_ID"]))
+    try:
+        node = rclpy.create_node(name, context=ctx)
+        executor = rclpy.executors.SingleThreadedExecutor(context=ctx)
+        executor.add_node(node)
+        yield DomainNode(node, executor)
+        executor.shutdown()
+        node.destroy_node()
+    finally:
+        rclpy.try_shutdown(context=ctx)
+
+
 def wait_simulated(env: dict[str, str], seconds: float, timeout: float = 300.0) -> float:
     """Until the graph on ``env``'s domain has advanced ``seconds`` of simulated time (read from
     ``/clock``, whatever the machine's speed); the simulated time reached.
     """
-    import time
-
-    import rclpy
-
     from auv_msgs_py import contract as c
     from auv_msgs_py.cdr import unpack_clock
-    from auv_msgs_py.node_tools import init_context, subscription
+    from auv_msgs_py.node_tools import subscription
 
-    ctx = rclpy.Context()
-    init_context(ctx, int(env["ROS_DOMAIN_ID"]))
     stamps: list[float] = []
-    try:
-        node = rclpy.create_node("sim_time_waiter", context=ctx)
-        subscription(node, c.CLOCK, lambda data: stamps.append(unpack_clock(data) / 1e9))
-        ex = rclpy.executors.SingleThreadedExecutor(context=ctx)
-        ex.add_node(node)
-        deadline = time.monotonic() + timeout
-        while not stamps or stamps[-1] - stamps[0] < seconds:
-            assert time.monotonic() < deadline, f"simulated time stalled at {stamps[-1:]}"
-            ex.spin_once(timeout_sec=0.1)
-        ex.shutdown()
-        node.destroy_node()
-    finally:
-        rclpy.try_shutdown(context=ctx)
+    with on_domain(env, "sim_time_waiter") as watcher:
+        subscription(watcher.node, c.CLOCK, lambda data: stamps.append(unpack_clock(data) / 1e9))
+        watcher.spin_until(
+            lambda: bool(stamps) and stamps[-1] - stamps[0] >= seconds,
+            timeout,
+            lambda: f"simulated time stalled at {stamps[-1:]}",
+        )
     return stamps[-1]
 
 
@@ -112,26 +139,16 @@ def graph_node_names(
     """
     import time
 
-    import rclpy
-
-    from auv_msgs_py.node_tools import init_context
-
-    ctx = rclpy.Context()
-    init_context(ctx, int(env["ROS_DOMAIN_ID"]))
-    try:
-        node = rclpy.create_node("node_lister", context=ctx)
+    with on_domain(env, "node_lister") as lister:
         deadline = time.monotonic() + timeout
         names: list[str] = []
         stable_since = time.monotonic()
         while time.monotonic() - stable_since < 1.0:
             assert time.monotonic() < deadline, f"the node list never settled: {names}"
-            now = [n for n, _ in node.get_node_names_and_namespaces() if n != "node_lister"]
+            now = [n for n, _ in lister.node.get_node_names_and_namespaces() if n != "node_lister"]
             if sorted(now) != sorted(names) or not set(expect) <= set(now):
                 names, stable_since = now, time.monotonic()
             time.sleep(0.1)
-        node.destroy_node()
-    finally:
-        rclpy.try_shutdown(context=ctx)
     return names
 
 

@@ -13,7 +13,7 @@ import pytest
 import yaml
 
 from auv_msgs_py import contract
-from conftest import fresh_domain, long_sil_run, wait_simulated
+from conftest import fresh_domain, long_sil_run, on_domain, wait_simulated
 
 ROS2_BAG_INFO_FIELDS = {
     "version",
@@ -199,12 +199,8 @@ def wait_recorded(env, topics, n: int, timeout: float = 120.0) -> None:
     second) at least ``n`` messages on each of ``topics``: it may lag behind a publisher on a
     loaded machine, and a Ctrl-C before it has them would cut what is still in flight.
     """
-    import rclpy
+    from auv_msgs_py.node_tools import subscription
 
-    from auv_msgs_py.node_tools import init_context, subscription
-
-    ctx = rclpy.Context()
-    init_context(ctx, int(env["ROS_DOMAIN_ID"]))
     counts: dict[str, int] = {}
 
     def on_diag(msg) -> None:
@@ -212,19 +208,13 @@ def wait_recorded(env, topics, n: int, timeout: float = 120.0) -> None:
             if st.name == "/recorder":
                 counts.update({kv.key: int(kv.value) for kv in st.values if kv.value.isdigit()})
 
-    try:
-        node = rclpy.create_node("record_waiter", context=ctx)
-        subscription(node, contract.DIAGNOSTICS, on_diag, raw=False)
-        ex = rclpy.executors.SingleThreadedExecutor(context=ctx)
-        ex.add_node(node)
-        deadline = time.monotonic() + timeout
-        while not all(counts.get(t, 0) >= n for t in topics):
-            assert time.monotonic() < deadline, f"the recorder has only {counts}"
-            ex.spin_once(timeout_sec=0.1)
-        ex.shutdown()
-        node.destroy_node()
-    finally:
-        rclpy.try_shutdown(context=ctx)
+    with on_domain(env, "record_waiter") as waiter:
+        subscription(waiter.node, contract.DIAGNOSTICS, on_diag, raw=False)
+        waiter.spin_until(
+            lambda: all(counts.get(t, 0) >= n for t in topics),
+            timeout,
+            lambda: f"the recorder has only {counts}",
+        )
 
 
 def test_recorder_loses_nothing_of_a_1khz_loop_and_closes_on_sigint(tmp_path):

@@ -372,7 +372,7 @@ class SourceGuard:
 
     def _tick(self) -> None:
         for pin in self.subs.values():
-            pin.pair_pending()
+            pin.deliver_pending()
             pin.gate.poll()
         if not self.started:
             self.started = any(p.gate.stats.delivered for p in self.subs.values())

@@ -253,7 +253,7 @@ class PinnedSubscription:
             self._balance += self._drain()
         self.waits += self._balance < 0  # the next ring or guard tick delivers it
 
-    def pair_pending(self) -> None:
+    def deliver_pending(self) -> None:
         """Deliver what the tap holds (called by the node's guard tick). A ring still owed its
         sample after a whole tick without one is forgiven (too late, or never tapped), so that
         later rings do not spin for it.

@@ -57,7 +57,7 @@ def _configured(args: argparse.Namespace) -> tuple[Scenario, list[str]]:
     scenario = configure(
         Scenario.load(args.scenario), args.controller, args.variant, args.duration, args.overrides
     )
-    compared = _compare_list(args.compare)
+    compared = _compare_list(getattr(args, "compare", None))  # `node` has no --compare
     check_configurations(scenario, compared, args.scenario, args.duration, args.overrides)
     return scenario, compared
 
@@ -110,7 +110,6 @@ def _cmd_analyze(args: argparse.Namespace) -> int:
     from auv_ftc_ros.apps.analysis.figures import write_figures, write_link_traffic
     from auv_ftc_ros.apps.analysis.scene_figure import write_scene_figure
     from auv_ftc_ros.builders.offline import save_series, summary_line, write_json
-    from auv_msgs_py import contract
 
     out = Path(args.out)
     runs = []  # (bag run, its series, its metrics): a bag without samples is refused
@@ -225,11 +224,8 @@ def _external_nodes(items: Sequence[str]) -> list[str]:
 def _cmd_node(args: argparse.Namespace) -> int:
     from auv_ftc_ros.apps.launcher import prepare
     from auv_ftc_ros.apps.launcher.graph import node_command
-    from auv_ftc_ros.builders.offline import configure
 
-    scenario = configure(
-        Scenario.load(args.scenario), args.controller, args.variant, args.duration, args.overrides
-    )
+    scenario, _ = _configured(args)  # a bad parameter is refused before the node starts
     node_scn, _ = prepare(scenario, args.mode)
     try:
         namespace = contract.normalize_namespace(args.namespace)
