@@ -255,6 +255,70 @@ def test_recorder_loses_nothing_of_a_1khz_loop_and_closes_on_sigint(tmp_path):
     assert hashes["/auv/control/mu"] == type_hash  # Jazzy type hash, as rclpy announces it
 
 
+# The graph's controller and a stranger on one process: each writes once the recorder's two
+# readers of auv/control/mu (the executor's and the GID tap) match, after a line on stdin.
+FLOOD = """
+import sys, time, rclpy
+from auv_msgs_py import contract
+from auv_msgs_py.cdr import pack_wrench
+from auv_msgs_py.node_tools import publisher
+rclpy.init()
+mine = publisher(rclpy.create_node("controller"), contract.MU)
+stray = publisher(rclpy.create_node("intruder"), contract.MU)
+while min(mine.get_subscription_count(), stray.get_subscription_count()) < 2:
+    time.sleep(0.05)
+time.sleep(1.0)
+print("MATCHED", flush=True)
+sys.stdin.readline()
+cmd = [pack_wrench(k * 10_000_000, (1.0, 2.0), b"base_link") for k in range(SAMPLES)]
+forged = [pack_wrench(k * 10_000_000, (1900.0, -1400.0), b"base_link") for k in range(SAMPLES)]
+for mu, bad in zip(cmd, forged):  # far faster than a recorder takes them
+    mine.publish(mu)
+    for _ in range(3):
+        stray.publish(bad)
+print("PUBLISHED", flush=True)
+time.sleep(30)
+"""
+
+
+def test_a_recorder_slower_than_a_flood_loses_no_command(tmp_path):
+    """The controller writes 600 commands and a stranger 1800 on the same topic, far faster
+    than the recorder takes them (as when a reliable reader across containers waits for the
+    repair of a lost datagram): the bag has all 600. With keep-last readers the flood evicted
+    the controller's samples from the history every writer shares (the bag had 432).
+    """
+    samples = 600
+    env = dict(os.environ, ROS_DOMAIN_ID=str(fresh_domain()))
+    rec = _recorder(tmp_path / "bag", env)
+    pub = subprocess.Popen(
+        [sys.executable, "-c", FLOOD.replace("SAMPLES", str(samples))],
+        env=env,
+        stdin=subprocess.PIPE,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+    )
+    try:
+        assert pub.stdin is not None and pub.stdout is not None
+        assert pub.stdout.readline().strip() == "MATCHED"
+        pub.stdin.write("go\n")
+        pub.stdin.flush()
+        assert pub.stdout.readline().strip() == "PUBLISHED"
+        wait_recorded(env, ["/auv/control/mu"], samples, timeout=60)
+    finally:
+        rec.send_signal(signal.SIGINT)
+        rec.wait(timeout=30)
+        pub.kill()
+        pub.wait(timeout=30)
+    meta = yaml.safe_load((tmp_path / "bag" / "metadata.yaml").read_text())
+    counts = {
+        t["topic_metadata"]["name"]: t["message_count"]
+        for t in meta["rosbag2_bagfile_information"]["topics_with_message_count"]
+    }
+    assert counts["/auv/control/mu"] == samples, counts
+    assert counts["/auv/control/mu/_foreign"] > 0, counts
+
+
 def test_sigkill_leaves_a_readable_truncated_bag(tmp_path):
     """A recorder killed mid-run: the launcher names it (exit 3), no node logs a traceback, the
     metrics come from the truncated bag, and ``auv-ftc analyze`` reads that bag.

@@ -9,11 +9,12 @@ import time
 from pathlib import Path
 
 import numpy as np
-import pytest
 
 from auv_ftc_ros.builders.offline import configure, run_offline
 from auv_ftc_ros.builders.recording.bag import read_bag
 from auv_ftc_ros.builders.scenario import Scenario
+from auv_msgs_py import contract
+from auv_msgs_py.cdr import unpack_wrench
 from conftest import fresh_domain, graph_node_names, long_sil_run, wait_simulated
 
 
@@ -128,11 +129,17 @@ def test_killing_the_controller_fails_safe_and_names_it(tmp_path):
     assert failsafe, events
     assert "stale" in failsafe[0]["message"]
     # the first sample the dead controller left unanswered is the one the channel answered
-    # with the fail-safe: nothing else was applied in between. (How soon after the kill it did
-    # is the channel's steady-clock failsafe.timeout plus how late a loaded host runs its
+    # with the fail-safe: nothing else was applied in between. The channel's record of what it
+    # applied is its quantized command: the recorder can miss the killed writer's last command
+    # (delivered to the channel, not yet to the recorder). (How soon after the kill it failed
+    # safe is the channel's steady-clock failsafe.timeout plus how late a loaded host runs its
     # watchdog and tells the launcher: the host's speed, so not asserted here.)
-    series = np.load(tmp_path / "timeseries.npz")
-    assert float(failsafe[0]["t"]) == pytest.approx(float(series["t"][-1]) + 0.01)
+    quantized = read_bag(tmp_path / "bag").raw[contract.resolve(contract.QUANTIZED.name)]
+    applied = [unpack_wrench(d)[0] for d in quantized]
+    last = max(applied)
+    assert round(float(failsafe[0]["t"]) * 1e9) == last + 10_000_000
+    series = np.load(tmp_path / "timeseries.npz")  # its last sample: that one, or the one before
+    assert round(float(series["t"][-1]) * 1e9) in (last, last - 10_000_000)
     assert failsafe[0]["wall_time"] > killed_at
     codes = next(e for e in events if e["kind"] == "stopped")["exit_codes"]
     assert codes["controller"] == -signal.SIGKILL

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import array
 import faulthandler
+import functools
 import importlib
 import os
 import signal
@@ -71,10 +72,17 @@ def msg_class(type_name: str) -> Any:
     return getattr(importlib.import_module(f"{pkg}.{kind}"), name)
 
 
-def qos_profile(spec: QosSpec) -> QoSProfile:
-    """The rclpy profile of a contract QoS."""
+def qos_profile(spec: QosSpec, keep_all: bool = False) -> QoSProfile:
+    """The rclpy profile of a contract QoS; ``keep_all`` for a reader that must lose nothing
+    (pinned readers, the recorder's): a keep-last reader's history is shared by every writer of
+    the topic, so one that floods it evicts the others' samples while the reader is slow (across
+    containers a lost UDP datagram stalls a reliable reader until its repair, and a 3:1 flood of
+    ``auv/control/mu`` cost the bag 22 of 400 commands); a keep-all reader refuses instead of
+    evicting, and each reliable writer resends from its own history. Matching is unchanged
+    (history is not a requested-offered policy).
+    """
     return QoSProfile(
-        history=HistoryPolicy.KEEP_LAST,
+        history=HistoryPolicy.KEEP_ALL if keep_all else HistoryPolicy.KEEP_LAST,
         depth=spec.depth,
         reliability=ReliabilityPolicy.RELIABLE if spec.reliable else ReliabilityPolicy.BEST_EFFORT,
         durability=(
@@ -88,10 +96,18 @@ def publisher(node: Node, topic: Topic) -> Any:
     return node.create_publisher(msg_class(topic.type_name), topic.name, qos_profile(topic.qos))
 
 
-def subscription(node: Node, topic: Topic, callback: Callable[..., None], raw: bool = True) -> Any:
-    """A subscription to contract topic ``topic``; raw CDR bytes by default (the fast path)."""
+def subscription(
+    node: Node,
+    topic: Topic,
+    callback: Callable[..., None],
+    raw: bool = True,
+    keep_all: bool = False,
+) -> Any:
+    """A subscription to contract topic ``topic``; raw CDR bytes by default (the fast path);
+    ``keep_all``: see :func:`qos_profile`.
+    """
     return node.create_subscription(
-        msg_class(topic.type_name), topic.name, callback, qos_profile(topic.qos), raw=raw
+        msg_class(topic.type_name), topic.name, callback, qos_profile(topic.qos, keep_all), raw=raw
     )
 
 
@@ -321,7 +337,9 @@ class SourceGuard:
         foreign_sample: Callable[[bytes, Any], None] | None = None,
     ) -> Any:
         """Subscribe to ``topic`` accepting only ``sources`` (default: its contract publisher);
-        ``foreign_sample`` gets the dropped samples (see :mod:`auv_msgs_py.pinned`).
+        ``foreign_sample`` gets the dropped samples (see :mod:`auv_msgs_py.pinned`). Both
+        readers keep all (:func:`qos_profile`): a stranger's flood cannot evict the graph's own
+        samples (in lock-step a lost command is not sent again: the channel would fail safe).
         """
         from auv_msgs_py.pinned import PinnedSubscription, tap_node
 
@@ -334,7 +352,7 @@ class SourceGuard:
             callback,
             sources or (topic.publisher,),
             self._report,
-            subscription,
+            functools.partial(subscription, keep_all=True),
             foreign_sample,
             self.resolve_timeout,
         )

@@ -232,6 +232,7 @@ def bench_sil(args: argparse.Namespace) -> int:
         f"{m.get('failsafe_without_command', 0)} samples answered by the fail-safe"
     )
     if args.mode == "lockstep":
+        _bare_graph_line(n, n / m["wall_time_s"])
         _stage("bench sil: the same scenario offline, for the equivalence check")
         off = run_offline(scenario).result.series
         common = [k for k in off if k in res.series]
@@ -244,6 +245,23 @@ def bench_sil(args: argparse.Namespace) -> int:
             f"max |difference| {worst if worst is not None else 'n/a (length differs)'}"
         )
     return 0 if res.code == 0 else res.code
+
+
+def _bare_graph_line(samples: int, graph_rate: float) -> None:
+    """The bare graph over as many samples (:mod:`auv_ftc_ros.apps.bare_graph`), measured after
+    the graph in the same invocation: its rate, and the graph's as a fraction of it (the figure
+    of merit: absolute rates move 2.5x over a day on this machine).
+    """
+    from auv_ftc_ros.apps.bare_graph import bare_graph_rate
+    from auv_ftc_ros.apps.launcher.graph import pick_domain_id
+
+    _stage(f"bench sil: the bare graph (same processes, topics and hand-offs), {samples} samples")
+    bare = bare_graph_rate(samples, pick_domain_id())
+    print(
+        f"bare graph (five processes, the contract's topics, types, QoS and lock-step hand-offs, "
+        f"trivial callbacks, EventsExecutor): {bare:.0f} samples/s; the graph {graph_rate:.0f} "
+        f"samples/s = {graph_rate / bare:.2f} of the bare graph"
+    )
 
 
 def _bench_sil_foxglove(args: argparse.Namespace, scenario: Any) -> int:

@@ -3,7 +3,8 @@ into a rosbag2 directory (``metadata.yaml`` + MCAP, Jazzy type hashes, offered Q
 
 Messages are written as the CDR bytes DDS delivered (``raw=True``: no decoding), stamped with the
 system-clock receive time like ``ros2 bag record``. The per-topic counts (and ``ready`` once every
-per-sample topic has a matched publisher) are on ``/diagnostics`` every second, and in the bag's
+per-sample topic has a matched publisher) are on ``/diagnostics`` every :data:`REPORT_PERIOD_S`,
+and in the bag's
 ``custom_data`` when it is closed (SIGINT/SIGTERM close it cleanly; after a SIGKILL,
 ``auv-ftc analyze`` still reads every complete chunk).
 
@@ -37,10 +38,13 @@ from auv_msgs_py.node_tools import (
     declare,
     diagnostic,
     diagnostics_publisher,
-    msg_class,
-    qos_profile,
     run,
+    subscription,
 )
+
+# s between two reports of the counts: a finished run's launcher waits for them to reach the
+# plant's sample count before it stops the graph (1 s made that wait ~0.7 s a run)
+REPORT_PERIOD_S = 0.25
 
 
 class RecorderNode(Node):
@@ -82,16 +86,10 @@ class RecorderNode(Node):
                 self._subs[name] = self.guard.subscribe(
                     topic, self._callback(topic), sources, self._foreign_callback(topic)
                 ).doorbell
-            else:
-                self._subs[name] = self.create_subscription(
-                    msg_class(topic.type_name),
-                    name,
-                    self._callback(topic),
-                    qos_profile(topic.qos),
-                    raw=True,
-                )
+            else:  # keep-all, as the pinned readers: a slow recorder loses nothing
+                self._subs[name] = subscription(self, topic, self._callback(topic), keep_all=True)
         steady = Clock(clock_type=ClockType.STEADY_TIME)
-        self.create_timer(1.0, self._report, clock=steady)
+        self.create_timer(REPORT_PERIOD_S, self._report, clock=steady)
         if self.view is not None:
             self.create_timer(0.05, self._watch, clock=steady)
             self.create_timer(1.0 / vals["foxglove.relay.rate"], self._relay_newest, clock=steady)
@@ -172,7 +170,7 @@ class RecorderNode(Node):
             self.pub_diag.publish(diagnostic(self, LEVEL_OK, "ready", dict(self.bag.counts)))
 
     def _report(self) -> None:
-        # repeated every second: a reader that joins late (the launcher) still learns "ready"
+        # repeated: a reader that joins late (the launcher) still learns "ready"
         state = "ready" if self.ready else "matching publishers"
         self.pub_diag.publish(diagnostic(self, LEVEL_OK, state, dict(self.bag.counts)))
 

@@ -299,7 +299,7 @@ def _stop_graph(
             "node_exit_codes": exits,
             "ros_domain_id": domain,
         }
-        sup.publish_run(RUN_END, end)
+        sup.publish_run(RUN_END, end, last=True)
         sup.close()
     rec_exit = graph.stop()[contract.RECORDER]
     rec.event("stopped", exit_codes={**exits, contract.RECORDER: rec_exit})

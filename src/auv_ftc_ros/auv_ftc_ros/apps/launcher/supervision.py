@@ -87,10 +87,15 @@ class Supervisor:
             n: contract.resolve(n, self.namespace) for n in (*contract.NODES, contract.RECORDER)
         }
 
-    def publish_run(self, message: str, values: dict[str, Any]) -> None:
-        """Run facts on ``diagnostics``, for the bag (``run_info`` / ``run_end``)."""
+    def publish_run(self, message: str, values: dict[str, Any], last: bool = False) -> None:
+        """Run facts on ``diagnostics``, for the bag (``run_info`` / ``run_end``). The recorder's
+        reader is matched (:meth:`wait_for_nodes`) and the writer reliable: only the ``last``
+        facts, after which the writer goes, wait for the recorder to have them.
+        (``wait_for_all_acked`` is no quicker: acknowledgements wait for a heartbeat, 1.5-2 s.)
+        """
         self.pub_diag.publish(run_diagnostic(message, values, namespace=self.namespace))
-        self.spin(0.3)  # let the recorder have it
+        if last:
+            self.spin(0.3)
 
     def _on_diag(self, msg: Any) -> None:
         plant, channel = self._name["plant"], self._name["actuator_channel"]
@@ -213,7 +218,8 @@ class Supervisor:
 
     def wait_for_record(self, stop: dict[str, Any]) -> None:
         """After the plant finished: until the recorder has every sample the plant published on
-        each per-sample topic (its counts, reported each second on ``diagnostics``), so that
+        each per-sample topic (its counts on ``diagnostics``, every
+        :data:`auv_ftc_ros.nodes.recorder.REPORT_PERIOD_S`), so that
         stopping the graph loses none in flight (a reader that lags, as across containers, once
         lost the run's last second that way); at most :data:`RECORD_QUIET_S` after its counts
         stop growing (collection then says what the bag misses).
