@@ -255,8 +255,8 @@ def test_recorder_loses_nothing_of_a_1khz_loop_and_closes_on_sigint(tmp_path):
     assert hashes["/auv/control/mu"] == type_hash  # Jazzy type hash, as rclpy announces it
 
 
-# The graph's controller and a stranger on one process: each writes once the recorder's two
-# readers of auv/control/mu (the executor's and the GID tap) match, after a line on stdin.
+# The graph's controller and a stranger on one process: each writes once the recorder's reader
+# of auv/control/mu matches (or says it did not within 60 s), after a line on stdin.
 FLOOD = """
 import sys, time, rclpy
 from auv_msgs_py import contract
@@ -265,7 +265,11 @@ from auv_msgs_py.node_tools import publisher
 rclpy.init()
 mine = publisher(rclpy.create_node("controller"), contract.MU)
 stray = publisher(rclpy.create_node("intruder"), contract.MU)
-while min(mine.get_subscription_count(), stray.get_subscription_count()) < 2:
+deadline = time.monotonic() + 60.0
+while min(mine.get_subscription_count(), stray.get_subscription_count()) < 1:
+    if time.monotonic() > deadline:
+        print("UNMATCHED", flush=True)
+        sys.exit(1)
     time.sleep(0.05)
 time.sleep(1.0)
 print("MATCHED", flush=True)

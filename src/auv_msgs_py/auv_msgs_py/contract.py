@@ -74,7 +74,7 @@ CLOCK = Topic(
     CLOCK_QOS,
     "plant",
     ("reference", "actuator_channel"),
-    "simulated time; every node runs with use_sim_time",
+    "simulated time (a node of yours reads it with use_sim_time, which the params file sets)",
 )
 ODOMETRY = Topic(
     "auv/odometry",

@@ -335,11 +335,13 @@ class SourceGuard:
         callback: Callable[[bytes], None],
         sources: Sequence[str] | None = None,
         foreign_sample: Callable[[bytes, Any], None] | None = None,
+        ring: bool = True,
     ) -> Any:
         """Subscribe to ``topic`` accepting only ``sources`` (default: its contract publisher);
-        ``foreign_sample`` gets the dropped samples (see :mod:`auv_msgs_py.pinned`). Both
-        readers keep all (:func:`qos_profile`): a stranger's flood cannot evict the graph's own
-        samples (in lock-step a lost command is not sent again: the channel would fail safe).
+        ``foreign_sample`` gets the dropped samples; ``ring=False``: no doorbell, the samples are
+        delivered by this guard's tick (see :mod:`auv_msgs_py.pinned`). The readers keep all
+        (:func:`qos_profile`): a stranger's flood cannot evict the graph's own samples (in
+        lock-step a lost command is not sent again: the channel would fail safe).
         """
         from auv_msgs_py.pinned import PinnedSubscription, tap_node
 
@@ -355,6 +357,7 @@ class SourceGuard:
             functools.partial(subscription, keep_all=True),
             foreign_sample,
             self.resolve_timeout,
+            ring,
         )
         self.subs[topic.name] = pin
         return pin

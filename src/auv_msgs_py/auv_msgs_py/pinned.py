@@ -13,7 +13,9 @@ EventsExecutor cannot call a message-info callback at all (``SystemError``). So 
 - a tap, a second subscription on a helper node that no executor spins, from which the samples
   are taken with ``rcl_take_serialized_message`` (through ``ctypes``), bytes and GID of the same
   sample together. Each ring (and each guard tick) delivers every sample the tap holds, so a
-  sample is never paired with another's GID. (Pairing the doorbell's bytes with a tapped
+  sample is never paired with another's GID. A node off the lock-step path (the recorder)
+  needs no bell: its tap alone reads the topic, drained by each guard tick (``ring=False``).
+  (Pairing the doorbell's bytes with a tapped
   sample's was tried twice: by count, one sample lost by either reader shifted every later GID
   by one; by content, the two readers see two writers' samples in different orders, and under
   a flood across containers the tapped samples waiting for their doorbell overflowed and
@@ -192,6 +194,8 @@ class PinnedSubscription:
             helper), used for both readers so they match the same publishers.
         foreign_sample: gets each dropped sample and its publisher (the recorder keeps them).
         resolve_timeout: seconds a publisher may stay unnamed before its samples are dropped.
+        ring: with the executor's doorbell (samples delivered as they arrive); without, the tap
+            is the topic's only reader and :meth:`deliver_pending` (the guard's tick) delivers.
 
     """
 
@@ -206,15 +210,17 @@ class PinnedSubscription:
         make_subscription: Callable[[Node, Topic, Callable[..., None]], Any],
         foreign_sample: Callable[[bytes, ForeignPublisher], None] | None = None,
         resolve_timeout: float = DEFAULT_RESOLVE_TIMEOUT_S,
+        ring: bool = True,
     ) -> None:
         self.node = node
         self.foreign_sample = foreign_sample
         self.on_foreign = on_foreign
-        self.doorbell = make_subscription(node, topic, self._rung)
-        # the bell's topic as resolved, remaps included (the helper node takes none of its own)
-        resolved = dataclasses.replace(topic, name=self.doorbell.topic_name)
+        # the topic as the node resolves it, remaps included (the helper node takes none)
+        name = node.resolve_topic_name(topic.name)
+        self.doorbell = make_subscription(node, topic, self._rung) if ring else None
+        resolved = dataclasses.replace(topic, name=name)
         self.tap = Tap(make_subscription(tap_host, resolved, lambda _msg: None))
-        self.resolved = self.doorbell.topic_name
+        self.resolved = name
         self.gate = SourceGate(
             self.publishers, node.get_namespace(), sources, callback, self._drop, resolve_timeout
         )
@@ -227,6 +233,11 @@ class PinnedSubscription:
     def set_sources(self, sources: Sequence[str]) -> None:
         """Trust these node names from now on (known GIDs are looked up again)."""
         self.gate.set_sources(sources)
+
+    @property
+    def reader(self) -> Any:
+        """The subscription whose matched publishers say the topic is connected."""
+        return self.doorbell if self.doorbell is not None else self.tap.sub
 
     @property
     def dropped(self) -> int:

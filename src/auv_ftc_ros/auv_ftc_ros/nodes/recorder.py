@@ -83,9 +83,11 @@ class RecorderNode(Node):
             topic = by_name[name]
             if name in pinned:
                 sources = vals["security.mu_sources"] if topic is contract.MU else None
+                # no doorbell: the recorder is off the lock-step path, and one DDS reader per
+                # topic (drained by the guard's tick) saves it a callback per sample and topic
                 self._subs[name] = self.guard.subscribe(
-                    topic, self._callback(topic), sources, self._foreign_callback(topic)
-                ).doorbell
+                    topic, self._callback(topic), sources, self._foreign_callback(topic), False
+                ).reader
             else:  # keep-all, as the pinned readers: a slow recorder loses nothing
                 self._subs[name] = subscription(self, topic, self._callback(topic), keep_all=True)
         steady = Clock(clock_type=ClockType.STEADY_TIME)
@@ -140,6 +142,8 @@ class RecorderNode(Node):
         return cb
 
     def _relay_newest(self) -> None:
+        for pin in self.guard.subs.values():  # the newest samples first (the tick is 50 ms)
+            pin.deliver_pending()
         t, view = self._wall.now().nanoseconds, self.view
         for name in list(self._newest):
             data = self._newest.pop(name)

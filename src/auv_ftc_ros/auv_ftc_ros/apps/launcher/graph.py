@@ -73,6 +73,13 @@ def node_ros_args(name: str, namespace: str = "") -> list[str]:
     return args
 
 
+# The graph's own nodes read no ROS time (their timers run on the steady clock, their stamps are
+# the samples'): without rclpy's time source they skip a /clock reader and a Python callback per
+# sample each (lock-step +25-40 %, docs/performance.md). A node of yours (--exec, a launch file)
+# keeps the params file's use_sim_time: true.
+OWN_NODE_PARAMS = ("-p", "use_sim_time:=false")
+
+
 def node_command(name: str, params_file: Path, namespace: str = "") -> list[str]:
     """The command line of node ``name`` of the graph, loading ``params_file``."""
     module = NODE_MODULES[name]
@@ -83,6 +90,7 @@ def node_command(name: str, params_file: Path, namespace: str = "") -> list[str]
         *node_ros_args(name, namespace),
         "--params-file",
         str(params_file),
+        *OWN_NODE_PARAMS,
     ]
 
 
