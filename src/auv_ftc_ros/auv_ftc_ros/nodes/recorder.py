@@ -22,6 +22,7 @@ per-sample topic a client watches, the newest sample ``foxglove.relay.rate`` tim
 
 from __future__ import annotations
 
+import time
 from typing import Any
 
 from rclpy.clock import Clock, ClockType
@@ -59,7 +60,6 @@ class RecorderNode(Node):
         if unknown:
             raise ValueError(f"recorder: unknown topics {sorted(unknown)}")
         self.bag = BagWriter(vals["output"])
-        self._wall = Clock(clock_type=ClockType.SYSTEM_TIME)
         self.pub_diag = diagnostics_publisher(self)
         self._subs: dict[str, Any] = {}
         self.guard = SourceGuard(self, self.pub_diag, vals["security.resolve_timeout"])
@@ -119,7 +119,9 @@ class RecorderNode(Node):
 
     def _callback(self, topic: contract.Topic) -> Any:
         bag = self.bag
-        now = self._wall.now
+        # the system clock, as rclpy's SYSTEM_TIME, without its Time objects (py-spy: Clock.now
+        # was a tenth of the recorder's busy time)
+        now = time.time_ns
         name = contract.resolve(topic.name, self.get_namespace())  # as ros2 bag record names it
 
         scene = self.scene if topic in SCENE_INPUTS else None
@@ -129,7 +131,7 @@ class RecorderNode(Node):
         def cb(data: bytes) -> None:
             if name not in bag.counts:
                 bag.add_topic(name, topic.type_name, self._offered_qos(topic))
-            t = now().nanoseconds
+            t = now()
             bag.write(name, t, data)
             if scene is not None:
                 scene.feed(topic.name, data, t)
@@ -144,7 +146,7 @@ class RecorderNode(Node):
     def _relay_newest(self) -> None:
         for pin in self.guard.subs.values():  # the newest samples first (the tick is 50 ms)
             pin.deliver_pending()
-        t, view = self._wall.now().nanoseconds, self.view
+        t, view = time.time_ns(), self.view
         for name in list(self._newest):
             data = self._newest.pop(name)
             if view is not None:
@@ -162,7 +164,7 @@ class RecorderNode(Node):
         def cb(data: bytes, _pub: Any) -> None:
             if name not in self.bag.counts:
                 self.bag.add_topic(name, topic.type_name, [topic.qos])
-            self.bag.write(name, self._wall.now().nanoseconds, data)
+            self.bag.write(name, time.time_ns(), data)
 
         return cb
 
