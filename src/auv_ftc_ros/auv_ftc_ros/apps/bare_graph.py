@@ -20,7 +20,6 @@ auv_ftc_ros.apps.bare_graph ROLE SAMPLES`` runs one process; :func:`bare_graph_r
 
 from __future__ import annotations
 
-import os
 import subprocess
 import sys
 import time
@@ -40,10 +39,9 @@ from auv_msgs_py.cdr import (
 
 ROLES = ("plant", "reference", "controller", "actuator_channel", "recorder")
 TS_NS = 10_000_000  # the paper scenario's control period
-# the size of the graph's internals and fault truth (the fxtnn law's 14 internal pairs; the
-# channel's 16 fault and link fields)
-INTERNALS = pack_labelled(b",".join(b"internal%d" % i for i in range(28)), [0.5] * 28)
-FAULT_TRUTH = pack_labelled(b",".join(b"field%d" % i for i in range(16)), [0.0] * 16)
+# the graph's internals and fault truth, their labels and sizes
+INTERNALS = pack_labelled(contract.INTERNALS_LABEL, [0.5] * len(contract.INTERNALS_FIELDS))
+FAULT_TRUTH = pack_labelled(contract.FAULT_TRUTH_LABEL, [0.0] * len(contract.FAULT_TRUTH_FIELDS))
 
 
 def _wrench(ns: int) -> bytes:
@@ -59,7 +57,6 @@ class _Role:
         from auv_msgs_py.node_tools import publisher, subscription
 
         rclpy.init()
-        self.rclpy = rclpy
         self.node = rclpy.create_node(role)
         self.samples = samples
         self.done = False
@@ -218,7 +215,9 @@ def bare_graph_rate(samples: int, domain_id: int, timeout: float = 600.0) -> flo
     """Lock-step samples per wall second of the bare graph over ``samples`` samples, its five
     processes on ``domain_id`` (localhost discovery, as ``auv-ftc sil``'s).
     """
-    env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    from auv_ftc_ros.apps.launcher.graph import child_environment
+
+    env = child_environment(domain_id)
     procs = {
         role: subprocess.Popen(
             [sys.executable, "-m", "auv_ftc_ros.apps.bare_graph", role, str(samples)],
