@@ -330,11 +330,10 @@ def test_a_killed_worker_loses_no_run(reference, tmp_path, dask_cluster, where):
 
 
 def test_resume_after_ctrl_c_computes_each_chunk_once(reference, tmp_path):
-    # a chunk per run (30), so Ctrl-C after the first finds work left even when the machine is
-    # loaded; with 8 chunks of 10 s runs, the campaign was seen twice to end with exit 0 under
-    # load (the message says how many chunks were done when the signal went out, should it
-    # happen again)
-    spec = write_spec(tmp_path / "spec.yaml", chunk_size=1)
+    # 15 chunks, so Ctrl-C after the first finds work left even when the machine is loaded;
+    # with 8, the campaign was seen twice to end with exit 0 under load (the message says how
+    # many chunks were done when the signal went out, should it happen again)
+    spec = write_spec(tmp_path / "spec.yaml", chunk_size=2)
     out = tmp_path / "c"
     cmd = [
         sys.executable,
@@ -353,15 +352,15 @@ def test_resume_after_ctrl_c_computes_each_chunk_once(reference, tmp_path):
     at_signal = len(_done(out))
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=120)
-    assert proc.returncode == 130, f"{at_signal} of 30 chunks done at Ctrl-C; {err}"
+    assert proc.returncode == 130, f"{at_signal} of 15 chunks done at Ctrl-C; {err}"
     first = _done(out)
-    assert 1 <= len(first) < 30 and not (out / "runs.csv").exists()
+    assert 1 <= len(first) < 15 and not (out / "runs.csv").exists()
     res = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
     assert res.returncode == 2 and "--resume" in res.stderr  # not silently restarted
     res = subprocess.run([*cmd, "--resume"], capture_output=True, text=True, timeout=300)
     assert res.returncode == 0, res.stderr
     done = _done(out)
-    assert sorted(done) == list(range(30)) and done[: len(first)] == first  # none twice
+    assert sorted(done) == list(range(15)) and done[: len(first)] == first  # none twice
     assert rows(out, drop=("chunk",)) == rows(reference, drop=("chunk",))
 
 
