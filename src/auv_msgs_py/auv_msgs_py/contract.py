@@ -236,6 +236,7 @@ COMMAND_TOPICS = (MU, TAU)  # their foreign samples are metrics.json's foreign_c
 # (auv_msgs_py.node_tools.SourceGuard); the launcher starts the plant once every node said the first
 SOURCES_RESOLVED, RESOLVING_SOURCES = "sources resolved", "resolving sources"
 START_SERVICE = "plant/start"  # std_srvs/Trigger, the plant's: start once the graph is connected
+START_WAITING = "waiting for readers"  # plant/start's answer while a hand-off lacks its reader
 
 # labelled-vector layouts (Float64MultiArray, dim[0].label = comma-separated names)
 INTERNALS_PAIRS = ("s1", "s2", "alpha", "beta", "xi_hat", "h_hat", "w_norm")  # per channel _1, _2

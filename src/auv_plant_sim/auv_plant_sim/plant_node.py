@@ -107,11 +107,32 @@ class PlantNode(Node):
             self.start()
 
     def _on_start(self, request: Any, response: Any) -> Any:
-        response.success = self.state == "waiting"
-        response.message = "started" if response.success else f"already {self.state}"
+        lacking = self.unmatched() if self.state == "waiting" else ""
+        response.success = self.state == "waiting" and not lacking
+        if lacking:
+            response.message = f"{contract.START_WAITING}: {lacking}"
+        else:
+            response.message = "started" if response.success else f"already {self.state}"
         if response.success:
             self.start()
         return response
+
+    def unmatched(self) -> str:
+        """Which of the sample's hand-offs has no matched reader yet ('' when none): a sample
+        published before its reader matched is lost to it (volatile), and the first ``/clock``
+        lost to the reference under load had the channel fail safe before the plant's resend.
+        """
+        ns = self.get_namespace()
+        lacks = []
+        for pub, topic in ((self.pub_clock, contract.CLOCK), (self.pub_odom, contract.ODOMETRY)):
+            readers = self.get_subscriptions_info_by_topic(pub.topic_name)
+            listed = {i.node_name for i in readers if i.node_namespace == ns}
+            absent = [n for n in topic.subscribers if n not in listed]
+            matched = pub.get_subscription_count()
+            if absent or matched < len(readers):  # every reader the graph lists, matched
+                who = f"no reader of {', '.join(absent)}" if absent else ""
+                lacks.append(f"{pub.topic_name}: {who or f'{matched} of {len(readers)} matched'}")
+        return "; ".join(lacks)
 
     def start(self) -> None:
         """Publish the initial sample; in real time, start the wall-clock ticks."""

@@ -264,15 +264,24 @@ class Supervisor:
             )
 
     def start_plant(self, timeout: float = 10.0) -> None:
-        """Call ``plant/start``."""
+        """Call ``plant/start``, again while the plant waits for its readers (its writers'
+        side of the matching, which only the plant sees) for up to ``timeout``.
+        """
         from std_srvs.srv import Trigger
 
         cli = self.node.create_client(Trigger, contract.START_SERVICE)
         if not cli.wait_for_service(timeout_sec=timeout):
             raise LaunchError(f"{cli.srv_name} not available", EXIT_NO_GRAPH)
-        res = self._call(cli, Trigger.Request(), timeout)
-        if not res.success:
-            raise LaunchError(f"plant refused to start: {res.message}", EXIT_CONFIG)
+        deadline = time.monotonic() + timeout
+        while True:
+            res = self._call(cli, Trigger.Request(), timeout)
+            if res.success:
+                return
+            if not res.message.startswith(contract.START_WAITING):
+                raise LaunchError(f"plant refused to start: {res.message}", EXIT_CONFIG)
+            if time.monotonic() > deadline:
+                raise LaunchError(f"the plant's {res.message}", EXIT_NO_GRAPH)
+            self.spin(0.05)
 
     def _call(self, cli: Any, req: Any, timeout: float) -> Any:
         fut = cli.call_async(req)
