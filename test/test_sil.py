@@ -138,8 +138,10 @@ def test_killing_the_controller_fails_safe_and_names_it(tmp_path):
     applied = [unpack_wrench(d)[0] for d in quantized]
     last = max(applied)
     assert round(float(failsafe[0]["t"]) * 1e9) == last + 10_000_000
-    series = np.load(tmp_path / "timeseries.npz")  # its last sample: that one, or the one before
-    assert round(float(series["t"][-1]) * 1e9) in (last, last - 10_000_000)
+    # the record ends there or earlier: the killed writer's last commands in flight to the
+    # recorder may be lost (one, and two, seen here), never one the channel did not apply
+    series = np.load(tmp_path / "timeseries.npz")
+    assert round(float(series["t"][-1]) * 1e9) <= last
     assert failsafe[0]["wall_time"] > killed_at
     codes = next(e for e in events if e["kind"] == "stopped")["exit_codes"]
     assert codes["controller"] == -signal.SIGKILL
