@@ -96,6 +96,24 @@ def publisher(node: Node, topic: Topic) -> Any:
     return node.create_publisher(msg_class(topic.type_name), topic.name, qos_profile(topic.qos))
 
 
+def unmatched_readers(node: Node, pub: Any, names: Sequence[str]) -> str:
+    """What writer ``pub`` of ``node`` still lacks before it publishes ('' when nothing): a
+    reader of each node in ``names`` (in ``node``'s namespace) among the topic's readers the
+    graph lists, and every listed reader matched to this writer (volatile: a sample published
+    before a reader matched is lost to it).
+    """
+    readers = node.get_subscriptions_info_by_topic(pub.topic_name)
+    ns = node.get_namespace()
+    listed = {i.node_name for i in readers if i.node_namespace == ns}
+    absent = [n for n in names if n not in listed]
+    if absent:
+        return f"{pub.topic_name}: no reader of {', '.join(absent)}"
+    matched = pub.get_subscription_count()
+    if matched < len(readers):
+        return f"{pub.topic_name}: {matched} of {len(readers)} readers matched"
+    return ""
+
+
 def subscription(
     node: Node,
     topic: Topic,

@@ -36,6 +36,7 @@ from auv_msgs_py.node_tools import (
     diagnostics_publisher,
     publisher,
     run,
+    unmatched_readers,
 )
 from auv_msgs_py.params import Params, check_timing, spec_table
 from auv_msgs_py.timebase import period_ns
@@ -122,17 +123,9 @@ class PlantNode(Node):
         published before its reader matched is lost to it (volatile), and the first ``/clock``
         lost to the reference under load had the channel fail safe before the plant's resend.
         """
-        ns = self.get_namespace()
-        lacks = []
-        for pub, topic in ((self.pub_clock, contract.CLOCK), (self.pub_odom, contract.ODOMETRY)):
-            readers = self.get_subscriptions_info_by_topic(pub.topic_name)
-            listed = {i.node_name for i in readers if i.node_namespace == ns}
-            absent = [n for n in topic.subscribers if n not in listed]
-            matched = pub.get_subscription_count()
-            if absent or matched < len(readers):  # every reader the graph lists, matched
-                who = f"no reader of {', '.join(absent)}" if absent else ""
-                lacks.append(f"{pub.topic_name}: {who or f'{matched} of {len(readers)} matched'}")
-        return "; ".join(lacks)
+        hand_offs = ((self.pub_clock, contract.CLOCK), (self.pub_odom, contract.ODOMETRY))
+        lacks = [unmatched_readers(self, pub, topic.subscribers) for pub, topic in hand_offs]
+        return "; ".join(lack for lack in lacks if lack)
 
     def start(self) -> None:
         """Publish the initial sample; in real time, start the wall-clock ticks."""

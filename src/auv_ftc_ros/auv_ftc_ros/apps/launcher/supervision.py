@@ -209,12 +209,9 @@ class Supervisor:
         before the match is lost to it, as a bag without ``run_info`` once showed under load).
         Every reader the graph lists must be matched, the recorder's among them.
         """
-        infos = self.node.get_subscriptions_info_by_topic(self.pub_diag.topic_name)
-        recorder = self._name[contract.RECORDER]
-        listed = any(
-            contract.resolve(i.node_name, i.node_namespace.rstrip("/")) == recorder for i in infos
-        )
-        return listed and self.pub_diag.get_subscription_count() >= len(infos)
+        from auv_msgs_py.node_tools import unmatched_readers
+
+        return not unmatched_readers(self.node, self.pub_diag, [contract.RECORDER])
 
     def wait_for_record(self, stop: dict[str, Any]) -> None:
         """After the plant finished: until the recorder has every sample the plant published on
