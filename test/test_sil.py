@@ -156,9 +156,11 @@ def test_ctrl_c_shuts_the_graph_down_cleanly(tmp_path):
         proc.send_signal(signal.SIGINT)
         _, err = proc.communicate(timeout=120)
     assert proc.returncode == 130, err
-    # each node of the graph once, as `ros2 node list` shows it (the pinned readers' helper
-    # nodes under names of their own)
+    # each node of the graph once, as `ros2 node list` shows it, and no helper node beside it
+    # (the pinned readers are the nodes' own)
     assert len(names) == len(set(names)), names
+    assert sorted(n for n in names if n in graph) == sorted(graph), names
+    assert not [n for n in names if n not in graph and n.startswith(graph)], names
     pids = json.loads((tmp_path / "pids.json").read_text())
     for name in ("plant", "reference", "actuator_channel", "controller", "recorder"):
         assert (

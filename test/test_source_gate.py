@@ -151,7 +151,7 @@ def test_a_pinned_subscription_over_dds_survives_the_race(answer, delivered):
         ex.add_node(sub_node)
         deadline = time.monotonic() + 20.0
         while pub.get_subscription_count() < 2 and time.monotonic() < deadline:
-            ex.spin_once(timeout_sec=0.05)  # both readers (doorbell and tap) matched
+            ex.spin_once(timeout_sec=0.05)  # both readers (doorbell and GID reader) matched
         publishing[0] = True
         for k in range(20):
             pub.publish(pack_wrench(k, (float(k), 0.0), b"base_link"))
@@ -164,6 +164,7 @@ def test_a_pinned_subscription_over_dds_survives_the_race(answer, delivered):
             assert got == [] and guard.dropped == 20
             assert [p.node for p in reported] == ["/impostor"]
         ex.shutdown()
+        guard.close()
         sub_node.destroy_node()
         pub_node.destroy_node()
     finally:

@@ -6,7 +6,6 @@ from __future__ import annotations
 
 import array
 import faulthandler
-import functools
 import importlib
 import os
 import signal
@@ -339,7 +338,6 @@ class SourceGuard:
         self.diag = diag
         self.resolve_timeout = resolve_timeout
         self.subs: dict[str, Any] = {}
-        self._tap_host: Node | None = None
         self.started = False  # a pinned sample was delivered: the run is under way
         self._reported: dict[str, Any] = {}
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
@@ -361,18 +359,16 @@ class SourceGuard:
         (:func:`qos_profile`): a stranger's flood cannot evict the graph's own samples (in
         lock-step a lost command is not sent again: the channel would fail safe).
         """
-        from auv_msgs_py.pinned import PinnedSubscription, tap_node
+        from auv_msgs_py.pinned import PinnedSubscription
 
-        if self._tap_host is None:
-            self._tap_host = tap_node(self.node)
         pin = PinnedSubscription(
             self.node,
-            self._tap_host,
             topic,
+            msg_class(topic.type_name),
+            qos_profile(topic.qos, keep_all=True),
             callback,
             sources or (topic.publisher,),
             self._report,
-            functools.partial(subscription, keep_all=True),
             foreign_sample,
             self.resolve_timeout,
             ring,
@@ -380,21 +376,27 @@ class SourceGuard:
         self.subs[topic.name] = pin
         return pin
 
+    def close(self) -> None:
+        """Destroy the pinned readers (the node stays)."""
+        for pin in self.subs.values():
+            pin.close()
+
     @property
     def dropped(self) -> int:
         """Samples dropped from foreign publishers, all topics."""
         return sum(p.dropped for p in self.subs.values())
 
     def stats(self) -> dict[str, Any]:
-        """``foreign_samples``, ``held_samples``, ``longest_hold_s`` and ``tap_waits`` (samples
-        the GID reader had later than the executor's, past the first spin) over every topic.
+        """``foreign_samples``, ``held_samples``, ``longest_hold_s`` and ``gid_reader_waits``
+        (samples the GID reader had later than the doorbell, past the first spin) over every
+        topic.
         """
         gates = [p.gate.stats for p in self.subs.values()]
         return {
             "foreign_samples": self.dropped,
             "held_samples": sum(g.held for g in gates),
             "longest_hold_s": max((g.longest_hold_s for g in gates), default=0.0),
-            "tap_waits": sum(p.waits for p in self.subs.values()),
+            "gid_reader_waits": sum(p.waits for p in self.subs.values()),
         }
 
     def waiting_for(self) -> dict[str, str]:

@@ -10,37 +10,44 @@ EventsExecutor cannot call a message-info callback at all (``SystemError``). So 
 
 - the executor's subscription is a doorbell: its callback says that a sample has arrived (its
   copy of the bytes is not used);
-- a tap, a second subscription on a helper node that no executor spins, from which the samples
-  are taken with ``rcl_take_serialized_message`` (through ``ctypes``), bytes and GID of the same
-  sample together. Each ring (and each guard tick) delivers every sample the tap holds, so a
-  sample is never paired with another's GID. A node off the lock-step path (the recorder)
-  needs no bell: its tap alone reads the topic, drained by each guard tick (``ring=False``).
-  (Pairing the doorbell's bytes with a tapped
-  sample's was tried twice: by count, one sample lost by either reader shifted every later GID
-  by one; by content, the two readers see two writers' samples in different orders, and under
-  a flood across containers the tapped samples waiting for their doorbell overflowed and
-  genuine commands were lost, a lock-step run then waited on the plant's resends.)
+- a :class:`Reader`, rclpy's subscription object created on the node's own handle but not
+  registered with the node, so that no executor knows it (and the graph lists the node once: a
+  helper node for it, the design before 2026-12-17, was listed beside each node), from which the
+  samples are taken with ``rcl_take_serialized_message`` (through ``ctypes``), bytes and GID of
+  the same sample together. Each ring (and each guard tick) delivers every sample the reader
+  holds, so a sample is never paired with another's GID. A node off the lock-step path (the
+  recorder, the live view) needs no bell: its readers alone read the topic, drained by its
+  timers (``ring=False``).
 
-Each tapped sample's GID goes to a :class:`auv_msgs_py.source_gate.SourceGate`, which looks
-it up in the graph (``get_publishers_info_by_topic``, whose ``endpoint_gid`` is the same DDS
-GUID): a sample of a trusted node (by name, in the node's namespace) goes to the callback as raw
-CDR, exactly as a raw subscription would deliver it; a sample of any other node is dropped,
-counted, and reported once per publisher (node name, GID, first time); a sample whose
-publisher's node name the graph does not know yet is held until it does (or dropped after
-``security.resolve_timeout``): nothing unverified is applied (fail closed), and nothing of a
-friend is lost to a slow discovery.
+Tried and dropped: pairing the doorbell's bytes with the reader's GIDs, by count (one sample
+lost by either reader shifted every later GID by one) and by content (the two readers see two
+writers' samples in different orders; under a flood across containers the samples waiting for
+their doorbell overflowed and genuine commands were lost); and one reader woken by rcl's
+new-message callback (``rcl_subscription_set_on_new_message_callback``, through ``ctypes``,
+posting a task to the executor): the callback runs in the DDS thread and must take the GIL, and
+the lock-step graph ran 20 % slower than with the doorbell (A/B 2026-12-17, docs/performance.md).
+
+Each sample's GID goes to a :class:`auv_msgs_py.source_gate.SourceGate`, which looks it up in the
+graph (``get_publishers_info_by_topic``, whose ``endpoint_gid`` is the same DDS GUID): a sample of
+a trusted node (by name, in the node's namespace) goes to the callback as raw CDR, exactly as a
+raw subscription would deliver it; a sample of any other node is dropped, counted, and reported
+once per publisher (node name, GID, first time); a sample whose publisher's node name the graph
+does not know yet is held until it does (or dropped after ``security.resolve_timeout``): nothing
+unverified is applied (fail closed), and nothing of a friend is lost to a slow discovery.
 """
 
 from __future__ import annotations
 
 import ctypes
-import dataclasses
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
+from rclpy.qos import QoSProfile
+from rclpy.type_support import check_is_valid_msg_type
 
 from auv_msgs_py.contract import Topic
 from auv_msgs_py.source_gate import DEFAULT_RESOLVE_TIMEOUT_S, Endpoint, SourceGate
@@ -48,11 +55,11 @@ from auv_msgs_py.source_gate import DEFAULT_RESOLVE_TIMEOUT_S, Endpoint, SourceG
 RCL_RET_OK = 0
 RCL_RET_SUBSCRIPTION_TAKE_FAILED = 401
 GID_SIZE = 16  # RMW_GID_STORAGE_SIZE in Jazzy's rmw/types.h
-# The tap's reader usually has a sample microseconds after the doorbell's, but each reader has
+# The GID reader usually has a sample microseconds after the doorbell's, but each reader has
 # its own delivery in Fast DDS, and on a loaded machine the second can lag by much more: a ring
-# whose sample the tap does not have yet spins this long for it; past that, the node runs its
+# whose sample the reader does not have yet spins this long for it; past that, the node runs its
 # other callbacks and the next ring or guard tick delivers it.
-TAP_SPIN_S = 0.005
+READER_SPIN_S = 0.005
 
 
 class _Allocator(ctypes.Structure):
@@ -87,7 +94,7 @@ class _MessageInfo(ctypes.Structure):  # rmw_message_info_t
 
 
 class _Rcl:
-    """The three C functions the tap needs, from the libraries rclpy has already loaded."""
+    """The C functions a reader needs, from the libraries rclpy has already loaded."""
 
     def __init__(self) -> None:
         rcl, rcutils = ctypes.CDLL("librcl.so"), ctypes.CDLL("librcutils.so")
@@ -117,25 +124,33 @@ def _rcl() -> _Rcl:
     return _RCL
 
 
-class Tap:
-    """Takes serialized samples with their publisher GID from a subscription no executor spins."""
+class Reader:
+    """A DDS reader of ``node`` that no executor takes from: :meth:`take` returns each sample's
+    CDR bytes with its publisher's GID (see the module docstring). Its owner takes on its own
+    schedule; :meth:`close` (or garbage collection) destroys it.
 
-    def __init__(self, subscription: Any) -> None:
-        self.rcl = _rcl()
-        self.sub = subscription  # kept alive: the handle's pointer is only valid while it is
-        self.msg = _SerializedMessage()  # grown by rcl as needed; lives as long as the process
-        allocator = self.rcl.rcutils.rcutils_get_default_allocator()
-        if (
-            self.rcl.rcutils.rcutils_uint8_array_init(
-                ctypes.byref(self.msg), 4096, ctypes.byref(allocator)
-            )
-            != 0
-        ):
-            raise MemoryError("cannot allocate the source tap's buffer")
+    Args:
+        node: the node whose handle (name, namespace, remaps, participant) the reader uses.
+        msg_type: the topic's message class.
+        topic: the topic name as the node would subscribe to it (resolved and remapped by rcl).
+        qos: the reader's QoS.
+
+    """
+
+    def __init__(self, node: Node, msg_type: Any, topic: str, qos: QoSProfile) -> None:
+        check_is_valid_msg_type(msg_type)  # loads its type support, as create_subscription does
+        with node.handle:
+            self.handle = _rclpy.Subscription(node.handle, msg_type, topic, qos.get_c_qos_profile())
+        self.topic_name: str = self.handle.get_topic_name()
+        rcl = _rcl()
+        self.msg = _SerializedMessage()  # grown by rcl as needed; lives as long as the reader
+        allocator = rcl.rcutils.rcutils_get_default_allocator()
+        if rcl.rcutils.rcutils_uint8_array_init(ctypes.byref(self.msg), 4096, allocator) != 0:
+            raise MemoryError("cannot allocate a pinned reader's buffer")
         self.info = _MessageInfo()
-        self._take = self.rcl.take
+        self._take = rcl.take
         self._args = (
-            ctypes.c_void_p(subscription.handle.pointer),
+            ctypes.c_void_p(self.handle.pointer),
             ctypes.byref(self.msg),
             ctypes.byref(self.info),
             None,
@@ -143,13 +158,21 @@ class Tap:
 
     def take(self) -> tuple[bytes, bytes] | None:
         """The next sample's CDR bytes and publisher GID, or ``None`` when there is none."""
-        rc = self._take(*self._args)  # the node outlives its callbacks: no handle lock needed
+        rc = self._take(*self._args)  # the reader outlives its takes: no handle lock needed
         if rc == RCL_RET_SUBSCRIPTION_TAKE_FAILED:
             return None
         if rc != RCL_RET_OK:
             raise RuntimeError(f"rcl_take_serialized_message failed ({rc})")
         data = ctypes.string_at(self.msg.buffer, self.msg.buffer_length)
         return data, bytes(self.info.publisher_gid.data)
+
+    def get_publisher_count(self) -> int:
+        """Publishers matched to this reader (named as rclpy's ``Subscription`` method)."""
+        return int(self.handle.get_publisher_count())
+
+    def close(self) -> None:
+        """Destroy the reader (its node stays)."""
+        self.handle.destroy_when_not_in_use()
 
 
 @dataclass
@@ -163,51 +186,35 @@ class ForeignPublisher:
     samples: int = 0
 
 
-def tap_node(node: Node) -> Node:
-    """A helper node for ``node``'s taps (same namespace and context; never spun), named
-    ``NODE_source_pin`` in the graph: the process's command-line remaps (``__node:=controller``)
-    are not applied to it, or it would share its node's name (``ros2 node list`` showed each
-    node twice and warned of nodes sharing an exact name).
-    """
-    return Node(
-        f"{node.get_name()}_source_pin",
-        namespace=node.get_namespace(),
-        context=node.context,
-        start_parameter_services=False,
-        enable_rosout=False,
-        use_global_arguments=False,
-    )
-
-
 class PinnedSubscription:
     """A raw subscription to contract topic ``topic`` that delivers only the samples of nodes
     named in ``sources`` (in ``node``'s namespace), see the module docstring.
 
     Args:
         node: the subscribing node.
-        tap_host: the helper node the tap lives on (:func:`tap_node`; one per node).
         topic: the contract topic.
+        msg_type: its message class.
+        qos: both readers' QoS (so that they match the same publishers).
         callback: gets each trusted sample's CDR bytes.
         sources: trusted node names (``controller``); change with :meth:`set_sources`.
         on_foreign: called once per newly seen foreign publisher.
-        make_subscription: ``(node, topic, callback) -> subscription`` (the node's own QoS
-            helper), used for both readers so they match the same publishers.
         foreign_sample: gets each dropped sample and its publisher (the recorder keeps them).
         resolve_timeout: seconds a publisher may stay unnamed before its samples are dropped.
-        ring: with the executor's doorbell (samples delivered as they arrive); without, the tap
-            is the topic's only reader and :meth:`deliver_pending` (the guard's tick) delivers.
+        ring: with the executor's doorbell (samples delivered as they arrive); without, the GID
+            reader is the topic's only reader and :meth:`deliver_pending` (the guard's tick)
+            delivers.
 
     """
 
     def __init__(
         self,
         node: Node,
-        tap_host: Node,
         topic: Topic,
+        msg_type: Any,
+        qos: QoSProfile,
         callback: Callable[[bytes], None],
         sources: Sequence[str],
         on_foreign: Callable[[ForeignPublisher], None],
-        make_subscription: Callable[[Node, Topic, Callable[..., None]], Any],
         foreign_sample: Callable[[bytes, ForeignPublisher], None] | None = None,
         resolve_timeout: float = DEFAULT_RESOLVE_TIMEOUT_S,
         ring: bool = True,
@@ -215,20 +222,21 @@ class PinnedSubscription:
         self.node = node
         self.foreign_sample = foreign_sample
         self.on_foreign = on_foreign
-        # the topic as the node resolves it, remaps included (the helper node takes none)
-        name = node.resolve_topic_name(topic.name)
-        self.doorbell = make_subscription(node, topic, self._rung) if ring else None
-        resolved = dataclasses.replace(topic, name=name)
-        self.tap = Tap(make_subscription(tap_host, resolved, lambda _msg: None))
-        self.resolved = name
+        self.doorbell = (
+            node.create_subscription(msg_type, topic.name, self._rung, qos, raw=True)
+            if ring
+            else None
+        )
+        self.gid_reader = Reader(node, msg_type, topic.name, qos)
+        self.resolved = self.gid_reader.topic_name  # as the node resolves it, remaps included
         self.gate = SourceGate(
             self.publishers, node.get_namespace(), sources, callback, self._drop, resolve_timeout
         )
         self.foreign: dict[bytes, ForeignPublisher] = {}
-        # samples the tap delivered minus rings: below 0, a ring's sample is still in flight to
-        # the tap (spin for it); above 0, the tap was ahead of the doorbell (no spin)
+        # samples the GID reader delivered minus rings: below 0, a ring's sample is still in
+        # flight to it (spin for it); above 0, it was ahead of the doorbell (no spin)
         self._balance = 0
-        self.waits = 0  # rings whose sample the tap did not have within the spin
+        self.waits = 0  # rings whose sample the GID reader did not have within the spin
 
     def set_sources(self, sources: Sequence[str]) -> None:
         """Trust these node names from now on (known GIDs are looked up again)."""
@@ -237,7 +245,7 @@ class PinnedSubscription:
     @property
     def reader(self) -> Any:
         """The subscription whose matched publishers say the topic is connected."""
-        return self.doorbell if self.doorbell is not None else self.tap.sub
+        return self.doorbell if self.doorbell is not None else self.gid_reader
 
     @property
     def dropped(self) -> int:
@@ -252,32 +260,38 @@ class PinnedSubscription:
         ]
 
     def _rung(self, _doorbell_copy: bytes) -> None:
-        """A sample has arrived: deliver every sample the tap holds, each with its own GID;
-        when the tap has not got this one yet, spin up to :data:`TAP_SPIN_S` for it.
+        """A sample has arrived: deliver every sample the GID reader holds, each with its own
+        GID; when it has not got this one yet, spin up to :data:`READER_SPIN_S` for it.
         """
         self._balance += self._drain() - 1
         if self._balance >= 0:  # this ring's sample is delivered (now or by an earlier drain)
             return
-        end = time.monotonic() + TAP_SPIN_S
+        end = time.monotonic() + READER_SPIN_S
         while self._balance < 0 and time.monotonic() < end:
             time.sleep(0.0001)  # let the other processes of a busy machine run
             self._balance += self._drain()
         self.waits += self._balance < 0  # the next ring or guard tick delivers it
 
     def deliver_pending(self) -> None:
-        """Deliver what the tap holds (called by the node's guard tick). A ring still owed its
-        sample after a whole tick without one is forgiven (too late, or never tapped), so that
-        later rings do not spin for it.
+        """Deliver what the GID reader holds (called by the node's guard tick). A ring still
+        owed its sample after a whole tick without one is forgiven (too late, or never read),
+        so that later rings do not spin for it.
         """
         drained = self._drain()
         self._balance += drained
         if not drained and self._balance < 0:
             self._balance = 0
 
+    def close(self) -> None:
+        """Destroy the readers (the node stays)."""
+        if self.doorbell is not None:
+            self.node.destroy_subscription(self.doorbell)
+        self.gid_reader.close()
+
     def _drain(self) -> int:
-        """Offer every sample the tap holds, in its order, to the gate; how many."""
+        """Offer every sample the GID reader holds, in its order, to the gate; how many."""
         n = 0
-        while (got := self.tap.take()) is not None:
+        while (got := self.gid_reader.take()) is not None:
             self.gate.offer(*got)
             n += 1
         return n

@@ -46,7 +46,7 @@ from auv_msgs_py.node_tools import (
     qos_profile,
     run,
 )
-from auv_msgs_py.pinned import Tap, tap_node
+from auv_msgs_py.pinned import Reader
 
 SERVICE_TIMEOUT_S = 5.0
 
@@ -175,8 +175,7 @@ class FoxgloveNode(Node):
         super().__init__(contract.FOXGLOVE, **kwargs)
         vals = declare(self, foxglove_specs())
         self.view = LiveView(self, vals["host"], vals["port"], vals["scene.rate"], vals["backlog"])
-        self._readers: dict[str, Tap] = {}
-        self._tap_host = tap_node(self)  # never spun: the relay timer takes from its readers
+        self._readers: dict[str, Reader] = {}  # no executor takes from them: the relay timer
         self._wall = Clock(clock_type=ClockType.SYSTEM_TIME)
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(0.05, self._reconcile, clock=steady)
@@ -191,17 +190,14 @@ class FoxgloveNode(Node):
             # reader lets DDS overwrite the rest without a Python callback each
             depth = 1 if topic in contract.PER_SAMPLE else 50
             qos = contract.QosSpec(reliable=False, depth=depth, transient_local=False)
-            sub = self._tap_host.create_subscription(
-                msg_class(topic.type_name), name, lambda _m: None, qos_profile(qos), raw=True
-            )
-            self._readers[name] = Tap(sub)
+            self._readers[name] = Reader(self, msg_class(topic.type_name), name, qos_profile(qos))
         for name in set(self._readers) - wanted:
-            self._tap_host.destroy_subscription(self._readers.pop(name).sub)
+            self._readers.pop(name).close()
 
     def _relay(self) -> None:
         t = self._wall.now().nanoseconds
-        for name, tap in self._readers.items():
-            while (got := tap.take()) is not None:
+        for name, reader in self._readers.items():
+            while (got := reader.take()) is not None:
                 self.view.relay(name, got[0], t)
 
     def destroy_node(self) -> None:

@@ -187,7 +187,8 @@ def record_counts(
         (float(v.get("longest_hold_s", 0.0)) for v in security.values()), default=0.0
     )
     # rings of the pinned readers whose sample came late from the GID reader (pinned.py)
-    out["tap_waits_samples"] = sum(int(v.get("tap_waits", 0)) for v in security.values())
+    waits = sum(int(v.get("gid_reader_waits", 0)) for v in security.values())
+    out["gid_reader_waits_samples"] = waits
     mu = contents.raw.get(contract.resolve(contract.MU.name, namespace), [])
     truth = contents.raw.get(contract.resolve(contract.FAULT_TRUTH.name, namespace), [])
     out["failsafe_without_command"] = 0
