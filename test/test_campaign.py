@@ -20,9 +20,11 @@ import pytest
 import yaml
 
 from auv_ftc_ros.apps.campaign.batch_engine import simulate_scenarios
+from auv_ftc_ros.apps.campaign.engine import rerun_errors
 from auv_ftc_ros.apps.campaign.rows import run_scenario
 from auv_ftc_ros.apps.campaign.runner import Execution, run_campaign
 from auv_ftc_ros.apps.campaign.spec import CampaignSpec, yaml_value
+from auv_ftc_ros.core.metrics import tracking_error
 from auv_msgs_py.params import ScenarioError
 
 SPEC = {
@@ -148,7 +150,8 @@ def test_a_refused_draw_is_recorded_with_its_reason(tmp_path):
 
 def test_every_run_reproduces_with_auv_ftc_sim(reference, tmp_path):
     """The ``set`` recorded for a run, given to ``auv-ftc sim``, gives the same metrics
-    (<= 1e-9 relative) and the same trajectory (<= 1e-6 m).
+    (<= 1e-9 relative) and the same trajectory (<= 1e-6 m); the worst runs' figure re-runs
+    them (on two processes) to the same error, bit for bit.
     """
     spec = CampaignSpec.from_dict(SPEC)
     table = rows(reference)
@@ -157,6 +160,7 @@ def test_every_run_reproduces_with_auv_ftc_sim(reference, tmp_path):
     batch = simulate_scenarios(
         [run_scenario(spec, json.loads(r["set"])) for r in picks], record=True
     )
+    reruns = rerun_errors(spec, [json.loads(r["set"]) for r in picks], workers=2)
     for i, row in enumerate(picks):
         sets = [a for s in json.loads(row["set"]) for a in ("--set", s)]
         out = tmp_path / f"run{row['run']}"
@@ -186,6 +190,8 @@ def test_every_run_reproduces_with_auv_ftc_sim(reference, tmp_path):
         s = np.load(out / "timeseries.npz")
         for key in ("x", "y"):
             assert np.max(np.abs(s[key] - batch.result.series[i][key])) <= 1e-6
+        assert np.array_equal(reruns[i][0], s["t"])
+        assert np.array_equal(reruns[i][1], tracking_error(s))
     assert float(spin["peak_yaw_rate_rad_s"]) > 3.0  # a spinning start among them
 
 

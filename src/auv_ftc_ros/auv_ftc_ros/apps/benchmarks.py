@@ -24,7 +24,7 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 
@@ -460,4 +460,77 @@ def bench_campaign(args: argparse.Namespace) -> int:
         f"wall, {summary['runs_per_minute']:.0f} runs/min, {rate:.0f} simulated s per wall s"
     )
     print(f"throughput ratio campaign / single-run loop: {rate / loop_rate:.1f}x")
+    if args.breakdown:
+        print(campaign_breakdown(spec, min(args.chunk_size, args.runs)))
     return 0
+
+
+BREAKDOWN_S = 10.0  # simulated seconds of the breakdown's chunk
+
+
+class _ComponentTimer:
+    """Wall time spent in each batch component's per-sample method (the batch loop's calls)."""
+
+    METHODS: ClassVar[dict[str, str]] = {
+        "plant": "step",
+        "controller": "compute",
+        "actuator chain": "apply",
+        "reference": "sample",
+    }
+
+    def __init__(self) -> None:
+        self.seconds = dict.fromkeys(self.METHODS, 0.0)
+
+    def wrap(self, name: str, component: Any) -> Any:
+        """``component`` with its per-sample method timed (everything else passed through)."""
+        seconds, method = self.seconds, self.METHODS[name]
+
+        class Timed:
+            def __getattr__(self, attr: str) -> Any:
+                value = getattr(component, attr)
+                if attr != method:
+                    return value
+
+                def timed(*a: Any, **kw: Any) -> Any:
+                    t0 = time.perf_counter()
+                    out = value(*a, **kw)
+                    seconds[name] += time.perf_counter() - t0
+                    return out
+
+                return timed
+
+        return Timed()
+
+
+def campaign_breakdown(spec: Any, runs: int) -> str:
+    """Where a batch's time goes: one chunk of ``runs`` runs of ``spec`` for
+    :data:`BREAKDOWN_S` simulated seconds in this process, each component's per-sample method
+    timed (ms per control period; the rest is the loop's own work: stops, metrics, finiteness),
+    and the memory per run (``tracemalloc``'s peak while the chunk is built and run, divided
+    by the runs).
+    """
+    import tracemalloc
+
+    from auv_ftc_ros.apps.campaign.batch_engine import simulate_scenarios
+    from auv_ftc_ros.apps.campaign.rows import run_scenario
+
+    base = spec.base_scenario()
+    duration = min(BREAKDOWN_S, base.duration)
+    sets = [spec.overrides(spec.draws(r), base) for r in range(runs)]
+    sets = [[*s, f"scenario.duration={duration!r}"] for s in sets]
+    timer = _ComponentTimer()
+    batch = simulate_scenarios([run_scenario(spec, s) for s in sets], wrap=timer.wrap)
+    periods = round(duration / batch.result.control_period_s)
+    per = {name: sec / periods * 1e3 for name, sec in timer.seconds.items()}
+    per["rest (loop)"] = max(batch.result.wall_time_s / periods * 1e3 - sum(per.values()), 0.0)
+    body = ", ".join(f"{k} {v:.3f}" for k, v in sorted(per.items(), key=lambda kv: -kv[1]))
+    tracemalloc.start()
+    simulate_scenarios([run_scenario(spec, s) for s in sets[:runs]])
+    peak = tracemalloc.get_traced_memory()[1]
+    tracemalloc.stop()
+    total = batch.result.wall_time_s / periods * 1e3
+    return (
+        f"breakdown (one chunk of {runs} runs, {duration:g} s simulated, this process): per "
+        f"control period {total:.3f} ms: {body} ms; memory per run {peak / runs / 1024:.0f} kB "
+        f"(tracemalloc peak / runs)"
+    )

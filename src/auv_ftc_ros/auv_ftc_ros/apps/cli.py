@@ -298,7 +298,7 @@ def _cmd_campaign(args: argparse.Namespace) -> int:
         where = out if i == 0 else out / "compare" / label
         summary = run_campaign(s, where, execution, resume=args.resume)
         if not args.no_figures:
-            write_outputs(s, where, summary)
+            write_outputs(s, where, summary, execution.workers)
         outs[label] = where
         ci = summary["converged_ci95"]
         print(
@@ -495,6 +495,11 @@ def _add_bench(sub: Any) -> None:
     bcamp.add_argument("--chunk-size", type=int, default=128, help="runs per chunk (default 128)")
     bcamp.add_argument("--engine", choices=("auto", "batch", "scalar"), default="auto")
     bcamp.add_argument("--repeat", type=int, default=3, help="single-run loop runs (default 3)")
+    bcamp.add_argument(
+        "--breakdown",
+        action="store_true",
+        help="also time each component of one chunk per control period, and its memory per run",
+    )
     bcamp.set_defaults(func=_cmd_bench)
 
 

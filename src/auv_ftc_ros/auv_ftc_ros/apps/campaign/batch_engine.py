@@ -5,7 +5,7 @@
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -64,8 +64,11 @@ def simulate_scenarios(
     window: tuple[float, float] | None = None,
     tol: float | None = None,
     record: bool = False,
+    wrap: Callable[[str, Any], Any] | None = None,
 ) -> Batch:
-    """Simulate valid scenarios (same structure: duration, Ts, dt, kinds) as one batch.
+    """Simulate valid scenarios (same structure: duration, Ts, dt, kinds) as one batch;
+    ``wrap(name, component)`` may stand in for the plant, chain, controller and reference
+    (``auv-ftc bench campaign --breakdown`` times them).
 
     Raises:
         ScenarioError: a scenario the builders refuse.
@@ -77,11 +80,19 @@ def simulate_scenarios(
     periods = {s.control_period for s in scenarios}
     if len(durations) != 1 or len(periods) != 1:
         raise ValueError("the runs of a batch share duration and control period")
+    components: dict[str, Any] = {
+        "plant": BatchPlant([p.plant for p in parts]),
+        "actuator chain": BatchChain([p.chain for p in parts]),
+        "controller": batch_controller([p.controller for p in parts]),
+        "reference": BatchReference([p.trajectory for p in parts]),
+    }
+    if wrap is not None:
+        components = {name: wrap(name, c) for name, c in components.items()}
     result = simulate_batch(
-        BatchPlant([p.plant for p in parts]),
-        BatchChain([p.chain for p in parts]),
-        batch_controller([p.controller for p in parts]),
-        BatchReference([p.trajectory for p in parts]),
+        components["plant"],
+        components["actuator chain"],
+        components["controller"],
+        components["reference"],
         durations.pop(),
         periods.pop(),
         np.array([p.hand_offset for p in parts]),

@@ -11,7 +11,7 @@ can run it.
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 import numpy as np
@@ -19,11 +19,10 @@ import numpy as np
 from auv_ftc_ros.apps.campaign.batch_engine import batch_chunk, unsupported
 from auv_ftc_ros.apps.campaign.rows import converged, flatten_metrics, new_row, run_scenario
 from auv_ftc_ros.apps.campaign.spec import CampaignSpec
-from auv_ftc_ros.builders.offline import build_all, run_offline
+from auv_ftc_ros.builders.offline import run_offline
 from auv_ftc_ros.core.metrics import MetricsAccumulator, tracking_error
 from auv_msgs_py.params import ScenarioError
 
-ENGINES = ("auto", "batch", "scalar")
 ENGINES = ("auto", "batch", "scalar")
 
 
@@ -78,8 +77,23 @@ def run_chunk(
     return scalar_chunk(spec_doc, chunk, runs)
 
 
-def rerun_series(spec: CampaignSpec, sets: list[str]) -> dict[str, np.ndarray]:
-    """One run's full time series, re-run alone (the worst runs' figure)."""
-    scenario = run_scenario(spec, sets)
-    build_all(scenario)
-    return run_offline(scenario).result.series
+def rerun_errors(
+    spec: CampaignSpec, sets: Sequence[list[str]], workers: int = 1
+) -> list[tuple[np.ndarray, np.ndarray]]:
+    """Time and tracking error of runs re-run for a figure (the worst runs'), each given by its
+    ``set``, with ``auv-ftc sim``'s loop, on up to ``workers`` processes. (A batch of ten runs
+    is no faster than ten single runs: numpy's cost per call, not the arithmetic, bounds it.)
+    """
+    doc = spec.source | {"chunk_size": spec.chunk_size}
+    if workers <= 1 or len(sets) <= 1:
+        return [_rerun_error(doc, s) for s in sets]
+    from concurrent.futures import ProcessPoolExecutor
+
+    with ProcessPoolExecutor(max_workers=min(workers, len(sets))) as pool:
+        return list(pool.map(_rerun_error, [doc] * len(sets), sets))
+
+
+def _rerun_error(spec_doc: Mapping[str, Any], sets: list[str]) -> tuple[np.ndarray, np.ndarray]:
+    spec = CampaignSpec.from_dict(spec_doc)
+    series = run_offline(run_scenario(spec, sets)).result.series
+    return series["t"], tracking_error(series)

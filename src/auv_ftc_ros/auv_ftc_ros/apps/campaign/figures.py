@@ -15,10 +15,9 @@ import numpy as np
 import yaml
 
 from auv_ftc_ros.apps.analysis.figures import color_for
-from auv_ftc_ros.apps.campaign.engine import rerun_series
+from auv_ftc_ros.apps.campaign.engine import rerun_errors
 from auv_ftc_ros.apps.campaign.spec import CampaignSpec
 from auv_ftc_ros.builders.scenario import build_trajectory
-from auv_ftc_ros.core.metrics import tracking_error
 
 Row = Mapping[str, Any]
 OUTCOME_COLORS = {
@@ -147,15 +146,20 @@ def histograms(rows: Sequence[Row], path: Path) -> Path:
     return _save(fig, path)
 
 
-def worst_runs(spec: CampaignSpec, summary: Mapping[str, Any], path: Path) -> Path:
-    """The error against time of the ten worst runs, each re-run alone with its ``set``."""
+def worst_runs(
+    spec: CampaignSpec, summary: Mapping[str, Any], path: Path, workers: int = 1
+) -> Path:
+    """The error against time of the ten worst runs, each re-run alone with its ``set`` (on up
+    to ``workers`` processes).
+    """
     fig, ax = plt.subplots(figsize=(8, 4.5))
     w0, w1 = spec.window
-    for i, w in enumerate(summary["worst"]):
-        s = rerun_series(spec, w["set"])
+    worst = summary["worst"]
+    errors = rerun_errors(spec, [w["set"] for w in worst], workers)
+    for i, (w, (t, err)) in enumerate(zip(worst, errors, strict=True)):
         ax.semilogy(
-            s["t"],
-            np.maximum(tracking_error(s), 1e-4),
+            t,
+            np.maximum(err, 1e-4),
             lw=0.8,
             color=f"C{i % 10}",
             label=f"run {w['run']}",
@@ -171,15 +175,19 @@ def worst_runs(spec: CampaignSpec, summary: Mapping[str, Any], path: Path) -> Pa
 
 
 def write_campaign_figures(
-    spec: CampaignSpec, rows: Sequence[Row], summary: Mapping[str, Any], out: Path
+    spec: CampaignSpec,
+    rows: Sequence[Row],
+    summary: Mapping[str, Any],
+    out: Path,
+    workers: int = 1,
 ) -> list[Path]:
-    """Every figure of one campaign into ``out``."""
+    """Every figure of one campaign into ``out`` (re-runs on up to ``workers`` processes)."""
     out.mkdir(parents=True, exist_ok=True)
     label = spec.controller or str(spec.base_scenario().params("controller").get("type"))
     paths = [
         convergence_map(spec, rows, out / "convergence_map.png"),
         histograms(rows, out / "histograms.png"),
-        worst_runs(spec, summary, out / "worst_runs.png"),
+        worst_runs(spec, summary, out / "worst_runs.png", workers),
     ]
     if any("start_offset.distance" in r for r in rows):
         horizon = spec.base_scenario().duration

@@ -36,9 +36,7 @@ def run_scenario(spec: CampaignSpec, sets: list[str]) -> Scenario:
     """The scenario of one run: the spec's scenario, controller, variant and duration with the
     run's ``--set`` list (what ``auv-ftc sim`` would build from the same arguments).
     """
-    return configure(
-        Scenario.load(spec.scenario), spec.controller, spec.variant, spec.duration, sets
-    )
+    return configure(spec.loaded_scenario(), spec.controller, spec.variant, spec.duration, sets)
 
 
 def converged(row: Mapping[str, Any], tol: float) -> bool:

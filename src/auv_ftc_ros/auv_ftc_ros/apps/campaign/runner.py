@@ -420,12 +420,16 @@ def compare_spec(spec: CampaignSpec, controller: str) -> CampaignSpec:
     return CampaignSpec.from_dict(doc)
 
 
-def write_outputs(spec: CampaignSpec, out: Path, summary: Mapping[str, Any]) -> None:
-    """The figures of a finished campaign (the worst runs are re-run for their time series)."""
+def write_outputs(
+    spec: CampaignSpec, out: Path, summary: Mapping[str, Any], workers: int = 1
+) -> None:
+    """The figures of a finished campaign (the worst runs are re-run for their time series, on
+    up to ``workers`` local processes).
+    """
     from auv_ftc_ros.apps.campaign.figures import write_campaign_figures
 
     rows = read_rows(out)
-    write_campaign_figures(spec, rows, summary, out / "figures")
+    write_campaign_figures(spec, rows, summary, out / "figures", workers)
 
 
 def read_rows(out: Path) -> list[dict[str, Any]]:

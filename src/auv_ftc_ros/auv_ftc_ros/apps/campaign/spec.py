@@ -14,6 +14,7 @@ same list given to ``auv-ftc sim --set`` reproduces the run.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import itertools
 import math
 import re
@@ -327,10 +328,17 @@ class CampaignSpec:
         end = self.base_scenario().duration
         return (max(0.0, end - 20.0), end)
 
+    def loaded_scenario(self) -> Scenario:
+        """The spec's scenario as loaded, parsed once per process and file version (8 ms of
+        YAML a run otherwise); every configured copy is a deep copy, so it is never changed.
+        """
+        path = Path(self.scenario)
+        return _load(self.scenario, path.stat().st_mtime_ns if path.is_file() else 0)
+
     def base_scenario(self) -> Scenario:
         """The scenario with the spec's controller, variant, duration and fixed set."""
         return configure(
-            Scenario.load(self.scenario), self.controller, self.variant, self.duration, self.fixed
+            self.loaded_scenario(), self.controller, self.variant, self.duration, self.fixed
         )
 
     def draws(self, run: int) -> dict[str, Any]:
@@ -398,3 +406,8 @@ def _split(column: str) -> tuple[str, int | None]:
     if m:
         return m.group("name"), int(m.group("index"))
     return column, None
+
+
+@functools.lru_cache(maxsize=8)
+def _load(scenario: str, _version: int) -> Scenario:
+    return Scenario.load(scenario)
