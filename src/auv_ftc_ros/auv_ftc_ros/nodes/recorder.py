@@ -83,8 +83,8 @@ class RecorderNode(Node):
             topic = by_name[name]
             if name in pinned:
                 sources = vals["security.mu_sources"] if topic is contract.MU else None
-                # no wake-up: the recorder is off the lock-step path, and its guard's tick
-                # takes what the readers hold (no callback per sample and topic)
+                # no doorbell: the recorder is off the lock-step path, and one DDS reader per
+                # topic (drained by the guard's tick) saves it a callback per sample and topic
                 self._subs[name] = self.guard.subscribe(
                     topic, self._callback(topic), sources, self._foreign_callback(topic), False
                 ).reader

@@ -11,6 +11,7 @@ can run it.
 from __future__ import annotations
 
 import math
+import signal
 from collections.abc import Mapping, Sequence
 from typing import Any
 
@@ -77,6 +78,12 @@ def run_chunk(
     return scalar_chunk(spec_doc, chunk, runs)
 
 
+def ignore_sigint() -> None:
+    """Pool workers leave Ctrl-C to the parent, which stops them (SIGTERM: they end at once)."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+
+
 def rerun_errors(
     spec: CampaignSpec, sets: Sequence[list[str]], workers: int = 1
 ) -> list[tuple[np.ndarray, np.ndarray]]:
@@ -89,7 +96,9 @@ def rerun_errors(
         return [_rerun_error(doc, s) for s in sets]
     from concurrent.futures import ProcessPoolExecutor
 
-    with ProcessPoolExecutor(max_workers=min(workers, len(sets))) as pool:
+    with ProcessPoolExecutor(
+        max_workers=min(workers, len(sets)), initializer=ignore_sigint
+    ) as pool:
         return list(pool.map(_rerun_error, [doc] * len(sets), sets))
 
 

@@ -34,7 +34,7 @@ import numpy as np
 import yaml
 
 from auv_ftc_ros.apps.campaign.batch_engine import unsupported
-from auv_ftc_ros.apps.campaign.engine import run_chunk
+from auv_ftc_ros.apps.campaign.engine import ignore_sigint, run_chunk
 from auv_ftc_ros.apps.campaign.spec import CampaignSpec
 from auv_ftc_ros.apps.progress import Progress
 from auv_msgs_py.params import ScenarioError
@@ -143,12 +143,6 @@ class RunTally:
         self.view.done()
 
 
-def _ignore_sigint() -> None:
-    """Pool workers leave Ctrl-C to the parent, which stops them (SIGTERM: they end at once)."""
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-    signal.signal(signal.SIGTERM, signal.SIG_DFL)
-
-
 def _interrupt(signum: int, frame: Any) -> None:
     raise KeyboardInterrupt(signal.Signals(signum).name)
 
@@ -196,7 +190,7 @@ def _run_local(
 ) -> None:
     retries = 0
     while todo:
-        pool = ProcessPoolExecutor(max_workers=execution.workers, initializer=_ignore_sigint)
+        pool = ProcessPoolExecutor(max_workers=execution.workers, initializer=ignore_sigint)
         futures: dict[Future[list[dict[str, Any]]], int] = {
             pool.submit(run_chunk, doc, c, runs, execution.engine): c for c, runs in todo.items()
         }
