@@ -22,7 +22,7 @@ import yaml
 from auv_ftc_ros.apps.campaign.batch_engine import simulate_scenarios
 from auv_ftc_ros.apps.campaign.engine import rerun_errors
 from auv_ftc_ros.apps.campaign.rows import run_scenario
-from auv_ftc_ros.apps.campaign.runner import Execution, run_campaign
+from auv_ftc_ros.apps.campaign.runner import Execution, kept_errors, run_campaign
 from auv_ftc_ros.apps.campaign.spec import CampaignSpec, yaml_value
 from auv_ftc_ros.core.metrics import tracking_error
 from auv_msgs_py.params import ScenarioError
@@ -193,6 +193,23 @@ def test_every_run_reproduces_with_auv_ftc_sim(reference, tmp_path):
         assert np.array_equal(reruns[i][0], s["t"])
         assert np.array_equal(reruns[i][1], tracking_error(s))
     assert float(spin["peak_yaw_rate_rad_s"]) > 3.0  # a spinning start among them
+
+
+def test_each_chunk_keeps_its_worst_runs_error_for_the_figure(tmp_path):
+    """The worst runs' figure re-runs nothing: each chunk keeps the error series of its ten
+    worst runs, the campaign's ten worst are among them, and each equals its run re-run alone
+    (the same times, the error within 1e-6 m).
+    """
+    spec = CampaignSpec.from_dict(SPEC | {"chunk_size": 15})
+    summary = run_campaign(spec, tmp_path / "c", Execution(workers=1))
+    kept = kept_errors(tmp_path / "c")
+    assert len(kept) == 20  # ten of each chunk's fifteen
+    worst = [w["run"] for w in summary["worst"]]
+    assert len(worst) == 10 and set(worst) <= set(kept)
+    picks = summary["worst"][:2]
+    for w, (t, err) in zip(picks, rerun_errors(spec, [w["set"] for w in picks]), strict=True):
+        assert np.array_equal(kept[w["run"]][0], t)
+        assert np.max(np.abs(kept[w["run"]][1] - err)) <= 1e-6
 
 
 def test_the_results_depend_only_on_the_spec(reference, tmp_path):

@@ -11,7 +11,13 @@ from typing import Any
 
 import numpy as np
 
-from auv_ftc_ros.apps.campaign.rows import converged, flatten_metrics, new_row, run_scenario
+from auv_ftc_ros.apps.campaign.rows import (
+    converged,
+    flatten_metrics,
+    keep_error_series,
+    new_row,
+    run_scenario,
+)
 from auv_ftc_ros.apps.campaign.spec import CampaignSpec
 from auv_ftc_ros.builders.offline import Parts, build_all, metrics_record
 from auv_ftc_ros.builders.scenario import Scenario
@@ -65,6 +71,7 @@ def simulate_scenarios(
     tol: float | None = None,
     record: bool = False,
     wrap: Callable[[str, Any], Any] | None = None,
+    keep_error: bool = False,
 ) -> Batch:
     """Simulate valid scenarios (same structure: duration, Ts, dt, kinds) as one batch;
     ``wrap(name, component)`` may stand in for the plant, chain, controller and reference
@@ -108,6 +115,7 @@ def simulate_scenarios(
             )
         ),
         failsafe_tau=np.array([p.failsafe_tau for p in parts]),
+        keep_error=keep_error,
     )
     return Batch(list(scenarios), parts, result)
 
@@ -152,9 +160,10 @@ def batch_chunk(spec: CampaignSpec, chunk: int, runs: list[int]) -> list[dict[st
         valid.append(row)
         scenarios.append(scn)
     if scenarios:
-        batch = simulate_scenarios(scenarios, spec.window, spec.converge_tol)
+        batch = simulate_scenarios(scenarios, spec.window, spec.converge_tol, keep_error=True)
         for i, row in enumerate(valid):
             row.update(flatten_metrics(run_metrics(batch, i)))
             row.update(batch.result.metrics.convergence(i))
             row["converged"] = converged(row, spec.converge_tol)
+        keep_error_series(valid, batch.result.error_series)
     return rows

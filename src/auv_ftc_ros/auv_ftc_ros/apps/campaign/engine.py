@@ -18,7 +18,13 @@ from typing import Any
 import numpy as np
 
 from auv_ftc_ros.apps.campaign.batch_engine import batch_chunk, unsupported
-from auv_ftc_ros.apps.campaign.rows import converged, flatten_metrics, new_row, run_scenario
+from auv_ftc_ros.apps.campaign.rows import (
+    converged,
+    flatten_metrics,
+    keep_error_series,
+    new_row,
+    run_scenario,
+)
 from auv_ftc_ros.apps.campaign.spec import CampaignSpec
 from auv_ftc_ros.builders.offline import run_offline
 from auv_ftc_ros.core.metrics import MetricsAccumulator, tracking_error
@@ -32,7 +38,7 @@ def scalar_chunk(spec_doc: Mapping[str, Any], chunk: int, runs: list[int]) -> li
     spec = CampaignSpec.from_dict(spec_doc)
     base = spec.base_scenario()
     window, tol = spec.window, spec.converge_tol
-    rows = []
+    rows, simulated, errors = [], [], []
     for run in runs:
         draws = spec.draws(run)
         sets = spec.overrides(draws, base)
@@ -46,13 +52,15 @@ def scalar_chunk(spec_doc: Mapping[str, Any], chunk: int, runs: list[int]) -> li
         s = result.result.series
         acc = MetricsAccumulator(1, math.inf, window, tol)
         col = {k: s[k][:, None] for k in ("u", "r", "tau_u", "tau_r")}
-        acc.update(
-            s["t"], tracking_error(s)[:, None], col["u"], col["r"], col["tau_u"], col["tau_r"]
-        )
+        err = tracking_error(s)
+        acc.update(s["t"], err[:, None], col["u"], col["r"], col["tau_u"], col["tau_r"])
         row.update(flatten_metrics(result.metrics))
         row.update(acc.convergence(0))
         row["converged"] = converged(row, tol)
         rows.append(row)
+        simulated.append(row)
+        errors.append((s["t"], err))
+    keep_error_series(simulated, errors.__getitem__)
     return rows
 
 

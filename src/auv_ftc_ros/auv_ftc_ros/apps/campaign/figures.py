@@ -147,16 +147,29 @@ def histograms(rows: Sequence[Row], path: Path) -> Path:
 
 
 def worst_runs(
-    spec: CampaignSpec, summary: Mapping[str, Any], path: Path, workers: int = 1
+    spec: CampaignSpec,
+    summary: Mapping[str, Any],
+    path: Path,
+    workers: int = 1,
+    kept: Mapping[int, tuple[np.ndarray, np.ndarray]] | None = None,
 ) -> Path:
-    """The error against time of the ten worst runs, each re-run alone with its ``set`` (on up
-    to ``workers`` processes).
+    """The error against time of the ten worst runs: the series their chunks kept, or each
+    run re-run alone with its ``set`` (on up to ``workers`` processes) where none was kept.
     """
     fig, ax = plt.subplots(figsize=(8, 4.5))
     w0, w1 = spec.window
     worst = summary["worst"]
-    errors = rerun_errors(spec, [w["set"] for w in worst], workers)
-    for i, (w, (t, err)) in enumerate(zip(worst, errors, strict=True)):
+    kept = kept or {}
+    missing = [w for w in worst if w["run"] not in kept]
+    rerun = dict(
+        zip(
+            [w["run"] for w in missing],
+            rerun_errors(spec, [w["set"] for w in missing], workers),
+            strict=True,
+        )
+    )
+    for i, w in enumerate(worst):
+        t, err = kept[w["run"]] if w["run"] in kept else rerun[w["run"]]
         ax.semilogy(
             t,
             np.maximum(err, 1e-4),
@@ -180,14 +193,17 @@ def write_campaign_figures(
     summary: Mapping[str, Any],
     out: Path,
     workers: int = 1,
+    kept: Mapping[int, tuple[np.ndarray, np.ndarray]] | None = None,
 ) -> list[Path]:
-    """Every figure of one campaign into ``out`` (re-runs on up to ``workers`` processes)."""
+    """Every figure of one campaign into ``out`` (``kept``: the error series the chunks kept,
+    by run; the other worst runs are re-run on up to ``workers`` processes).
+    """
     out.mkdir(parents=True, exist_ok=True)
     label = spec.controller or str(spec.base_scenario().params("controller").get("type"))
     paths = [
         convergence_map(spec, rows, out / "convergence_map.png"),
         histograms(rows, out / "histograms.png"),
-        worst_runs(spec, summary, out / "worst_runs.png", workers),
+        worst_runs(spec, summary, out / "worst_runs.png", workers, kept),
     ]
     if any("start_offset.distance" in r for r in rows):
         horizon = spec.base_scenario().duration

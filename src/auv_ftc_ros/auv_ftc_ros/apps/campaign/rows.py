@@ -4,7 +4,8 @@ flattened), shared by both engines.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+import math
+from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
 from auv_ftc_ros.apps.campaign.spec import CampaignSpec
@@ -12,6 +13,9 @@ from auv_ftc_ros.builders.offline import configure
 from auv_ftc_ros.builders.scenario import Scenario
 
 WALL_CLOCK_KEYS = ("wall_time_s", "real_time_factor")
+WORST_RUNS = 10  # the summary's and the figure's worst runs
+# a row's key for the error series its chunk kept (not a column: saved beside the chunk)
+ERROR_SERIES = "_error_series"
 
 
 def flatten_metrics(metrics: Mapping[str, Any]) -> dict[str, Any]:
@@ -37,6 +41,31 @@ def run_scenario(spec: CampaignSpec, sets: list[str]) -> Scenario:
     run's ``--set`` list (what ``auv-ftc sim`` would build from the same arguments).
     """
     return configure(spec.loaded_scenario(), spec.controller, spec.variant, spec.duration, sets)
+
+
+def window_error(row: Mapping[str, Any]) -> float:
+    """The largest error in the convergence window (a run that never reached it: ``inf``)."""
+    err = row.get("window_error_max_m")
+    return math.inf if err is None else float(err)
+
+
+def worst_rows(rows: Sequence[Mapping[str, Any]]) -> list[Mapping[str, Any]]:
+    """The :data:`WORST_RUNS` rows with the largest window error (refused runs left out), in
+    ``rows``' order among equals: the campaign's worst runs are among its chunks' worst.
+    """
+    ranked = sorted((r for r in rows if not r.get("refused")), key=window_error, reverse=True)
+    return ranked[:WORST_RUNS]
+
+
+def keep_error_series(
+    rows: Sequence[dict[str, Any]], series: Callable[[int], tuple[Any, Any]]
+) -> None:
+    """Attach ``series(i)`` (time, tracking error) to the chunk's worst rows (row ``i`` of
+    ``rows``): the worst runs' figure needs no re-run of them.
+    """
+    index = {id(r): i for i, r in enumerate(rows)}
+    for row in worst_rows(rows):
+        rows[index[id(row)]][ERROR_SERIES] = series(index[id(row)])
 
 
 def converged(row: Mapping[str, Any], tol: float) -> bool:

@@ -35,6 +35,7 @@ import yaml
 
 from auv_ftc_ros.apps.campaign.batch_engine import unsupported
 from auv_ftc_ros.apps.campaign.engine import ignore_sigint, run_chunk
+from auv_ftc_ros.apps.campaign.rows import ERROR_SERIES, worst_rows
 from auv_ftc_ros.apps.campaign.spec import CampaignSpec
 from auv_ftc_ros.apps.progress import Progress
 from auv_msgs_py.params import ScenarioError
@@ -165,7 +166,17 @@ def _interruptible() -> Iterator[None]:
             signal.signal(s, handler)
 
 
+def _errors_path(out: Path, chunk: int) -> Path:
+    return out / "chunks" / f"chunk_{chunk:05d}.errors.npz"
+
+
 def _save(out: Path, chunk: int, rows: list[dict[str, Any]], engine: str) -> None:
+    kept = {r["run"]: r.pop(ERROR_SERIES) for r in rows if ERROR_SERIES in r}
+    if kept:  # before the chunk's rows: a chunk on disk has its series
+        arrays = {f"{q}_{run}": a for run, (t, e) in kept.items() for q, a in (("t", t), ("e", e))}
+        tmp = _errors_path(out, chunk).with_suffix(".tmp.npz")
+        np.savez(tmp, **arrays)
+        os.replace(tmp, _errors_path(out, chunk))
     _write_atomic(_chunk_path(out, chunk), json.dumps(rows))
     with (out / "chunks" / "done.jsonl").open("a") as log:
         log.write(
@@ -370,11 +381,6 @@ def summarize(
             else None
         )
 
-    def window_error(r: Mapping[str, Any]) -> float:
-        err = r.get("window_error_max_m")
-        return math.inf if err is None else float(err)  # a run that never reached it: worst
-
-    ranked = sorted((r for r in rows if not r.get("refused")), key=window_error, reverse=True)
     worst = [
         {
             "run": r["run"],
@@ -383,7 +389,7 @@ def summarize(
             "diverged": bool(r.get("diverged")),
             "set": r["set"],
         }
-        for r in ranked[:10]
+        for r in worst_rows(rows)
     ]
     n = len(rows)
     return {
@@ -423,7 +429,19 @@ def write_outputs(
     from auv_ftc_ros.apps.campaign.figures import write_campaign_figures
 
     rows = read_rows(out)
-    write_campaign_figures(spec, rows, summary, out / "figures", workers)
+    write_campaign_figures(spec, rows, summary, out / "figures", workers, kept_errors(out))
+
+
+def kept_errors(out: Path) -> dict[int, tuple[np.ndarray, np.ndarray]]:
+    """The error series the chunks kept (their worst runs'), by run id."""
+    kept = {}
+    for path in sorted((out / "chunks").glob("chunk_*.errors.npz")):
+        with np.load(path) as arrays:
+            for key in arrays.files:
+                if key.startswith("t_"):
+                    run = int(key[2:])
+                    kept[run] = (arrays[key], arrays[f"e_{run}"])
+    return kept
 
 
 def read_rows(out: Path) -> list[dict[str, Any]]:

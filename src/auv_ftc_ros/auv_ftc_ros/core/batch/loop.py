@@ -52,6 +52,15 @@ class BatchResult:
     wall_time_s: float
     control_period_s: float
     series: list[dict[str, FloatArray]] | None = field(default=None)
+    times: FloatArray | None = field(default=None)  # (samples,), with keep_error
+    errors: FloatArray | None = field(default=None)  # (samples, runs): |eta1 - eta_d|
+
+    def error_series(self, i: int) -> tuple[FloatArray, FloatArray]:
+        """Run ``i``'s time and tracking error over its samples (``keep_error``)."""
+        if self.times is None or self.errors is None:
+            raise ValueError("the batch kept no error series (keep_error)")
+        m = int(self.samples[i])
+        return self.times[:m].copy(), self.errors[:m, i].copy()
 
 
 class BatchPlant(Protocol):
@@ -103,6 +112,7 @@ def simulate_batch(
     progress: Callable[[float], None] | None = None,
     link: BatchLink | None = None,
     failsafe_tau: FloatArray | None = None,
+    keep_error: bool = False,
 ) -> BatchResult:
     """Run every run's closed loop for ``duration`` s (``round(duration / Ts)`` samples).
 
@@ -121,6 +131,8 @@ def simulate_batch(
         progress: called with the simulated time about once per simulated second.
         link: the runs' command links (``None``: ideal wires, the model skipped).
         failsafe_tau: ``(runs, 2)``, what each chain applies when its link fails safe.
+        keep_error: also return every run's tracking error per sample (``times``, ``errors``:
+            8 bytes a run and sample, against the full series' ~60 signals).
 
     """
     n = plant.n
@@ -130,6 +142,8 @@ def simulate_batch(
     runs = _Stops.of(n)
     block = _MetricsBlock(acc)
     series = _SeriesRecorder(n) if record else None
+    times = np.zeros(n_samples) if keep_error else None
+    errors = np.zeros((n_samples, n)) if keep_error else None
     safe = np.zeros((n, 2)) if failsafe_tau is None else np.asarray(failsafe_tau, dtype=float)
     every = max(1, round(1.0 / control_period))
     wall0 = time.perf_counter()
@@ -160,6 +174,8 @@ def simulate_batch(
             ls = hand_offset
             x1, y1 = x + ls * np.cos(psi), y + ls * np.sin(psi)
             err = np.hypot(x1 - ref.pos[0], y1 - ref.pos[1])
+            if errors is not None and times is not None:
+                times[k], errors[k] = t, err
             if series is not None:
                 # what the plant got: a stopped run's tau is 0
                 applied = act._replace(tau=(tau_u, tau_r))
@@ -186,6 +202,8 @@ def simulate_batch(
         wall_time_s=time.perf_counter() - wall0,
         control_period_s=control_period,
         series=None if series is None else series.per_run(runs.samples),
+        times=times,
+        errors=errors,
     )
 
 
