@@ -7,8 +7,9 @@ array: each stage's eqs. (2)-(3) are seven array operations for the three togeth
 fifteen, and the constants are 0-d arrays (numpy converts a Python float at every call). It is
 a twin kept for speed: numpy's cost per call, not its arithmetic, bounds a batch of a few hundred
 runs, and the plant was the largest part of a campaign's time (about 1.1 of 2.7 ms per control
-period for 128 runs). A/B on 2026-12-17, 500 periods of 128 paper plants, alternated: 1.03-1.55
-ms a period before, 0.77-0.84 ms stacked (docs/performance.md). The
+period for 128 runs). A/B on 2026-12-17, both versions in one process, alternated, 15 x 100
+periods of 128 paper plants, three times: median 1.01-1.03 ms a period with ``rk4_period``,
+0.73-0.74 ms stacked (docs/performance.md). The
 same operations in the same order per element, and numpy's ``cos``/``sin`` return ``math``'s
 bits here, so a run of the batch follows the single-run plant to the bit
 (``test/test_batch.py::test_batch_plant_is_the_single_run_plant`` holds them equal, with a

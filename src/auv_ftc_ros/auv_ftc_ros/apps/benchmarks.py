@@ -506,8 +506,9 @@ def campaign_breakdown(spec: Any, runs: int) -> str:
     """Where a batch's time goes: one chunk of ``runs`` runs of ``spec`` for
     :data:`BREAKDOWN_S` simulated seconds in this process, each component's per-sample method
     timed (ms per control period; the rest is the loop's own work: stops, metrics, finiteness),
-    and the memory per run (``tracemalloc``'s peak while the chunk is built and run, divided
-    by the runs).
+    and the memory per run (``tracemalloc``'s peak while the chunk is built and run as a
+    campaign runs it, its error kept per sample, divided by the runs; the kept error grows with
+    the duration: 8 bytes a sample).
     """
     import tracemalloc
 
@@ -525,12 +526,15 @@ def campaign_breakdown(spec: Any, runs: int) -> str:
     per["rest (loop)"] = max(batch.result.wall_time_s / periods * 1e3 - sum(per.values()), 0.0)
     body = ", ".join(f"{k} {v:.3f}" for k, v in sorted(per.items(), key=lambda kv: -kv[1]))
     tracemalloc.start()
-    simulate_scenarios([run_scenario(spec, s) for s in sets[:runs]])
+    simulate_scenarios([run_scenario(spec, s) for s in sets], keep_error=True)
     peak = tracemalloc.get_traced_memory()[1]
     tracemalloc.stop()
     total = batch.result.wall_time_s / periods * 1e3
+    per_run = peak / runs
+    at_spec = per_run + (round(base.duration / batch.result.control_period_s) - periods) * 8
     return (
         f"breakdown (one chunk of {runs} runs, {duration:g} s simulated, this process): per "
-        f"control period {total:.3f} ms: {body} ms; memory per run {peak / runs / 1024:.0f} kB "
-        f"(tracemalloc peak / runs)"
+        f"control period {total:.3f} ms: {body} ms; memory per run {per_run / 1024:.0f} kB at "
+        f"{duration:g} s (tracemalloc peak / runs), {at_spec / 1024:.0f} kB at the spec's "
+        f"{base.duration:g} s (the kept error: 8 bytes a sample)"
     )

@@ -49,11 +49,16 @@ def window_error(row: Mapping[str, Any]) -> float:
     return math.inf if err is None else float(err)
 
 
-def worst_rows(rows: Sequence[Mapping[str, Any]]) -> list[Mapping[str, Any]]:
-    """The :data:`WORST_RUNS` rows with the largest window error (refused runs left out), in
-    ``rows``' order among equals: the campaign's worst runs are among its chunks' worst.
+def worst_indices(rows: Sequence[Mapping[str, Any]]) -> list[int]:
+    """The indices of the :data:`WORST_RUNS` rows with the largest window error (refused runs
+    left out), in ``rows``' order among equals: the campaign's worst runs are among its
+    chunks' worst.
     """
-    ranked = sorted((r for r in rows if not r.get("refused")), key=window_error, reverse=True)
+    ranked = sorted(
+        (i for i, r in enumerate(rows) if not r.get("refused")),
+        key=lambda i: window_error(rows[i]),
+        reverse=True,
+    )
     return ranked[:WORST_RUNS]
 
 
@@ -63,15 +68,13 @@ def keep_error_series(
     """Attach ``series(i)`` (time, tracking error) to the chunk's worst rows (row ``i`` of
     ``rows``): the worst runs' figure needs no re-run of them.
     """
-    index = {id(r): i for i, r in enumerate(rows)}
-    for row in worst_rows(rows):
-        rows[index[id(row)]][ERROR_SERIES] = series(index[id(row)])
+    for i in worst_indices(rows):
+        rows[i][ERROR_SERIES] = series(i)
 
 
 def converged(row: Mapping[str, Any], tol: float) -> bool:
     """Not refused, not diverged, and the error within ``tol`` over the whole window."""
-    err = row.get("window_error_max_m")
-    return not row.get("refused") and not row.get("diverged") and err is not None and err <= tol
+    return not row.get("refused") and not row.get("diverged") and window_error(row) <= tol
 
 
 def new_row(run: int, chunk: int, draws: Mapping[str, Any], sets: list[str]) -> dict[str, Any]:

@@ -35,7 +35,7 @@ import yaml
 
 from auv_ftc_ros.apps.campaign.batch_engine import unsupported
 from auv_ftc_ros.apps.campaign.engine import ignore_sigint, run_chunk
-from auv_ftc_ros.apps.campaign.rows import ERROR_SERIES, worst_rows
+from auv_ftc_ros.apps.campaign.rows import ERROR_SERIES, worst_indices
 from auv_ftc_ros.apps.campaign.spec import CampaignSpec
 from auv_ftc_ros.apps.progress import Progress
 from auv_msgs_py.params import ScenarioError
@@ -389,7 +389,7 @@ def summarize(
             "diverged": bool(r.get("diverged")),
             "set": r["set"],
         }
-        for r in worst_rows(rows)
+        for r in (rows[i] for i in worst_indices(rows))
     ]
     n = len(rows)
     return {
@@ -429,17 +429,23 @@ def write_outputs(
     from auv_ftc_ros.apps.campaign.figures import write_campaign_figures
 
     rows = read_rows(out)
-    write_campaign_figures(spec, rows, summary, out / "figures", workers, kept_errors(out))
+    kept = kept_errors(out, [w["run"] for w in summary["worst"]])
+    write_campaign_figures(spec, rows, summary, out / "figures", workers, kept)
 
 
-def kept_errors(out: Path) -> dict[int, tuple[np.ndarray, np.ndarray]]:
-    """The error series the chunks kept (their worst runs'), by run id."""
+def kept_errors(
+    out: Path, runs: Iterable[int] | None = None
+) -> dict[int, tuple[np.ndarray, np.ndarray]]:
+    """The error series the chunks kept (their worst runs'), by run id: of ``runs`` only (each
+    chunk keeps ten), or all.
+    """
+    wanted = None if runs is None else set(runs)
     kept = {}
     for path in sorted((out / "chunks").glob("chunk_*.errors.npz")):
         with np.load(path) as arrays:
             for key in arrays.files:
-                if key.startswith("t_"):
-                    run = int(key[2:])
+                run = int(key[2:])
+                if key.startswith("t_") and (wanted is None or run in wanted):
                     kept[run] = (arrays[key], arrays[f"e_{run}"])
     return kept
 
