@@ -5,6 +5,9 @@ stranger's; a stranger is still dropped and named; nothing unverified is ever de
 
 from __future__ import annotations
 
+import os
+import subprocess
+import sys
 import time
 from types import SimpleNamespace
 
@@ -14,14 +17,20 @@ from rclpy.executors import SingleThreadedExecutor
 
 from auv_msgs_py import contract as c
 from auv_msgs_py.cdr import pack_wrench, unpack_wrench
-from auv_msgs_py.node_tools import SourceGuard, diagnostics_publisher, init_context, publisher
+from auv_msgs_py.node_tools import (
+    SourceGuard,
+    diagnostics_publisher,
+    init_context,
+    publisher,
+    subscription,
+)
 from auv_msgs_py.source_gate import (
     UNKNOWN_NODE_NAME,
     UNKNOWN_NODE_NAMESPACE,
     Endpoint,
     SourceGate,
 )
-from conftest import fresh_domain
+from conftest import fresh_domain, on_domain
 
 FRIEND, STRANGER = b"f" * 16, b"s" * 16
 
@@ -169,3 +178,108 @@ def test_a_pinned_subscription_over_dds_survives_the_race(answer, delivered):
         pub_node.destroy_node()
     finally:
         rclpy.try_shutdown(context=ctx)
+
+
+def test_a_writer_is_ready_only_once_each_listed_reader_has_matched_it():
+    """Real DDS in one process: a node's guard says ``resolving sources`` while its writer has
+    no reader of the topic's contract subscriber, ``sources resolved`` with the readers it
+    matched once that reader is there, and again, naming it, when the recorder's joins; after
+    :meth:`SourceGuard.run_started` it stops announcing.
+    """
+    ctx = rclpy.Context()
+    init_context(ctx, fresh_domain())
+    nodes, ex = [], SingleThreadedExecutor(context=ctx)
+    try:
+        node = rclpy.create_node("reference", context=ctx)
+        nodes.append(node)
+        pub = publisher(node, c.REFERENCE)
+        announced: list[tuple[str, dict[str, str]]] = []
+        guard = SourceGuard(node, diagnostics_publisher(node), writers=[(pub, c.REFERENCE)])
+        guard.diag = SimpleNamespace(  # what it would publish, as (message, values)
+            publish=lambda arr: announced.append(
+                (arr.status[0].message, {kv.key: kv.value for kv in arr.status[0].values})
+            )
+        )
+        ex.add_node(node)
+        readers_key = c.READERS + c.REFERENCE.name
+
+        def spin_until(done, timeout: float = 20.0) -> None:
+            deadline = time.monotonic() + timeout
+            while not done() and time.monotonic() < deadline:
+                ex.spin_once(timeout_sec=0.05)
+
+        spin_until(lambda: len(announced) >= 1)
+        assert announced[-1] == (
+            c.RESOLVING_SOURCES,
+            {c.REFERENCE.name: f"/{c.REFERENCE.name}: no reader of controller"},
+        )
+        assert not guard.resolved
+        for name in ("controller", "recorder"):
+            reader = rclpy.create_node(name, context=ctx)
+            nodes.append(reader)
+            subscription(reader, c.REFERENCE, lambda _data: None)
+            ex.add_node(reader)
+        ready = lambda: announced[-1][1].get(readers_key) == "controller recorder"  # noqa: E731
+        spin_until(ready)
+        assert ready() and guard.resolved
+        assert pub.get_subscription_count() == 2  # both matched: the announcement was true
+        guard.run_started()
+        n = len(announced)
+        spin_until(lambda: False, timeout=1.5)  # past the 1 s repeat
+        assert len(announced) <= n + 1  # at most its statistics, once
+        assert all(readers_key not in v for _, v in announced[n:])
+    finally:
+        ex.shutdown()
+        for n in nodes:
+            n.destroy_node()
+        rclpy.try_shutdown(context=ctx)
+
+
+def test_the_launcher_starts_no_run_before_each_writer_has_matched_the_recorder():
+    """The reference node in its own process, the launcher's supervisor in this one: with only
+    the controller's reader, the launcher's wait ends with the writer that has not matched the
+    recorder; once a reader named ``recorder`` is there (and its readiness said), it ends at once.
+    """
+    from auv_ftc_ros.apps.launcher.codes import LaunchError
+    from auv_ftc_ros.apps.launcher.supervision import Recording, Supervisor
+
+    domain = fresh_domain()
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "auv_ftc_ros.nodes.reference"],
+        env=env,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    rec = Recording()
+    sup = Supervisor(rec, domain)
+    stop = {"signal": None}
+    try:
+        with on_domain(env, "controller") as controller:
+            subscription(controller.node, c.REFERENCE, lambda _data: None)
+            sup.executor.add_node(controller.node)  # spun with the supervisor's waits
+            deadline = time.monotonic() + 60.0  # the node process up, its writer matched
+            while "/reference" not in rec.readers and time.monotonic() < deadline:
+                sup.spin(0.1)
+            with pytest.raises(LaunchError) as refused:
+                sup.wait_for_nodes(1.0, ["reference"], stop)
+            assert "the recorder did not match every topic" in str(refused.value)
+            assert "/reference's writers of auv/reference have not matched the recorder" in str(
+                refused.value
+            )
+            assert rec.readers["/reference"]["auv/reference"] == {"controller"}
+            with on_domain(env, "recorder") as recorder:
+                subscription(recorder.node, c.REFERENCE, lambda _data: None)
+                subscription(recorder.node, c.DIAGNOSTICS, lambda _data: None)
+                sup.executor.add_node(recorder.node)
+                rec.recorder_ready = True  # what the recorder's own "ready" says
+                sup.wait_for_nodes(30.0, ["reference"], stop)
+                assert rec.readers["/reference"]["auv/reference"] == {"controller", "recorder"}
+                sup.executor.remove_node(recorder.node)
+            sup.executor.remove_node(controller.node)
+    finally:
+        sup.close()
+        proc.terminate()
+        _, err = proc.communicate(timeout=30)
+    assert "Traceback" not in err, err

@@ -232,9 +232,12 @@ RECORDED = (*TOPICS, PARAMETER_EVENTS, ROSOUT)
 
 FOREIGN = "/_foreign"  # bag topic suffix for samples of publishers a pinned reader dropped
 COMMAND_TOPICS = (MU, TAU)  # their foreign samples are metrics.json's foreign_commands
-# what a node with pinned subscriptions says on diagnostics before its first sample
+# what a node of the graph says on diagnostics before its first sample
 # (auv_msgs_py.node_tools.SourceGuard); the launcher starts the plant once every node said the first
 SOURCES_RESOLVED, RESOLVING_SOURCES = "sources resolved", "resolving sources"
+# ... and, with the first, per topic it publishes, the nodes whose readers its writer matched:
+# key READERS + topic name, value the node names, space-separated
+READERS = "readers."
 START_SERVICE = "plant/start"  # std_srvs/Trigger, the plant's: start once the graph is connected
 START_WAITING = "waiting for readers"  # plant/start's answer while a hand-off lacks its reader
 

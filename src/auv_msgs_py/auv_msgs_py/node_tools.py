@@ -32,6 +32,7 @@ from rclpy.signals import SignalHandlerOptions
 from auv_msgs_py.contract import (
     DIAGNOSTICS,
     OPTIONAL,
+    READERS,
     RESOLVING_SOURCES,
     SOURCES_RESOLVED,
     QosSpec,
@@ -101,16 +102,23 @@ def unmatched_readers(node: Node, pub: Any, names: Sequence[str]) -> str:
     graph lists, and every listed reader matched to this writer (volatile: a sample published
     before a reader matched is lost to it).
     """
+    return writer_readers(node, pub, names)[0]
+
+
+def writer_readers(node: Node, pub: Any, names: Sequence[str]) -> tuple[str, set[str]]:
+    """:func:`unmatched_readers` and the names of the nodes (in ``node``'s namespace) whose
+    readers of ``pub``'s topic the graph lists, from one look at the graph.
+    """
     readers = node.get_subscriptions_info_by_topic(pub.topic_name)
     ns = node.get_namespace()
     listed = {i.node_name for i in readers if i.node_namespace == ns}
     absent = [n for n in names if n not in listed]
     if absent:
-        return f"{pub.topic_name}: no reader of {', '.join(absent)}"
+        return f"{pub.topic_name}: no reader of {', '.join(absent)}", listed
     matched = pub.get_subscription_count()
     if matched < len(readers):
-        return f"{pub.topic_name}: {matched} of {len(readers)} readers matched"
-    return ""
+        return f"{pub.topic_name}: {matched} of {len(readers)} readers matched", listed
+    return "", listed
 
 
 def subscription(
@@ -315,35 +323,52 @@ GUARD_POLL_S = 0.05  # how often held samples' publishers are looked up again
 
 
 class SourceGuard:
-    """A node's pinned subscriptions (:mod:`auv_msgs_py.pinned`) and what they did.
+    """A node's pinned subscriptions (:mod:`auv_msgs_py.pinned`) and what they did, and its
+    side of the start handshake.
 
     - Each newly seen foreign publisher is an ERROR in the log and on ``diagnostics`` (message
       ``foreign publisher on TOPIC: NODE``, values ``topic``, ``node``, ``gid``,
       ``first_wall_time``).
     - Samples of publishers whose node name the graph does not know yet are held and looked up
       again every :data:`GUARD_POLL_S` (steady clock: in lock-step the simulated clock waits).
-    - Until its first sample is delivered, the guard says every second on ``diagnostics``
-      whether every pinned topic's publishers are named (``sources resolved``, or ``resolving
-      sources`` with what each topic lacks): the launcher starts the plant only after every
-      node said ``sources resolved``, so the first samples are never held. After that it reports
-      its statistics (``foreign_samples``, ``held_samples``, ``longest_hold_s``) when they change.
+    - Until the run starts (its first pinned sample, or :meth:`run_started`), the guard says on
+      ``diagnostics``, every second and whenever it changes, whether the node is ready: every
+      pinned topic's publishers named, and each of its ``writers`` matched to a reader of each
+      of the topic's contract subscribers and to every reader the graph lists
+      (``sources resolved``, or ``resolving sources`` with what each topic lacks). With the
+      first it lists, per writer, the nodes whose readers it matched
+      (:data:`auv_msgs_py.contract.READERS`): the launcher starts the plant only after every
+      node said ``sources resolved`` with the recorder among the readers of each writer, so the
+      first samples are never held and none is lost to a reader its writer had not matched yet.
+      After that it reports its statistics (``foreign_samples``, ``held_samples``,
+      ``longest_hold_s``, ``gid_reader_waits``) when they change.
     """
 
     def __init__(
-        self, node: Node, diag: Any, resolve_timeout: float = DEFAULT_RESOLVE_TIMEOUT_S
+        self,
+        node: Node,
+        diag: Any,
+        resolve_timeout: float = DEFAULT_RESOLVE_TIMEOUT_S,
+        writers: Sequence[tuple[Any, Topic]] = (),
     ) -> None:
         from rclpy.clock import Clock, ClockType
 
         self.node = node
         self.diag = diag
         self.resolve_timeout = resolve_timeout
+        self.writers = list(writers)
         self.subs: dict[str, Any] = {}
         self.started = False  # a pinned sample was delivered: the run is under way
         self._reported: dict[str, Any] = {}
+        self._announced: dict[str, Any] | None = None
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._announce_at = 0
-        self.resolved = False  # every pinned topic's publishers named (waiting_for, each tick)
+        self.resolved = False  # nothing lacking (waiting_for, each tick until the run starts)
         node.create_timer(GUARD_POLL_S, self._tick, clock=self._steady)
+
+    def run_started(self) -> None:
+        """The run is under way (for a node without pinned topics): stop announcing."""
+        self.started = True
 
     def subscribe(
         self,
@@ -400,16 +425,28 @@ class SourceGuard:
         }
 
     def waiting_for(self) -> dict[str, str]:
-        """What each pinned topic still lacks before a run can start (empty: nothing); a topic
-        a node may leave out (:data:`auv_msgs_py.contract.OPTIONAL`) needs no publisher.
+        """What each pinned topic and each writer's topic still lacks before a run can start
+        (empty: nothing); a topic a node may leave out (:data:`auv_msgs_py.contract.OPTIONAL`)
+        needs no publisher.
         """
+        return self._readiness()[0]
+
+    def _readiness(self) -> tuple[dict[str, str], dict[str, str]]:
+        """:meth:`waiting_for`, and the readers of each writer (``readers.TOPIC``: node names)."""
         lacks = {name: pin.gate.waiting_for() for name, pin in self.subs.items()}
         optional = {t.name for t in OPTIONAL}
-        return {
+        lacks = {
             name: what
             for name, what in lacks.items()
             if what and not (name in optional and what == NO_PUBLISHER)
         }
+        readers = {}
+        for pub, topic in self.writers:
+            lack, listed = writer_readers(self.node, pub, topic.subscribers)
+            if lack:
+                lacks[topic.name] = lack
+            readers[READERS + topic.name] = " ".join(sorted(listed))
+        return lacks, readers
 
     def _tick(self) -> None:
         for pin in self.subs.values():
@@ -422,13 +459,15 @@ class SourceGuard:
                 self._reported = self.stats()
                 self.diag.publish(diagnostic(self.node, LEVEL_OK, SOURCES_RESOLVED, self._reported))
             return
-        lacks = self.waiting_for()
+        lacks, readers = self._readiness()
+        values = lacks or {**self.stats(), **readers}
         now = self._steady.now().nanoseconds
-        if now >= self._announce_at or (not lacks) != self.resolved:
+        if now >= self._announce_at or values != self._announced:
             self.resolved = not lacks
+            self._announced = values
             self._announce_at = now + 1_000_000_000  # repeated: the launcher may listen late
             message = RESOLVING_SOURCES if lacks else SOURCES_RESOLVED
-            self.diag.publish(diagnostic(self.node, LEVEL_OK, message, lacks or self.stats()))
+            self.diag.publish(diagnostic(self.node, LEVEL_OK, message, values))
 
     def _report(self, pub: Any) -> None:
         what = f"foreign publisher on {pub.topic}: {pub.node}"

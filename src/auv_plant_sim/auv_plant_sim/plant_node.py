@@ -63,7 +63,16 @@ class PlantNode(Node):
         self.pub_dist = publisher(self, contract.DISTURBANCE)
         self.pub_diag = diagnostics_publisher(self)
         # tau from actuator_channel only
-        self.guard = SourceGuard(self, self.pub_diag, vals["security.resolve_timeout"])
+        self.guard = SourceGuard(
+            self,
+            self.pub_diag,
+            vals["security.resolve_timeout"],
+            [
+                (self.pub_clock, contract.CLOCK),
+                (self.pub_odom, contract.ODOMETRY),
+                (self.pub_dist, contract.DISTURBANCE),
+            ],
+        )
         self.guard.subscribe(contract.TAU, self._on_tau)
         self.create_service(Trigger, contract.START_SERVICE, self._on_start)
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)

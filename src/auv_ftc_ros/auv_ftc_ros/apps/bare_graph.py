@@ -234,7 +234,9 @@ def bare_graph_rate(samples: int, domain_id: int, timeout: float = 600.0) -> flo
             line = proc.stdout.readline().strip()
             if line != "READY":
                 raise RuntimeError(f"bare graph: {role} did not start ({line or 'no output'})")
-        time.sleep(0.5)  # the writers' side of the matching, as auv-ftc sil waits for it
+        # each READY says both sides matched; the half second stays so that the benchmark's
+        # numbers compare across versions
+        time.sleep(0.5)
         plant = procs["plant"]
         assert plant.stdin is not None and plant.stdout is not None
         plant.stdin.write("go\n")

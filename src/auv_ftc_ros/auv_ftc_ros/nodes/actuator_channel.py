@@ -80,7 +80,13 @@ class ActuatorChannelNode(Node):
         self.pub_dz = publisher(self, contract.DEAD_ZONE)
         self.pub_fault = publisher(self, contract.FAULT_TRUTH)
         self.pub_diag = diagnostics_publisher(self)
-        self.guard = SourceGuard(self, self.pub_diag, vals["security.resolve_timeout"])
+        writers = [
+            (self.pub_tau, contract.TAU),
+            (self.pub_q, contract.QUANTIZED),
+            (self.pub_dz, contract.DEAD_ZONE),
+            (self.pub_fault, contract.FAULT_TRUTH),
+        ]
+        self.guard = SourceGuard(self, self.pub_diag, vals["security.resolve_timeout"], writers)
         # reliable (default): DDS retransmits, so only the link model loses commands, reproducibly;
         # best effort: what the network drops is dropped too (docs/interfaces.md)
         reliable = vals["link.qos"] == "reliable"

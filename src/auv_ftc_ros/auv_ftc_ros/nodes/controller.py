@@ -56,7 +56,12 @@ class ControllerNode(Node):
         self.pub_int = publisher(self, contract.INTERNALS)
         self.pub_diag = diagnostics_publisher(self)
         # odometry from the plant only, the reference from the reference
-        self.guard = SourceGuard(self, self.pub_diag, vals["security.resolve_timeout"])
+        self.guard = SourceGuard(
+            self,
+            self.pub_diag,
+            vals["security.resolve_timeout"],
+            [(self.pub_mu, contract.MU), (self.pub_int, contract.INTERNALS)],
+        )
         self.guard.subscribe(contract.ODOMETRY, self._on_odom)
         self.guard.subscribe(contract.REFERENCE, self._on_ref)
         self._refs: dict[int, RefSample] = {}

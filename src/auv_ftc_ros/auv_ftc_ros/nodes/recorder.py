@@ -183,6 +183,8 @@ class RecorderNode(Node):
     def destroy_node(self) -> None:
         """Close the bag (metadata.yaml, summary) before the node goes."""
         if not self.bag.closed:
+            for pin in self.guard.subs.values():  # what arrived since the guard's last tick
+                pin.deliver_pending()
             if self.scene is not None:  # the scene of the whole run, from what was recorded
                 write_scene(self.bag, self.scene.close(), self.get_namespace())
             counts = dict(self.bag.counts)

@@ -15,7 +15,14 @@ from auv_ftc_ros.builders.node_params import reference_specs
 from auv_ftc_ros.builders.scenario import build_trajectory, node_params
 from auv_msgs_py import contract
 from auv_msgs_py.cdr import pack_reference, unpack_clock
-from auv_msgs_py.node_tools import declare, publisher, run, subscription
+from auv_msgs_py.node_tools import (
+    SourceGuard,
+    declare,
+    diagnostics_publisher,
+    publisher,
+    run,
+    subscription,
+)
 from auv_msgs_py.timebase import period_ns, seconds
 
 
@@ -30,6 +37,10 @@ class ReferenceNode(Node):
         self.ts_ns = period_ns(vals["scenario.control_period"], "scenario.control_period")
         self.frame = vals["world_frame"].encode()
         self.pub = publisher(self, contract.REFERENCE)
+        # nothing pinned: the guard only says when the writer has matched its readers
+        self.guard = SourceGuard(
+            self, diagnostics_publisher(self), writers=[(self.pub, contract.REFERENCE)]
+        )
         subscription(self, contract.CLOCK, self._on_clock)  # unpinned, as rclpy's time source
         self._sent = -1
         self._last_clock = -1
@@ -41,6 +52,8 @@ class ReferenceNode(Node):
 
     def _on_clock(self, data: bytes) -> None:
         ns = unpack_clock(data)
+        if not self.guard.started:
+            self.guard.run_started()
         repeat = ns == self._last_clock  # the plant resent a sample: resend its references
         self._last_clock = ns
         if ns > self._sent or repeat:

@@ -271,7 +271,7 @@ def _run(sup: Supervisor, graph: Graph, rec: Recording, stop: dict[str, Any], pl
     the run to its end; the wall-clock time the plant started.
     """
     sup.wait_for_graph(plan.graph_timeout, graph, stop)
-    sup.wait_for_nodes(plan.graph_timeout, graph.pinned, stop)
+    sup.wait_for_nodes(plan.graph_timeout, graph.announcing, stop, settle=bool(graph.commands))
     if plan.foxglove is not None:
         print(f"foxglove: {graph.foxglove_url()}", file=sys.stderr, flush=True)
     sup.publish_run(RUN_INFO, plan.info)

@@ -28,7 +28,6 @@ NODE_MODULES = {
     "controller": "auv_ftc_ros.nodes.controller",
 }
 RECORDER_MODULE = "auv_ftc_ros.nodes.recorder"
-PINNED_NODES = ("plant", "actuator_channel", "controller")  # the reference subscribes nothing
 DISCOVERY_RANGE = "LOCALHOST"  # no participant of a graph leaves this host
 
 
@@ -245,9 +244,11 @@ class Graph:
         )
 
     @property
-    def pinned(self) -> list[str]:
-        """The graph's own nodes that pin their subscriptions (an ``--exec`` node may not)."""
-        return [n for n in (*PINNED_NODES, contract.RECORDER) if n not in self.commands]
+    def announcing(self) -> list[str]:
+        """The graph's own nodes, which say when they are ready (an ``--exec`` node may not):
+        :meth:`auv_ftc_ros.apps.launcher.supervision.Supervisor.wait_for_nodes`.
+        """
+        return [n for n in (*NODE_MODULES, contract.RECORDER) if n not in self.commands]
 
     @property
     def watched(self) -> dict[str, subprocess.Popen[bytes]]:

@@ -22,6 +22,12 @@ STALL_S = 30.0  # wall seconds without simulated progress before the run is decl
 FAILSAFE_WAIT_S = 10.0
 # s without growth in the recorder's counts before a finished run stops waiting for its record
 RECORD_QUIET_S = 5.0
+# s without growth before a finished run whose plant resent a sample has its record (4 reports)
+RESENT_SETTLE_S = 1.0
+# the topics whose writers must have matched the recorder's readers before the plant starts: a
+# volatile sample published before is lost to the bag (the launcher used to wait half a second
+# for that instead)
+HANDED_OFF = (contract.CLOCK, *contract.PER_SAMPLE)
 
 
 # --- supervision --------------------------------------------------------------------------
@@ -37,7 +43,9 @@ class Recording:
     sim_time: float = 0.0
     recorder_ready: bool = False
     recorded: dict[str, int] = field(default_factory=dict)  # the recorder's counts, by topic
-    resolved: set[str] = field(default_factory=set)  # nodes whose pinned sources are named
+    resolved: set[str] = field(default_factory=set)  # nodes ready (sources named, writers matched)
+    # node -> its writers' topics -> the nodes whose readers they matched (contract.READERS)
+    readers: dict[str, dict[str, set[str]]] = field(default_factory=dict)
     resolving: dict[str, dict[str, str]] = field(default_factory=dict)  # node -> what it lacks
     violation: str = ""  # the first contract violation a node reported
 
@@ -115,6 +123,11 @@ class Supervisor:
             if st.message == contract.SOURCES_RESOLVED:
                 self.rec.resolved.add(st.name)
                 self.rec.resolving.pop(st.name, None)
+                self.rec.readers.setdefault(st.name, {}).update(
+                    (k.removeprefix(contract.READERS), set(v.split()))
+                    for k, v in values.items()
+                    if k.startswith(contract.READERS)
+                )
             elif st.message == contract.RESOLVING_SOURCES:
                 self.rec.resolving[st.name] = values
             if st.name == channel and st.message.startswith("fail-safe"):
@@ -171,37 +184,56 @@ class Supervisor:
             EXIT_NO_GRAPH,
         )
 
-    def wait_for_nodes(self, timeout: float, pinned: Sequence[str], stop: dict[str, Any]) -> None:
+    def wait_for_nodes(
+        self, timeout: float, nodes: Sequence[str], stop: dict[str, Any], settle: bool = False
+    ) -> None:
         """Until the recorder has matched a publisher on every per-sample topic and every node
-        in ``pinned`` knows its sources' node names (``sources resolved``: a first sample is then
-        never held, see :class:`auv_msgs_py.node_tools.SourceGuard`), then half a second for the
-        writers' side of the matching.
+        in ``nodes`` is ready (``sources resolved``, see
+        :class:`auv_msgs_py.node_tools.SourceGuard`: its sources' node names known, so a first
+        sample is never held, and each of its writers matched to its readers, the recorder's
+        among them, so none of the first samples is lost to the bag). ``settle``: half a second
+        more for writers nobody reports on (an ``--exec`` node's).
         """
         deadline = time.monotonic() + timeout
-        names = {self._name[n]: n for n in pinned}
+        names = {self._name[n]: n for n in nodes}
         while True:
-            waiting = [n for n in names if n not in self.rec.resolved]
+            waiting = [why for full, n in names.items() if (why := self._not_ready(full, n))]
             hears_us = self._recorder_hears_us()
             if self.rec.recorder_ready and hears_us and not waiting:
                 break
             if stop["signal"] is not None:
                 raise KeyboardInterrupt
             if time.monotonic() > deadline:
-                lacks = [
-                    f"{n} lacks " + ", ".join(f"{t}: {w}" for t, w in self.rec.resolving[n].items())
-                    if self.rec.resolving.get(n)
-                    else f"{n} did not report its sources"
-                    for n in waiting
-                ]
                 if not self.rec.recorder_ready:
-                    lacks.insert(0, "the recorder did not match every topic")
+                    waiting.insert(0, "the recorder did not match every topic")
                 elif not hears_us:
-                    lacks.insert(0, f"the recorder's {contract.DIAGNOSTICS} reader is not matched")
+                    topic = contract.DIAGNOSTICS.name
+                    waiting.insert(0, f"the recorder's {topic} reader is not matched")
                 raise LaunchError(
-                    f"graph not ready after {timeout:.0f} s: " + "; ".join(lacks), EXIT_NO_GRAPH
+                    f"graph not ready after {timeout:.0f} s: " + "; ".join(waiting), EXIT_NO_GRAPH
                 )
             self.spin(0.1)
-        self.spin(0.5)
+        if settle:
+            self.spin(0.5)
+
+    def _not_ready(self, full: str, node: str) -> str:
+        """What node ``node`` (full name ``full``) still lacks before the plant starts ('' when
+        nothing), from its last announcement.
+        """
+        if full not in self.rec.resolved:
+            lacks = self.rec.resolving.get(full)
+            if not lacks:
+                return f"{full} did not report its sources"
+            return f"{full} lacks " + ", ".join(f"{t}: {w}" for t, w in lacks.items())
+        matched = self.rec.readers.get(full, {})
+        unmatched = [
+            t.name
+            for t in HANDED_OFF
+            if t.publisher == node and contract.RECORDER not in matched.get(t.name, set())
+        ]
+        if unmatched:
+            return f"{full}'s writers of {', '.join(unmatched)} have not matched the recorder"
+        return ""
 
     def _recorder_hears_us(self) -> bool:
         """Whether the recorder's reader of ``diagnostics`` is matched to our writer, so the
@@ -218,10 +250,15 @@ class Supervisor:
         each per-sample topic (its counts on ``diagnostics``, every
         :data:`auv_ftc_ros.nodes.recorder.REPORT_PERIOD_S`), so that
         stopping the graph loses none in flight (a reader that lags, as across containers, once
-        lost the run's last second that way); at most :data:`RECORD_QUIET_S` after its counts
-        stop growing (collection then says what the bag misses).
+        lost the run's last second that way), and when the plant resent a sample, until they
+        have not grown for :data:`RESENT_SETTLE_S`; at most :data:`RECORD_QUIET_S` after its
+        counts stop growing (collection then says what the bag misses).
         """
         samples = int(self.rec.plant_summary.get("samples", "0"))
+        # a sample the plant resent is recorded twice (each node answers the repeat again), so
+        # the counts reach the plant's before the last samples are in: then they must also stop
+        # growing for a while
+        settle = RESENT_SETTLE_S if int(self.rec.plant_summary.get("resent", "0")) else 0.0
         names = [
             contract.resolve(t.name, self.namespace)
             for t in contract.PER_SAMPLE
@@ -230,13 +267,17 @@ class Supervisor:
         last: list[int] = []
         start = quiet_since = time.monotonic()
         complete = False
-        while not (complete := all(self.rec.recorded.get(n, 0) >= samples for n in names)):
+        while True:
             if stop["signal"] is not None:
                 raise KeyboardInterrupt
             counts = [self.rec.recorded.get(n, 0) for n in names]  # not diagnostics: it grows
+            now = time.monotonic()
             if counts != last:
-                last, quiet_since = counts, time.monotonic()
-            elif time.monotonic() - quiet_since > RECORD_QUIET_S:
+                last, quiet_since = counts, now
+            if all(c >= samples for c in counts) and now - quiet_since >= settle:
+                complete = True
+                break
+            if now - quiet_since > RECORD_QUIET_S:
                 break
             self.spin(0.05)
         waited = round(time.monotonic() - start, 3)
