@@ -469,7 +469,10 @@ BREAKDOWN_S = 10.0  # simulated seconds of the breakdown's chunk
 
 
 class _ComponentTimer:
-    """Wall time spent in each batch component's per-sample method (the batch loop's calls)."""
+    """Wall time spent, and numpy calls made (:mod:`auv_ftc_ros.apps.numpy_calls`, counted
+    only in a counted run), in each batch component's per-sample method (the batch loop's
+    calls).
+    """
 
     METHODS: ClassVar[dict[str, str]] = {
         "plant": "step",
@@ -480,10 +483,13 @@ class _ComponentTimer:
 
     def __init__(self) -> None:
         self.seconds = dict.fromkeys(self.METHODS, 0.0)
+        self.calls = dict.fromkeys(self.METHODS, 0)
 
     def wrap(self, name: str, component: Any) -> Any:
         """``component`` with its per-sample method timed (everything else passed through)."""
-        seconds, method = self.seconds, self.METHODS[name]
+        from auv_ftc_ros.apps.numpy_calls import COUNTER
+
+        seconds, calls, method = self.seconds, self.calls, self.METHODS[name]
 
         class Timed:
             def __getattr__(self, attr: str) -> Any:
@@ -492,9 +498,10 @@ class _ComponentTimer:
                     return value
 
                 def timed(*a: Any, **kw: Any) -> Any:
-                    t0 = time.perf_counter()
+                    c0, t0 = COUNTER.calls, time.perf_counter()
                     out = value(*a, **kw)
                     seconds[name] += time.perf_counter() - t0
+                    calls[name] += COUNTER.calls - c0
                     return out
 
                 return timed
@@ -526,15 +533,51 @@ def campaign_breakdown(spec: Any, runs: int) -> str:
     per["rest (loop)"] = max(batch.result.wall_time_s / periods * 1e3 - sum(per.values()), 0.0)
     body = ", ".join(f"{k} {v:.3f}" for k, v in sorted(per.items(), key=lambda kv: -kv[1]))
     tracemalloc.start()
-    simulate_scenarios([run_scenario(spec, s) for s in sets], keep_error=True)
+    kept = simulate_scenarios([run_scenario(spec, s) for s in sets], keep_error=True)
     peak = tracemalloc.get_traced_memory()[1]
     tracemalloc.stop()
     total = batch.result.wall_time_s / periods * 1e3
     per_run = peak / runs
     at_spec = per_run + (round(base.duration / batch.result.control_period_s) - periods) * 8
+    calls = _numpy_calls(spec, sets, kept, periods, total)
     return (
         f"breakdown (one chunk of {runs} runs, {duration:g} s simulated, this process): per "
         f"control period {total:.3f} ms: {body} ms; memory per run {per_run / 1024:.0f} kB at "
         f"{duration:g} s (tracemalloc peak / runs), {at_spec / 1024:.0f} kB at the spec's "
-        f"{base.duration:g} s (the kept error: 8 bytes a sample)"
+        f"{base.duration:g} s (the kept error: 8 bytes a sample)\n{calls}"
+    )
+
+
+def _numpy_calls(
+    spec: Any, sets: list[list[str]], plain: Any, periods: int, period_ms: float
+) -> str:
+    """The numpy calls per control period of the breakdown's chunk, per component, from a run
+    of it counted (:mod:`auv_ftc_ros.apps.numpy_calls`), whose tracking errors must equal the
+    ``plain`` run's (its error kept) to the bit, and the mean time a call (of ``period_ms``).
+    """
+    from auv_ftc_ros.apps.campaign.batch_engine import simulate_scenarios
+    from auv_ftc_ros.apps.campaign.rows import run_scenario
+    from auv_ftc_ros.apps.numpy_calls import count_arrays, counting_numpy
+
+    timer = _ComponentTimer()
+
+    def counted(name: str, component: Any) -> Any:
+        count_arrays(component)
+        return timer.wrap(name, component)
+
+    with counting_numpy() as counter:
+        batch = simulate_scenarios(
+            [run_scenario(spec, s) for s in sets], wrap=counted, keep_error=True
+        )
+    a, b = plain.result, batch.result
+    same = np.array_equal(np.asarray(a.errors), np.asarray(b.errors), equal_nan=True)
+    if not (same and np.array_equal(np.asarray(a.switches), np.asarray(b.switches))):
+        raise RuntimeError("the counted run differs from the timed one: its counts are not its")
+    per = {name: n / periods for name, n in timer.calls.items()}
+    per["rest (loop, set-up)"] = counter.calls / periods - sum(per.values())
+    body = ", ".join(f"{k} {v:.0f}" for k, v in sorted(per.items(), key=lambda kv: -kv[1]))
+    per_period = counter.calls / periods
+    return (
+        f"numpy calls per control period {per_period:.0f} (ufuncs and operators, numpy "
+        f"functions, indexing): {body}; {period_ms / per_period * 1e3:.2f} us a call on average"
     )
