@@ -25,7 +25,10 @@ writers' samples in different orders; under a flood across containers the sample
 their doorbell overflowed and genuine commands were lost); and one reader woken by rcl's
 new-message callback (``rcl_subscription_set_on_new_message_callback``, through ``ctypes``,
 posting a task to the executor): the callback runs in the DDS thread and must take the GIL, and
-the lock-step graph ran 20 % slower than with the doorbell (A/B 2026-12-17, docs/performance.md).
+the lock-step graph ran 20 % slower than with the doorbell (A/B 2026-12-17, docs/performance.md);
+and the GID reader as a ``Waitable`` of the ``EventsExecutor`` (one reader, woken in C++): as
+fast as the doorbell, not faster (the executor builds a task per sample), and an exception in it
+aborts the process at teardown.
 
 Each sample's GID goes to a :class:`auv_msgs_py.source_gate.SourceGate`, which looks it up in the
 graph (``get_publishers_info_by_topic``, whose ``endpoint_gid`` is the same DDS GUID): a sample of
