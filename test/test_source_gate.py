@@ -283,3 +283,28 @@ def test_the_launcher_starts_no_run_before_each_writer_has_matched_the_recorder(
         proc.terminate()
         _, err = proc.communicate(timeout=30)
     assert "Traceback" not in err, err
+
+
+@pytest.mark.parametrize("resent", [0, 1])
+def test_a_record_counted_twice_by_a_resend_is_waited_for_until_it_settles(resent):
+    """A finished run: the recorder's counts already reach the plant's sample count. Without a
+    resend that is the whole record (no wait); after one, a resent sample was counted twice, so
+    the launcher also waits for the counts to stop growing (:data:`RESENT_SETTLE_S`).
+    """
+    from auv_ftc_ros.apps.launcher.supervision import RESENT_SETTLE_S, Recording, Supervisor
+
+    rec = Recording(plant_summary={"samples": "100", "resent": str(resent)})
+    sup = Supervisor(rec, fresh_domain())
+    try:
+        rec.recorded = {
+            c.resolve(t.name, ""): 100 + resent for t in c.PER_SAMPLE if t not in c.OPTIONAL
+        }
+        sup.wait_for_record({"signal": None})
+    finally:
+        sup.close()
+    (wait,) = [e for e in rec.events if e["kind"] == "record_wait"]
+    assert wait["complete"] is True
+    if resent:
+        assert wait["waited_s"] >= RESENT_SETTLE_S
+    else:
+        assert wait["waited_s"] < RESENT_SETTLE_S  # no spin at all: complete at the first look
