@@ -8,8 +8,8 @@ and in the bag's
 ``custom_data`` when it is closed (SIGINT/SIGTERM close it cleanly; after a SIGKILL,
 ``auv-ftc analyze`` still reads every complete chunk).
 
-The per-sample topics are pinned to their contract publisher (``auv/control/mu`` to
-``security.mu_sources``, the channel's list): a sample of any other publisher is kept as
+The per-sample topics and ``/clock`` are pinned to their contract publisher (``auv/control/mu``
+to ``security.mu_sources``, the channel's list): a sample of any other publisher is kept as
 evidence, under the hidden sibling topic ``TOPIC/_foreign`` (:data:`auv_msgs_py.contract.FOREIGN`),
 so the bag's own topics hold exactly what the graph used and ``auv-ftc analyze`` counts the rest.
 
@@ -78,7 +78,9 @@ class RecorderNode(Node):
             )
         rate = vals["scene.rate"]
         self.scene = SceneTracker(round(1e9 / rate)) if rate > 0.0 else None
-        pinned = {t.name for t in contract.PER_SAMPLE}
+        # /clock too: no executor wake-up a sample for it (the recorder's CPU a sample 275-306
+        # against 324-344 us, A/B 2026-12-17), and a stranger's clock stays out of the bag's
+        pinned = {t.name for t in (*contract.PER_SAMPLE, contract.CLOCK)}
         for name in vals["topics"]:
             topic = by_name[name]
             if name in pinned:
