@@ -13,6 +13,7 @@ from collections.abc import Callable, Sequence
 from typing import Any
 
 import rclpy
+import rclpy.task
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import (
     FloatingPointRange,
@@ -268,6 +269,20 @@ TEARDOWN_REPORT_S = (
 )
 
 
+SPIN_WAIT_S = 0.1  # s the executor waits for events before spin_while looks at its condition
+
+
+def spin_while(executor: Any, running: Callable[[], bool], finished: Any = None) -> None:
+    """Spin ``executor`` while ``running()``: its events run back to back, and ``running`` is
+    looked at every :data:`SPIN_WAIT_S` (and when ``finished``, an ``rclpy`` future, completes).
+    Not ``spin_once``, which returns to Python after every callback: the lock-step graph ran
+    5 % faster (docs/performance.md); not ``spin()``, which only a shutdown ends.
+    """
+    future = finished if finished is not None else rclpy.task.Future()
+    while running() and not future.done():
+        executor.spin_until_future_complete(future, timeout_sec=SPIN_WAIT_S)
+
+
 def run(factory: Callable[[], Node], args: Sequence[str] | None = None) -> int:
     """Jazzy ``main()``: init, spin until SIGINT / SIGTERM or external shutdown, destroy the node
     (its context still valid: a callback in flight finishes first), try_shutdown.
@@ -291,12 +306,11 @@ def run(factory: Callable[[], Node], args: Sequence[str] | None = None) -> int:
     try:
         node = factory()
         # the EventsExecutor: about twice the lock-step rate of the SingleThreadedExecutor
-        # (docs/interfaces.md); spin_once with a timeout, as its spin() busy-loops
+        # (docs/interfaces.md)
         events = os.environ.get("AUV_FTC_EXECUTOR", "events") == "events"
         executor = EventsExecutor() if events else SingleThreadedExecutor()
         executor.add_node(node)
-        while rclpy.ok() and not stop:
-            executor.spin_once(timeout_sec=0.1)
+        spin_while(executor, lambda: rclpy.ok() and not stop)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except (ValueError, TypeError) as exc:

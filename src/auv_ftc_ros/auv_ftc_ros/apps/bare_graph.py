@@ -13,9 +13,10 @@ with the graph's hand-offs per sample (docs/interfaces.md, "One control sample i
 
 Every callback reads the stamp and publishes bytes of the right type and size (packed by
 :mod:`auv_msgs_py.cdr`, as the nodes do): no core, no parameters, no source pinning, no sim-time
-clock (nothing waits on a timer), on the ``EventsExecutor`` spun with ``spin_once(timeout)`` (as
-:func:`auv_msgs_py.node_tools.run` spins the graph's nodes). ``python -m
-auv_ftc_ros.apps.bare_graph ROLE SAMPLES`` runs one process; :func:`bare_graph_rate` all five.
+clock (nothing waits on a timer), on the ``EventsExecutor`` spun as
+:func:`auv_msgs_py.node_tools.run` spins the graph's nodes
+(:func:`auv_msgs_py.node_tools.spin_while`). ``python -m auv_ftc_ros.apps.bare_graph ROLE
+SAMPLES`` runs one process; :func:`bare_graph_rate` all five.
 """
 
 from __future__ import annotations
@@ -186,6 +187,8 @@ class _Role:
         """
         from rclpy.experimental import EventsExecutor
 
+        from auv_msgs_py.node_tools import spin_while
+
         executor = EventsExecutor()
         executor.add_node(self.node)
         while not self.matched():
@@ -194,8 +197,7 @@ class _Role:
         if self.node.get_name() == "plant":
             sys.stdin.readline()
             self.start()
-        while not self.done:
-            executor.spin_once(timeout_sec=0.1)
+        spin_while(executor, lambda: not self.done)
 
 
 def main(argv: list[str]) -> int:
