@@ -272,15 +272,15 @@ TEARDOWN_REPORT_S = (
 SPIN_WAIT_S = 0.1  # s the executor waits for events before spin_while looks at its condition
 
 
-def spin_while(executor: Any, running: Callable[[], bool], finished: Any = None) -> None:
-    """Spin ``executor`` while ``running()``: its events run back to back, and ``running`` is
-    looked at every :data:`SPIN_WAIT_S` (and when ``finished``, an ``rclpy`` future, completes).
-    Not ``spin_once``, which returns to Python after every callback: the lock-step graph ran
-    5 % faster (docs/performance.md); not ``spin()``, which only a shutdown ends.
+def spin_while(executor: Any, running: Callable[[], bool]) -> None:
+    """Spin ``executor`` while ``running()``, looked at every :data:`SPIN_WAIT_S`: the events
+    run back to back (the wait is on a future that never completes). Not ``spin_once``, which
+    returns to Python after every callback: the lock-step graph ran 5 % faster
+    (docs/performance.md); not ``spin()``, which only a shutdown ends.
     """
-    future = finished if finished is not None else rclpy.task.Future()
-    while running() and not future.done():
-        executor.spin_until_future_complete(future, timeout_sec=SPIN_WAIT_S)
+    never = rclpy.task.Future()
+    while running():
+        executor.spin_until_future_complete(never, timeout_sec=SPIN_WAIT_S)
 
 
 def run(factory: Callable[[], Node], args: Sequence[str] | None = None) -> int:
