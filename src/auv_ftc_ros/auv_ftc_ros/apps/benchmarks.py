@@ -515,7 +515,8 @@ def campaign_breakdown(spec: Any, runs: int) -> str:
     timed (ms per control period; the rest is the loop's own work: stops, metrics, finiteness),
     and the memory per run (``tracemalloc``'s peak while the chunk is built and run as a
     campaign runs it, its error kept per sample, divided by the runs; the kept error grows with
-    the duration: 8 bytes a sample).
+    the duration: 8 bytes a sample), and the numpy calls per control period
+    (:func:`_numpy_calls`).
     """
     import tracemalloc
 
@@ -572,7 +573,7 @@ def _numpy_calls(
     a, b = plain.result, batch.result
     same = np.array_equal(np.asarray(a.errors), np.asarray(b.errors), equal_nan=True)
     if not (same and np.array_equal(np.asarray(a.switches), np.asarray(b.switches))):
-        raise RuntimeError("the counted run differs from the timed one: its counts are not its")
+        raise RuntimeError("the counted run differs from the uncounted one: its counts are not its")
     per = {name: n / periods for name, n in timer.calls.items()}
     per["rest (loop, set-up)"] = counter.calls / periods - sum(per.values())
     body = ", ".join(f"{k} {v:.0f}" for k, v in sorted(per.items(), key=lambda kv: -kv[1]))

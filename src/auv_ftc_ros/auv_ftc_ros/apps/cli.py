@@ -498,7 +498,8 @@ def _add_bench(sub: Any) -> None:
     bcamp.add_argument(
         "--breakdown",
         action="store_true",
-        help="also time each component of one chunk per control period, and its memory per run",
+        help="also time each component of one chunk per control period, count its numpy calls, "
+        "and measure its memory per run",
     )
     bcamp.set_defaults(func=_cmd_bench)
 

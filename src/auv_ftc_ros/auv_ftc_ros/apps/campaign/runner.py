@@ -423,8 +423,9 @@ def compare_spec(spec: CampaignSpec, controller: str) -> CampaignSpec:
 def write_outputs(
     spec: CampaignSpec, out: Path, summary: Mapping[str, Any], workers: int = 1
 ) -> None:
-    """The figures of a finished campaign (the worst runs are re-run for their time series, on
-    up to ``workers`` local processes).
+    """The figures of a finished campaign (the worst runs' error series as their chunks kept
+    them; one a chunk did not keep, as one of an older version, is re-run, on up to ``workers``
+    local processes).
     """
     from auv_ftc_ros.apps.campaign.figures import write_campaign_figures
 
