@@ -7,6 +7,11 @@ contract uses directly (little-endian XCDR1, the encoding rmw_fastrtps uses). Th
 with rclpy to the same messages and equal ``rclpy.serialization.serialize_message`` except in
 padding bytes, which are zero here and uninitialised there (tested); anything unexpected (a
 big-endian peer) falls back to rclpy's deserializer.
+
+A packer concatenates the stamp, the bytes between the stamp and the first double (the frame
+names' strings, sequence lengths and padding: the same at every sample, made once per frame) and
+the doubles; an unpacker reads the fields at offsets computed from the strings' lengths: 0.5-1.3
+us a message instead of 1.4-6.3 (docs/performance.md).
 """
 
 from __future__ import annotations
@@ -22,11 +27,15 @@ from auv_msgs_py.timebase import NS_PER_S
 _LE_HEADER = b"\x00\x01\x00\x00"
 _U32 = struct.Struct("<I")
 _STAMP = struct.Struct("<iI")
+_STAMP_LENGTH = struct.Struct("<iII")  # a header's stamp and its frame_id's length
 _D2 = struct.Struct("<2d")
 _D3 = struct.Struct("<3d")
 _D6 = struct.Struct("<6d")
 _D7 = struct.Struct("<7d")
 _ZEROS36 = bytes(36 * 8)
+_ONE = _U32.pack(1)  # a sequence's length
+_ONE_PADDED = _ONE + bytes(4)  # ... at an 8-aligned offset, before doubles
+_TIME_ZERO = _STAMP.pack(0, 0)
 
 
 def _align(pos: int, n: int) -> int:
@@ -53,14 +62,6 @@ class _Writer:
     def u32(self, v: int) -> None:
         self.pad(4)
         self.buf += _U32.pack(v)
-
-    def doubles(self, packer: struct.Struct, *vals: float) -> None:
-        self.pad(8)
-        self.buf += packer.pack(*vals)
-
-    def header(self, ns: int, frame: bytes) -> None:
-        self.buf += _STAMP.pack(ns // NS_PER_S, ns % NS_PER_S)
-        self.string(frame)
 
 
 class _Reader:
@@ -92,10 +93,39 @@ class _Reader:
         return vals
 
     def header(self) -> int:
-        sec, nanosec = _STAMP.unpack_from(self.data, 4)
-        self.pos = 8
-        self.string()
+        sec, nanosec, n = _STAMP_LENGTH.unpack_from(self.data, 4)
+        self.pos = 12 + n
         return int(sec * NS_PER_S + nanosec)
+
+
+def _strings(strings: tuple[bytes, ...], start: int, align: int) -> bytes:
+    """The CDR of ``strings`` written from payload offset ``start`` (4-aligned), padded so that
+    the next field is ``align``-aligned.
+    """
+    w = _Writer()
+    w.buf += bytes(start)
+    for s in strings:
+        w.string(s)
+    w.pad(align)
+    return bytes(w.buf[4 + start :])
+
+
+# What follows a header's stamp up to the first double, per message type and frame names: the
+# same bytes at every sample (a few frames per graph), so a sample is packed by concatenation
+_AFTER_STAMP: dict[tuple[Any, ...], bytes] = {}
+
+
+def _after_stamp(kind: str, strings: tuple[bytes, ...], then: bytes = b"") -> bytes:
+    key = (kind, strings)
+    block = _AFTER_STAMP.get(key)
+    if block is None:
+        if then:  # fields after the strings (4-aligned u32s), then padding to the doubles
+            block = _strings(strings, 8, 4)
+            block += then + bytes(-(8 + len(block) + len(then)) % 8)
+        else:
+            block = _strings(strings, 8, 8)
+        block = _AFTER_STAMP[key] = block
+    return block
 
 
 def _little_endian(data: bytes) -> bool:
@@ -107,10 +137,12 @@ def _little_endian(data: bytes) -> bool:
 
 def pack_wrench(ns: int, pair: tuple[float, float], frame: bytes, force_y: float = 0.0) -> bytes:
     """``WrenchStamped`` with ``force.x = pair[0]``, ``torque.z = pair[1]`` (and ``force.y``)."""
-    w = _Writer()
-    w.header(ns, frame)
-    w.doubles(_D6, float(pair[0]), force_y, 0.0, 0.0, 0.0, float(pair[1]))
-    return bytes(w.buf)
+    return (
+        _LE_HEADER
+        + _STAMP.pack(ns // NS_PER_S, ns % NS_PER_S)
+        + _after_stamp("wrench", (frame,))
+        + _D6.pack(float(pair[0]), force_y, 0.0, 0.0, 0.0, float(pair[1]))
+    )
 
 
 def unpack_wrench(data: bytes) -> tuple[int, tuple[float, ...]]:
@@ -128,9 +160,8 @@ def unpack_wrench(data: bytes) -> tuple[int, tuple[float, ...]]:
             t.y,
             t.z,
         )
-    r = _Reader(data)
-    ns = r.header()
-    return ns, r.doubles(_D6)
+    sec, nanosec, n = _STAMP_LENGTH.unpack_from(data, 4)
+    return int(sec * NS_PER_S + nanosec), _D6.unpack_from(data, 4 + _align(12 + n, 8))
 
 
 # --- nav_msgs/Odometry ----------------------------------------------------------------------
@@ -138,15 +169,16 @@ def unpack_wrench(data: bytes) -> tuple[int, tuple[float, ...]]:
 
 def pack_odometry(ns: int, state: Any, world: bytes, body: bytes) -> bytes:
     """``Odometry`` of ``[x, y, psi, u, v, r]`` (covariances zero)."""
-    w = _Writer()
-    w.header(ns, world)
-    w.string(body)
     qx, qy, qz, qw = quaternion_from_yaw(float(state[2]))
-    w.doubles(_D7, float(state[0]), float(state[1]), 0.0, qx, qy, qz, qw)
-    w.buf += _ZEROS36
-    w.buf += _D6.pack(float(state[3]), float(state[4]), 0.0, 0.0, 0.0, float(state[5]))
-    w.buf += _ZEROS36
-    return bytes(w.buf)
+    return (
+        _LE_HEADER
+        + _STAMP.pack(ns // NS_PER_S, ns % NS_PER_S)
+        + _after_stamp("odometry", (world, body))
+        + _D7.pack(float(state[0]), float(state[1]), 0.0, qx, qy, qz, qw)
+        + _ZEROS36
+        + _D6.pack(float(state[3]), float(state[4]), 0.0, 0.0, 0.0, float(state[5]))
+        + _ZEROS36
+    )
 
 
 def unpack_odometry(data: bytes) -> tuple[int, list[float]]:
@@ -158,33 +190,35 @@ def unpack_odometry(data: bytes) -> tuple[int, list[float]]:
 
         m = deserialize_message(data, Odometry)
         return ns_from_stamp(m.header.stamp), state_from_odometry(m)
-    r = _Reader(data)
-    ns = r.header()
-    r.string()
-    x, y, _, qx, qy, qz, qw = r.doubles(_D7)
-    r.pos += 36 * 8
-    u, v, _, _, _, rr = r.doubles(_D6)
-    return ns, [x, y, yaw_from_quaternion(qx, qy, qz, qw), u, v, rr]
+    sec, nanosec, n = _STAMP_LENGTH.unpack_from(data, 4)
+    pos = _align(12 + n, 4)  # child_frame_id
+    (n,) = _U32.unpack_from(data, 4 + pos)
+    pos = 4 + _align(pos + 4 + n, 8)  # the pose, from the buffer's start
+    x, y, _, qx, qy, qz, qw = _D7.unpack_from(data, pos)
+    u, v, _, _, _, rr = _D6.unpack_from(data, pos + (7 + 36) * 8)  # past the pose's covariance
+    return int(sec * NS_PER_S + nanosec), [x, y, yaw_from_quaternion(qx, qy, qz, qw), u, v, rr]
 
 
 # --- trajectory_msgs/MultiDOFJointTrajectory: one point, joint "eta_d" ------------------------
 
 
+_ETA_D_ONE_POINT = _ONE + _strings((b"eta_d",), 0, 4) + _ONE + _ONE  # joint, point, transform
+
+
 def pack_reference(ns: int, pos: Any, vel: Any, acc: Any, frame: bytes) -> bytes:
     """One-point ``MultiDOFJointTrajectory`` (see :func:`auv_msgs_py.convert.reference_msg`)."""
-    w = _Writer()
-    w.header(ns, frame)
-    w.u32(1)
-    w.string(b"eta_d")
-    w.u32(1)  # points
-    w.u32(1)  # transforms
-    w.doubles(_D7, float(pos[0]), float(pos[1]), 0.0, 0.0, 0.0, 0.0, 1.0)
-    w.u32(1)  # velocities
-    w.doubles(_D6, float(vel[0]), float(vel[1]), 0.0, 0.0, 0.0, 0.0)
-    w.u32(1)  # accelerations
-    w.doubles(_D6, float(acc[0]), float(acc[1]), 0.0, 0.0, 0.0, 0.0)
-    w.buf += _STAMP.pack(0, 0)  # time_from_start
-    return bytes(w.buf)
+    return (
+        _LE_HEADER
+        + _STAMP.pack(ns // NS_PER_S, ns % NS_PER_S)
+        # the frame, one joint name, one point, one transform
+        + _after_stamp("reference", (frame,), _ETA_D_ONE_POINT)
+        + _D7.pack(float(pos[0]), float(pos[1]), 0.0, 0.0, 0.0, 0.0, 1.0)
+        + _ONE_PADDED  # velocities: one; the doubles 8-aligned
+        + _D6.pack(float(vel[0]), float(vel[1]), 0.0, 0.0, 0.0, 0.0)
+        + _ONE_PADDED  # accelerations
+        + _D6.pack(float(acc[0]), float(acc[1]), 0.0, 0.0, 0.0, 0.0)
+        + _TIME_ZERO  # time_from_start
+    )
 
 
 def unpack_reference(
@@ -232,21 +266,26 @@ def unpack_clock(data: bytes) -> int:
 # --- std_msgs/Float64MultiArray as a labelled vector ----------------------------------------
 
 
+_LABELLED: dict[tuple[bytes, int], tuple[bytes, struct.Struct]] = {}  # (label, n): layout
+
+
 def pack_labelled(label: bytes, values: Any) -> bytes:
     """Labelled vector (see :func:`auv_msgs_py.convert.labelled_msg`); ``label`` is the
     comma-joined field names.
     """
     n = len(values)
-    w = _Writer()
-    w.buf += _U32.pack(1)  # layout.dim: one dimension
-    w.string(label)
-    w.u32(n)  # size
-    w.u32(n)  # stride
-    w.u32(0)  # data_offset
-    w.u32(n)
-    w.pad(8)
-    w.buf += struct.pack(f"<{n}d", *values)
-    return bytes(w.buf)
+    layout = _LABELLED.get((label, n))
+    if layout is None:  # the few labels of a graph, made once
+        w = _Writer()
+        w.buf += _U32.pack(1)  # layout.dim: one dimension
+        w.string(label)
+        w.u32(n)  # size
+        w.u32(n)  # stride
+        w.u32(0)  # data_offset
+        w.u32(n)
+        w.pad(8)
+        layout = _LABELLED[(label, n)] = (bytes(w.buf), struct.Struct(f"<{n}d"))
+    return layout[0] + layout[1].pack(*values)
 
 
 def unpack_labelled(data: bytes) -> dict[str, float]:

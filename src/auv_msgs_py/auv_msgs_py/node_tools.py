@@ -41,7 +41,7 @@ from auv_msgs_py.contract import (
 )
 from auv_msgs_py.params import ParamSpec, check_value
 from auv_msgs_py.source_gate import DEFAULT_RESOLVE_TIMEOUT_S, NO_PUBLISHER
-from auv_msgs_py.timebase import stamp_parts
+from auv_msgs_py.timebase import stamp_parts, steady_ns
 
 
 def init_context(
@@ -283,13 +283,22 @@ def spin_while(executor: Any, running: Callable[[], bool]) -> None:
         executor.spin_until_future_complete(never, timeout_sec=SPIN_WAIT_S)
 
 
-def run(factory: Callable[[], Node], args: Sequence[str] | None = None) -> int:
+# The niceness of a node off the lock-step path (the recorder). Its readers keep all and the
+# launcher waits for its counts at the end, so when the two cores are short it can yield them to
+# the nodes a sample waits for and lose nothing (docs/performance.md: +7 % samples/s).
+OFF_PATH_NICENESS = 5
+
+
+def run(factory: Callable[[], Node], args: Sequence[str] | None = None, niceness: int = 0) -> int:
     """Jazzy ``main()``: init, spin until SIGINT / SIGTERM or external shutdown, destroy the node
     (its context still valid: a callback in flight finishes first), try_shutdown.
 
     The EventsExecutor is used unless ``AUV_FTC_EXECUTOR=single``. A node whose construction
-    fails (bad parameters) prints the reason and exits with code 1.
+    fails (bad parameters) prints the reason and exits with code 1. ``niceness`` is added to the
+    process's (:data:`OFF_PATH_NICENESS` for a node no sample waits for).
     """
+    if niceness:
+        os.nice(niceness)
     # Our own SIGINT / SIGTERM handling, not rclpy's: rclpy's handler shuts the context down at
     # once, under a callback that may be publishing ("publisher's context is invalid" and a
     # traceback in the log). Ours lets the callback finish, then the loop ends and the node is
@@ -475,7 +484,7 @@ class SourceGuard:
             return
         lacks, readers = self._readiness()
         values = lacks or {**self.stats(), **readers}
-        now = self._steady.now().nanoseconds
+        now = steady_ns()
         if now >= self._announce_at or values != self._announced:
             self.resolved = not lacks
             self._announced = values

@@ -96,6 +96,11 @@ class _MessageInfo(ctypes.Structure):  # rmw_message_info_t
     ]
 
 
+_GID_START = _MessageInfo.publisher_gid.offset + _Gid.data.offset
+_GID_END = _GID_START + GID_SIZE
+_string_at = ctypes.string_at
+
+
 class _Rcl:
     """The C functions a reader needs, from the libraries rclpy has already loaded."""
 
@@ -107,13 +112,10 @@ class _Rcl:
             ctypes.c_size_t,
             ctypes.POINTER(_Allocator),
         ]
-        rcl.rcl_take_serialized_message.argtypes = [
-            ctypes.c_void_p,
-            ctypes.POINTER(_SerializedMessage),
-            ctypes.POINTER(_MessageInfo),
-            ctypes.c_void_p,
-        ]
-        self.take = rcl.rcl_take_serialized_message
+        # without argtypes: a reader passes the same four ctypes objects at every take, and
+        # ctypes' per-call argument checks cost a sixth of a take (docs/performance.md)
+        self.take = rcl["rcl_take_serialized_message"]
+        self.take.restype = ctypes.c_int
         self.rcutils = rcutils
 
 
@@ -150,7 +152,9 @@ class Reader:
         allocator = rcl.rcutils.rcutils_get_default_allocator()
         if rcl.rcutils.rcutils_uint8_array_init(ctypes.byref(self.msg), 4096, allocator) != 0:
             raise MemoryError("cannot allocate a pinned reader's buffer")
-        self.info = _MessageInfo()
+        # the message info lives in a bytearray, so the GID is a slice, not a ctypes array copy
+        self._info_bytes = bytearray(ctypes.sizeof(_MessageInfo))
+        self.info = _MessageInfo.from_buffer(self._info_bytes)
         self._take = rcl.take
         self._args = (
             ctypes.c_void_p(self.handle.pointer),
@@ -166,8 +170,8 @@ class Reader:
             return None
         if rc != RCL_RET_OK:
             raise RuntimeError(f"rcl_take_serialized_message failed ({rc})")
-        data = ctypes.string_at(self.msg.buffer, self.msg.buffer_length)
-        return data, bytes(self.info.publisher_gid.data)
+        data = _string_at(self.msg.buffer, self.msg.buffer_length)
+        return data, bytes(self._info_bytes[_GID_START:_GID_END])
 
     def get_publisher_count(self) -> int:
         """Publishers matched to this reader (named as rclpy's ``Subscription`` method)."""

@@ -7,6 +7,8 @@ Time`` stamp carries it exactly.
 
 from __future__ import annotations
 
+import time
+
 NS_PER_S = 1_000_000_000
 
 
@@ -39,3 +41,12 @@ def period_ns(seconds_: float, what: str = "period") -> int:
 def stamp_parts(ns: int) -> tuple[int, int]:
     """``(sec, nanosec)`` of a non-negative integer-nanosecond time, as a ROS stamp holds it."""
     return ns // NS_PER_S, ns % NS_PER_S
+
+
+def steady_ns() -> int:
+    """Now on the steady clock (ns): rclpy's ``STEADY_TIME``, the clock the nodes' timers run
+    on (both are ``CLOCK_MONOTONIC``), read without building an rclpy ``Time``: ``Clock.now()``
+    costs 3 us in a warm loop and 16 us of CPU per sample in a lock-step node
+    (docs/performance.md), this 0.06 us.
+    """
+    return time.monotonic_ns()

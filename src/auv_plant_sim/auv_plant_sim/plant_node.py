@@ -39,7 +39,7 @@ from auv_msgs_py.node_tools import (
     unmatched_readers,
 )
 from auv_msgs_py.params import Params, check_timing, spec_table
-from auv_msgs_py.timebase import period_ns
+from auv_msgs_py.timebase import period_ns, steady_ns
 from auv_plant_sim.config import plant_from_params, plant_specs
 
 
@@ -107,7 +107,7 @@ class PlantNode(Node):
             and self.count_publishers(contract.REFERENCE.name) >= 1
             and self.count_publishers(contract.MU.name) >= 1
         )
-        now = self._steady.now().nanoseconds
+        now = steady_ns()
         if not ready:
             self._ready_since = None
         elif self._ready_since is None:
@@ -148,9 +148,9 @@ class PlantNode(Node):
         ns = self.plant.t_ns
         self.pub_odom.publish(pack_odometry(ns, self.plant.state, self.world, self.body))
         self.pub_clock.publish(pack_clock(ns))
-        self._sample_sent_at = self._steady.now().nanoseconds
+        self._sample_sent_at = steady_ns()
         if self.mode == "realtime":
-            self._sent_at[ns] = self._steady.now().nanoseconds
+            self._sent_at[ns] = steady_ns()
 
     def _advance(self, tau: tuple[float, float]) -> None:
         ns = self.plant.t_ns
@@ -187,7 +187,7 @@ class PlantNode(Node):
         """
         if self.state != "running":
             return
-        if self._steady.now().nanoseconds - self._sample_sent_at > self.RESEND_AFTER_NS:
+        if steady_ns() - self._sample_sent_at > self.RESEND_AFTER_NS:
             self.stats["resent"] += 1
             self.get_logger().warning(f"no tau for t={self.plant.t:.3f} s after 1 s: resending")
             self._publish_sample()
@@ -200,7 +200,7 @@ class PlantNode(Node):
                 self._tau, self._tau_for = tau, ns
                 sent = self._sent_at.pop(ns, None)
                 if sent is not None:
-                    self.latencies_ms.append((self._steady.now().nanoseconds - sent) / 1e6)
+                    self.latencies_ms.append((steady_ns() - sent) / 1e6)
             return
         if self.state != "running":
             return

@@ -9,7 +9,8 @@ with the graph's hand-offs per sample (docs/interfaces.md, "One control sample i
 - controller: holding odometry and reference of t_k, publishes ``mu`` and its internals (t_k);
 - actuator_channel: on ``mu`` (t_k), publishes ``tau``, Q(mu), the dead zone's output and the
   fault truth (t_k); it reads ``/clock`` too, as the graph's channel does;
-- recorder: a raw reader of every per-sample topic and ``/clock`` that counts (no bag).
+- recorder: a raw reader of every per-sample topic and ``/clock`` that counts (no bag), at the
+  graph's recorder's niceness.
 
 Every callback reads the stamp and publishes bytes of the right type and size (packed by
 :mod:`auv_msgs_py.cdr`, as the nodes do): no core, no parameters, no source pinning, no sim-time
@@ -160,6 +161,11 @@ class _Role:
         sub(contract.CLOCK, lambda _data: None)
 
     def _recorder(self, pub: Any, sub: Any) -> None:
+        import os
+
+        from auv_msgs_py.node_tools import OFF_PATH_NICENESS
+
+        os.nice(OFF_PATH_NICENESS)  # as the graph's recorder yields the CPU
         self.counts = 0
 
         def count(_data: bytes) -> None:

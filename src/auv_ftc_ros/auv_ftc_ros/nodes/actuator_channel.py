@@ -45,7 +45,7 @@ from auv_msgs_py.node_tools import (
     validator,
     values,
 )
-from auv_msgs_py.timebase import period_ns, seconds
+from auv_msgs_py.timebase import period_ns, seconds, steady_ns
 
 # a mu this many samples ahead of the newest one the channel knows is no sample of the plant's (in
 # lock-step a command is at most one ahead: /clock can arrive after it; in real time a controller
@@ -149,7 +149,7 @@ class ActuatorChannelNode(Node):
             return
         if ns > self._waiting_ns:
             self._waiting_ns = ns
-            self._waiting_since = self._steady.now().nanoseconds
+            self._waiting_since = steady_ns()
             if self.failsafe and ns > self._answered_ns:
                 self._publish_safe(ns, "controller silent")
 
@@ -244,7 +244,7 @@ class ActuatorChannelNode(Node):
 
     def _watchdog(self) -> None:
         if self._waiting_ns > self._answered_ns and not self.failsafe:
-            if self._steady.now().nanoseconds - self._waiting_since > self.timeout_ns:
+            if steady_ns() - self._waiting_since > self.timeout_ns:
                 self._publish_safe(
                     self._waiting_ns, f"mu stale for more than {self.timeout_ns / 1e9:g} s"
                 )

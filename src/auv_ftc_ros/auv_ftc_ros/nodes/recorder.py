@@ -35,6 +35,7 @@ from auv_ftc_ros.builders.recording.scene import SCENE_INPUTS, SceneTracker, wri
 from auv_msgs_py import contract
 from auv_msgs_py.node_tools import (
     LEVEL_OK,
+    OFF_PATH_NICENESS,
     SourceGuard,
     declare,
     diagnostic,
@@ -204,7 +205,7 @@ class RecorderNode(Node):
 
 def main(args: list[str] | None = None) -> int:
     """``ros2 run auv_ftc_ros recorder --ros-args -p output:=my_bag``."""
-    return run(RecorderNode, args)
+    return run(RecorderNode, args, niceness=OFF_PATH_NICENESS)
 
 
 if __name__ == "__main__":
