@@ -51,6 +51,12 @@ def test_lockstep_reproduces_the_offline_time_series(sil_run, paper):
     }
     for node in ("plant", "reference", "actuator_channel", "controller"):
         assert (tmp_path / "logs" / f"{node}.log").exists()
+    # each process's CPU while the plant ran, per sample (bench sil prints it): every process
+    # of the graph (/proc counts in clock ticks: a short run's node may show none, the graph
+    # not)
+    cpu = m["cpu_us_per_sample"]
+    assert set(cpu) == {*m["node_exit_codes"], "recorder"}, cpu
+    assert all(v >= 0.0 for v in cpu.values()) and sum(cpu.values()) > 0.0, cpu
 
 
 def _check_set(p: subprocess.Popen[str]) -> None:

@@ -219,11 +219,14 @@ def main(argv: list[str]) -> int:
     return 0
 
 
-def bare_graph_rate(samples: int, domain_id: int, timeout: float = 600.0) -> float:
+def bare_graph_rate(
+    samples: int, domain_id: int, timeout: float = 600.0
+) -> tuple[float, dict[str, float]]:
     """Lock-step samples per wall second of the bare graph over ``samples`` samples, its five
-    processes on ``domain_id`` (localhost discovery, as ``auv-ftc sil``'s).
+    processes on ``domain_id`` (localhost discovery, as ``auv-ftc sil``'s), and each process's
+    CPU time per sample (us; as the graph's ``metrics.json`` has it, ``cpu_us_per_sample``).
     """
-    from auv_ftc_ros.apps.launcher.graph import child_environment
+    from auv_ftc_ros.apps.launcher.graph import child_environment, cpu_seconds
 
     env = child_environment(domain_id)
     procs = {
@@ -247,12 +250,16 @@ def bare_graph_rate(samples: int, domain_id: int, timeout: float = 600.0) -> flo
         time.sleep(0.5)
         plant = procs["plant"]
         assert plant.stdin is not None and plant.stdout is not None
+        pids = {role: proc.pid for role, proc in procs.items()}
+        cpu0 = cpu_seconds(pids)
         plant.stdin.write("go\n")
         plant.stdin.flush()
         words = plant.stdout.readline().split()
+        cpu1 = cpu_seconds(pids)
         if len(words) != 2 or words[0] != "RATE":
             raise RuntimeError(f"bare graph: the plant ended without a rate ({words})")
-        return float(words[1])
+        cpu = {r: 1e6 * (cpu1[r] - cpu0[r]) / samples for r in cpu1 if r in cpu0}
+        return float(words[1]), cpu
     finally:
         for proc in procs.values():
             proc.kill()

@@ -232,7 +232,7 @@ def bench_sil(args: argparse.Namespace) -> int:
         f"{m.get('failsafe_without_command', 0)} samples answered by the fail-safe"
     )
     if args.mode == "lockstep":
-        _bare_graph_line(n, n / m["wall_time_s"])
+        _bare_graph_line(n, n / m["wall_time_s"], m.get("cpu_us_per_sample", {}))
         _stage("bench sil: the same scenario offline, for the equivalence check")
         off = run_offline(scenario).result.series
         common = [k for k in off if k in res.series]
@@ -247,21 +247,35 @@ def bench_sil(args: argparse.Namespace) -> int:
     return 0 if res.code == 0 else res.code
 
 
-def _bare_graph_line(samples: int, graph_rate: float) -> None:
+def _cpu_line(what: str, cpu_us: dict[str, float]) -> str:
+    """``CPU per sample, WHAT: plant 325, ... us; total 1471 us`` (the processes' user and system
+    time from the plant's start to its end, over the samples; empty without ``/proc``).
+    """
+    if not cpu_us:
+        return ""
+    parts = ", ".join(f"{n} {v:.0f}" for n, v in sorted(cpu_us.items(), key=lambda kv: -kv[1]))
+    return f"CPU per sample, {what}: {parts} us; total {sum(cpu_us.values()):.0f} us"
+
+
+def _bare_graph_line(samples: int, graph_rate: float, graph_cpu: dict[str, float]) -> None:
     """The bare graph over as many samples (:mod:`auv_ftc_ros.apps.bare_graph`), measured after
     the graph in the same invocation: its rate, and the graph's as a fraction of it (the figure
-    of merit: absolute rates move 2.5x over a day on this machine).
+    of merit: absolute rates move 2.5x over a day on this machine); then each graph's CPU per
+    sample and process, which say where the difference is.
     """
     from auv_ftc_ros.apps.bare_graph import bare_graph_rate
     from auv_ftc_ros.apps.launcher.graph import pick_domain_id
 
     _stage(f"bench sil: the bare graph (same processes, topics and hand-offs), {samples} samples")
-    bare = bare_graph_rate(samples, pick_domain_id())
+    bare, bare_cpu = bare_graph_rate(samples, pick_domain_id())
     print(
         f"bare graph (five processes, the contract's topics, types, QoS and lock-step hand-offs, "
         f"trivial callbacks, EventsExecutor): {bare:.0f} samples/s; the graph {graph_rate:.0f} "
         f"samples/s = {graph_rate / bare:.2f} of the bare graph"
     )
+    for line in (_cpu_line("the graph", graph_cpu), _cpu_line("the bare graph", bare_cpu)):
+        if line:
+            print(line)
 
 
 def _bench_sil_foxglove(args: argparse.Namespace, scenario: Any) -> int:

@@ -264,6 +264,10 @@ def analyze_bag(path: Path | str) -> BagRun:
         for key in ("exit_code", "node_exit_codes", "ros_domain_id"):
             if key in end:
                 metrics[key] = end[key]
+        if end.get("cpu_s") and len(series["t"]):
+            metrics["cpu_us_per_sample"] = {
+                n: round(1e6 * float(s) / len(series["t"]), 1) for n, s in end["cpu_s"].items()
+            }
         for key in ("latency_median_ms", "latency_p99_ms", "latency_max_ms", "deadline_misses"):
             if key in plant_report:
                 metrics[key] = float(plant_report[key])

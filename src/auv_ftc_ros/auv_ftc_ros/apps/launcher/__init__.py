@@ -281,9 +281,12 @@ def _run(sup: Supervisor, graph: Graph, rec: Recording, stop: dict[str, Any], pl
         "start", domain_id=sup.domain_id, namespace=plan.info["namespace"], external=graph.external
     )
     wall0 = time.monotonic()
+    cpu0 = graph.cpu_seconds()
     sup.start_plant()
     timeout = float(plan.node_scn.params("actuator_channel").get("failsafe.timeout"))
     supervise(sup, graph, stop, timeout, plan.progress)
+    cpu1 = graph.cpu_seconds()
+    rec.run_cpu_s = {n: cpu1[n] - cpu0[n] for n in cpu1 if n in cpu0}
     return wall0
 
 
@@ -298,6 +301,7 @@ def _stop_graph(
             "exit_code": code,
             "node_exit_codes": exits,
             "ros_domain_id": domain,
+            "cpu_s": rec.run_cpu_s,  # each process's, while the plant ran
         }
         sup.publish_run(RUN_END, end, last=True)
         sup.close()

@@ -13,7 +13,7 @@ import signal
 import subprocess
 import sys
 import time
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -40,6 +40,23 @@ def discovery_range(external: Sequence[str] = ()) -> str:
     if not external:
         return DISCOVERY_RANGE
     return os.environ.get("ROS_AUTOMATIC_DISCOVERY_RANGE") or "SUBNET"
+
+
+def cpu_seconds(pids: Mapping[str, int]) -> dict[str, float]:
+    """The CPU time (user and system, s) each named process has used so far, from
+    ``/proc/PID/stat`` (Linux); a process that has gone, or a system without ``/proc``, is left
+    out.
+    """
+    tick = os.sysconf("SC_CLK_TCK") if hasattr(os, "sysconf") else 100
+    used = {}
+    for name, pid in pids.items():
+        try:
+            with open(f"/proc/{pid}/stat") as f:
+                fields = f.read().rsplit(")", 1)[1].split()  # after the command's name
+        except OSError:
+            continue
+        used[name] = (int(fields[11]) + int(fields[12])) / tick  # utime, stime
+    return used
 
 
 def pick_domain_id() -> int:
@@ -255,6 +272,10 @@ class Graph:
         """Every process of the run by name, the recorder included."""
         recorder = {contract.RECORDER: self.recorder} if self.recorder is not None else {}
         return {**self.nodes, **recorder}
+
+    def cpu_seconds(self) -> dict[str, float]:
+        """The CPU time each process of the run has used so far (:func:`cpu_seconds`)."""
+        return cpu_seconds({name: p.pid for name, p in self.watched.items()})
 
     def stop_nodes(self) -> dict[str, int | None]:
         """Stop the nodes this launcher started (the recorder goes on); their exit codes."""

@@ -48,6 +48,7 @@ class Recording:
     readers: dict[str, dict[str, set[str]]] = field(default_factory=dict)
     resolving: dict[str, dict[str, str]] = field(default_factory=dict)  # node -> what it lacks
     violation: str = ""  # the first contract violation a node reported
+    run_cpu_s: dict[str, float] = field(default_factory=dict)  # process -> CPU s from start to end
 
     def event(self, kind: str, **info: Any) -> None:
         """Log an event with the wall-clock time of its receipt (launcher only)."""
