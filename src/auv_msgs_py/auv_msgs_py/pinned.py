@@ -14,10 +14,10 @@ EventsExecutor cannot call a message-info callback at all (``SystemError``). So 
   registered with the node, so that no executor knows it (and the graph lists the node once: a
   helper node for it, the design before 2026-12-17, was listed beside each node), from which the
   samples are taken with ``rcl_take_serialized_message`` (through ``ctypes``), bytes and GID of
-  the same sample together. Each ring (and each guard tick) delivers every sample the reader
-  holds, so a sample is never paired with another's GID. A node off the lock-step path (the
-  recorder, the live view) needs no bell: its readers alone read the topic, drained by its
-  timers (``ring=False``).
+  the same sample together, so a sample is never paired with another's GID. Each ring delivers
+  the reader's next sample, each guard tick every sample it holds. A node off the lock-step
+  path (the recorder, the live view) needs no bell: its readers alone read the topic, drained
+  by its timers (``ring=False``).
 
 Tried and dropped: pairing the doorbell's bytes with the reader's GIDs, by count (one sample
 lost by either reader shifted every later GID by one) and by content (the two readers see two
@@ -267,16 +267,21 @@ class PinnedSubscription:
         ]
 
     def _rung(self, _doorbell_copy: bytes) -> None:
-        """A sample has arrived: deliver every sample the GID reader holds, each with its own
-        GID; when it has not got this one yet, spin up to :data:`READER_SPIN_S` for it.
+        """A sample has arrived: deliver the GID reader's next sample, with its own GID; when it
+        has not got one yet, spin up to :data:`READER_SPIN_S` for it.
+
+        One take a ring, not a drain: both readers keep all, so every sample the GID reader
+        holds has a ring of its own coming (and the guard tick drains the rest), and a drain's
+        last take, the one that finds nothing, cost about what a sample's does (up to 10 us of
+        CPU in a lock-step node, docs/performance.md).
         """
-        self._balance += self._drain() - 1
+        self._balance += self._take_one() - 1
         if self._balance >= 0:  # this ring's sample is delivered (now or by an earlier drain)
             return
         end = time.monotonic() + READER_SPIN_S
         while self._balance < 0 and time.monotonic() < end:
             time.sleep(0.0001)  # let the other processes of a busy machine run
-            self._balance += self._drain()
+            self._balance += self._take_one()
         self.waits += self._balance < 0  # the next ring or guard tick delivers it
 
     def deliver_pending(self) -> None:
@@ -294,6 +299,14 @@ class PinnedSubscription:
         if self.doorbell is not None:
             self.node.destroy_subscription(self.doorbell)
         self.gid_reader.close()
+
+    def _take_one(self) -> int:
+        """Offer the GID reader's next sample to the gate; 1, or 0 when it holds none."""
+        got = self.gid_reader.take()
+        if got is None:
+            return 0
+        self.gate.offer(*got)
+        return 1
 
     def _drain(self) -> int:
         """Offer every sample the GID reader holds, in its order, to the gate; how many."""
