@@ -116,6 +116,9 @@ _AFTER_STAMP: dict[tuple[Any, ...], bytes] = {}
 
 
 def _after_stamp(kind: str, strings: tuple[bytes, ...], then: bytes = b"") -> bytes:
+    """The bytes of message type ``kind`` from the end of its stamp to its first double:
+    ``strings``, then ``then`` (made on first use; :data:`_AFTER_STAMP`).
+    """
     key = (kind, strings)
     block = _AFTER_STAMP.get(key)
     if block is None:
@@ -124,7 +127,7 @@ def _after_stamp(kind: str, strings: tuple[bytes, ...], then: bytes = b"") -> by
             block += then + bytes(-(8 + len(block) + len(then)) % 8)
         else:
             block = _strings(strings, 8, 8)
-        block = _AFTER_STAMP[key] = block
+        _AFTER_STAMP[key] = block
     return block
 
 

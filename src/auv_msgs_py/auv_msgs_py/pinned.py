@@ -112,8 +112,9 @@ class _Rcl:
             ctypes.c_size_t,
             ctypes.POINTER(_Allocator),
         ]
-        # without argtypes: a reader passes the same four ctypes objects at every take, and
-        # ctypes' per-call argument checks cost a sixth of a take (docs/performance.md)
+        # without argtypes: a reader passes the same four ctypes objects at every take, so
+        # ctypes' per-call argument checks buy nothing (with the GID slice below, a take is
+        # 3.0-3.5 us instead of 3.9-4.1: docs/performance.md)
         self.take = rcl["rcl_take_serialized_message"]
         self.take.restype = ctypes.c_int
         self.rcutils = rcutils
