@@ -22,7 +22,7 @@ from typing import Any
 from rclpy.serialization import deserialize_message
 
 from auv_msgs_py.frames import quaternion_from_yaw, yaw_from_quaternion
-from auv_msgs_py.timebase import NS_PER_S
+from auv_msgs_py.timebase import NS_PER_S, stamp_parts
 
 _LE_HEADER = b"\x00\x01\x00\x00"
 _U32 = struct.Struct("<I")
@@ -142,7 +142,7 @@ def pack_wrench(ns: int, pair: tuple[float, float], frame: bytes, force_y: float
     """``WrenchStamped`` with ``force.x = pair[0]``, ``torque.z = pair[1]`` (and ``force.y``)."""
     return (
         _LE_HEADER
-        + _STAMP.pack(ns // NS_PER_S, ns % NS_PER_S)
+        + _STAMP.pack(*stamp_parts(ns))
         + _after_stamp("wrench", (frame,))
         + _D6.pack(float(pair[0]), force_y, 0.0, 0.0, 0.0, float(pair[1]))
     )
@@ -175,7 +175,7 @@ def pack_odometry(ns: int, state: Any, world: bytes, body: bytes) -> bytes:
     qx, qy, qz, qw = quaternion_from_yaw(float(state[2]))
     return (
         _LE_HEADER
-        + _STAMP.pack(ns // NS_PER_S, ns % NS_PER_S)
+        + _STAMP.pack(*stamp_parts(ns))
         + _after_stamp("odometry", (world, body))
         + _D7.pack(float(state[0]), float(state[1]), 0.0, qx, qy, qz, qw)
         + _ZEROS36
@@ -212,7 +212,7 @@ def pack_reference(ns: int, pos: Any, vel: Any, acc: Any, frame: bytes) -> bytes
     """One-point ``MultiDOFJointTrajectory`` (see :func:`auv_msgs_py.convert.reference_msg`)."""
     return (
         _LE_HEADER
-        + _STAMP.pack(ns // NS_PER_S, ns % NS_PER_S)
+        + _STAMP.pack(*stamp_parts(ns))
         # the frame, one joint name, one point, one transform
         + _after_stamp("reference", (frame,), _ETA_D_ONE_POINT)
         + _D7.pack(float(pos[0]), float(pos[1]), 0.0, 0.0, 0.0, 0.0, 1.0)
@@ -257,7 +257,7 @@ def unpack_reference(
 
 def pack_clock(ns: int) -> bytes:
     """``/clock`` message."""
-    return _LE_HEADER + _STAMP.pack(ns // NS_PER_S, ns % NS_PER_S)
+    return _LE_HEADER + _STAMP.pack(*stamp_parts(ns))
 
 
 def unpack_clock(data: bytes) -> int:

@@ -312,8 +312,7 @@ class PinnedSubscription:
     def _drain(self) -> int:
         """Offer every sample the GID reader holds, in its order, to the gate; how many."""
         n = 0
-        while (got := self.gid_reader.take()) is not None:
-            self.gate.offer(*got)
+        while self._take_one():
             n += 1
         return n
 

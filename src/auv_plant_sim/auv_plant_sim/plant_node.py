@@ -150,7 +150,7 @@ class PlantNode(Node):
         self.pub_clock.publish(pack_clock(ns))
         self._sample_sent_at = steady_ns()
         if self.mode == "realtime":
-            self._sent_at[ns] = steady_ns()
+            self._sent_at[ns] = self._sample_sent_at
 
     def _advance(self, tau: tuple[float, float]) -> None:
         ns = self.plant.t_ns

@@ -445,8 +445,10 @@ def kept_errors(
     for path in sorted((out / "chunks").glob("chunk_*.errors.npz")):
         with np.load(path) as arrays:
             for key in arrays.files:
+                if not key.startswith("t_"):
+                    continue
                 run = int(key[2:])
-                if key.startswith("t_") and (wanted is None or run in wanted):
+                if wanted is None or run in wanted:
                     kept[run] = (arrays[key], arrays[f"e_{run}"])
     return kept
 
