@@ -10,7 +10,7 @@ big-endian peer) falls back to rclpy's deserializer.
 
 A packer concatenates the stamp, the bytes between the stamp and the first double (the frame
 names' strings, sequence lengths and padding: the same at every sample, made once per frame) and
-the doubles; an unpacker reads the fields at offsets computed from the strings' lengths: 0.5-1.3
+the doubles; an unpacker reads the fields at offsets computed from the strings' lengths: 0.5-1.5
 us a message instead of 1.4-6.3 (docs/performance.md).
 """
 
