@@ -221,7 +221,7 @@ def test_recorder_loses_nothing_of_a_1khz_loop_and_closes_on_sigint(tmp_path):
     env = dict(os.environ, ROS_DOMAIN_ID=str(fresh_domain()))
     rec = _recorder(tmp_path / "bag", env)
     pub = subprocess.run(
-        [sys.executable, "-m", "auv_ftc_ros.builders.recording.load_publisher", "1000", "3"],
+        [sys.executable, "-m", "auv_ftc_ros.bench.load_publisher", "1000", "3"],
         env=env,
         capture_output=True,
         text=True,

@@ -97,8 +97,8 @@ def test_batch_chain_is_the_single_run_chain(sets):
             "actuator_channel.fault.r.lock_value=12.0",
         ]
     )
-    chains = [build_all(s).chain for s in scns]
-    batch = BatchChain([build_all(s).chain for s in scns])
+    chains = [build_all(s).command.chain for s in scns]
+    batch = BatchChain([build_all(s).command.chain for s in scns])
     active = np.ones(len(scns), dtype=bool)
     mu = np.cumsum(RNG.normal(0.0, 80.0, (400, 2, len(scns))), axis=0)  # wandering commands
     for k, m in enumerate(mu):

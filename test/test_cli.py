@@ -8,7 +8,7 @@ import sys
 import numpy as np
 import pytest
 
-from auv_ftc_ros.apps.benchmarks import breakdown
+from auv_ftc_ros.bench.sim import breakdown
 from conftest import run_scenario
 
 REQUIRED_METRICS = {
@@ -135,7 +135,7 @@ def test_breakdown_replays_the_run_exactly(paper):
     run = run_scenario(paper, duration=3.0)
     b = breakdown(run)
     assert b.steps == 300 and b.substeps == 10
-    assert min(b.plant_us, b.controller_us, b.chain_us, b.reference_us) > 0.0
+    assert min(b.plant_us, b.controller_us, b.command_us, b.reference_us) > 0.0
     run.result.series["mu_u"][150] += 1e-9  # a run the replay cannot reproduce
     with pytest.raises(RuntimeError, match="did not reproduce"):
         breakdown(run)

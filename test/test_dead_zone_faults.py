@@ -4,7 +4,7 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from auv_ftc_ros.core.actuator_chain import ActuatorChain, ActuatorChannel
+from auv_ftc_ros.core.actuator_chain import ActuatorAxis, ActuatorChain
 from auv_ftc_ros.core.dead_zone import DeadZone
 from auv_ftc_ros.core.faults import ChannelFault, FaultSpec
 from auv_ftc_ros.core.quantizer import IdentityQuantizer
@@ -86,8 +86,8 @@ def test_fault_validation(kwargs, match):
 
 
 def test_chain_composition_and_safety():
-    ch = ActuatorChannel(IdentityQuantizer(), DeadZone(1.2, 1.2, 10.0, -5.0), tau_max=100.0)
-    chain = ActuatorChain((ch, ActuatorChannel(IdentityQuantizer())))
+    ch = ActuatorAxis(IdentityQuantizer(), DeadZone(1.2, 1.2, 10.0, -5.0), tau_max=100.0)
+    chain = ActuatorChain((ch, ActuatorAxis(IdentityQuantizer())))
     chain.set_fault("u", FaultSpec(enabled=True, loe=0.5, bias=2.0))
     out = chain.apply(0.0, (60.0, 20.0))
     assert out.dead_zone[0] == pytest.approx(1.2 * 50.0)

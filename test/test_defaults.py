@@ -14,7 +14,7 @@ from auv_ftc_ros.builders.node_params import NODE_SPECS, controller_specs
 from auv_ftc_ros.builders.offline import build_all
 from auv_ftc_ros.builders.scenario import (
     Scenario,
-    build_chain,
+    build_command_path,
     build_controller,
     build_plant,
     build_trajectory,
@@ -57,11 +57,12 @@ def describe(node: str, obj: object) -> object:
         )
     if node == "reference":
         return repr(obj)
-    if node == "actuator_channel":
-        return [
+    if node == "actuator_channel":  # the command path: its chain, link and fail-safe
+        axes = [
             (repr(ch.quantizer), repr(ch.dead_zone), ch.tau_max, repr(ch.fault.spec))
-            for ch in obj.channels
+            for ch in obj.chain.axes
         ]
+        return axes, repr(obj.link.spec), obj.failsafe_tau
     gains = repr(getattr(obj, "gains", None)), repr(getattr(obj, "options", None))
     context = repr(getattr(obj, "context", None))  # a law written against the API (plugin.py)
     return (
@@ -77,7 +78,7 @@ def core_object(node_name: str, node: object) -> object:
     return {
         "plant": "plant",
         "reference": "traj",
-        "actuator_channel": "chain",
+        "actuator_channel": "path",
         "controller": "ctl",
     }[node_name]
 
@@ -89,7 +90,7 @@ def offline_object(scenario: Scenario, node: str) -> object:
     if node == "reference":
         return build_trajectory(p)
     if node == "actuator_channel":
-        return build_chain(p)
+        return build_command_path(p, scenario.control_period, model_ideal_link=True)
     return build_controller(p, scenario.control_period, p.get("ref_speed"))
 
 

@@ -27,6 +27,7 @@ FOLDERS = {
     "auv_ftc_ros.builders": "builders",
     "auv_ftc_ros.nodes": "nodes",
     "auv_ftc_ros.apps": "apps",
+    "auv_ftc_ros.bench": "bench",
     "auv_plant_sim": "plant",
 }
 BUILDERS = {"auv_ftc_ros.api"}
@@ -106,7 +107,11 @@ ALLOWED = {
     "builders": {"bottom", "plant", "core", "adapters", "builders"},
     "nodes": {"bottom", "plant", "core", "adapters", "builders", "nodes"},
     "apps": {"bottom", "plant", "core", "adapters", "builders", "apps"},
+    # the instruments' wing, above the product: what a user runs never stands on it
+    "bench": {"bottom", "plant", "core", "adapters", "builders", "apps", "bench"},
 }
+# the one arrow into the wing: the CLI registers ``auv-ftc bench``'s parser
+INTO_BENCH = {("auv_ftc_ros.apps.cli", "auv_ftc_ros.bench.cli")}
 
 
 def project_imports(path: Path, known: dict[str, Path]) -> set[str]:
@@ -135,6 +140,8 @@ def test_every_module_has_a_layer_and_the_arrows_go_down():
         here = layer(name)
         for dep in project_imports(path, known):
             if dep in PACKAGES:
+                continue
+            if (name, dep) in INTO_BENCH:
                 continue
             if layer(dep) not in ALLOWED[here]:
                 wrong.append(f"{name} ({here}) imports {dep} ({layer(dep)})")
@@ -182,3 +189,21 @@ def test_package_xml_declares_what_the_package_imports(pkg):
     project = {p for p in PACKAGES if p != pkg}
     extra = declared - needed - {ROSDEP[m] for m in ROSDEP} - project
     assert not extra, f"{pkg}/package.xml declares unused {sorted(extra)}"
+
+
+def test_the_bench_wing_holds_the_instruments():
+    """Benchmarks, the bare graph, the numpy call counter and the load generator live in
+    ``auv_ftc_ros/bench/``, and the product enters the wing only through the CLI's parser.
+    """
+    known = modules()
+    wing = {n for n in known if n not in PACKAGES and layer(n) == "bench"}
+    for instrument in ("sim", "sil", "campaign", "bare_graph", "numpy_calls", "load_publisher"):
+        assert f"auv_ftc_ros.bench.{instrument}" in wing
+    entering = {
+        (n, d)
+        for n, p in known.items()
+        if n not in wing
+        for d in project_imports(p, known)
+        if d in wing and n not in PACKAGES
+    }
+    assert entering == INTO_BENCH

@@ -97,10 +97,10 @@ def test_live_changes_take_effect(channel, controller):
         [Parameter("fault.u.loe", value=0.5), Parameter("fault.u.enabled", value=True)]
     )
     assert res.successful
-    out = channel.chain.apply(0.0, (100.0, 0.0))
+    out = channel.path.chain.apply(0.0, (100.0, 0.0))
     assert out.tau[0] == pytest.approx(0.5 * out.dead_zone[0])
     assert channel.set_parameters([Parameter("quantizer.type", value="none")])[0].successful
-    assert channel.chain.apply(0.0, (100.0, 0.0)).q[0] == 100.0
+    assert channel.path.chain.apply(0.0, (100.0, 0.0)).q[0] == 100.0
     w_before = controller.ctl.w.copy()
     assert controller.set_parameters([Parameter("k21", value=[7.0, 2.5])])[0].successful
     assert controller.ctl.gains.k21 == (7.0, 2.5)

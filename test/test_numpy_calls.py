@@ -1,4 +1,4 @@
-"""Counting numpy calls (auv_ftc_ros.apps.numpy_calls, `auv-ftc bench campaign --breakdown`)."""
+"""Counting numpy calls (auv_ftc_ros.bench.numpy_calls, `auv-ftc bench campaign --breakdown`)."""
 
 from __future__ import annotations
 
@@ -6,7 +6,7 @@ from types import SimpleNamespace
 
 import numpy as np
 
-from auv_ftc_ros.apps.numpy_calls import CountedArray, count_arrays, counting_numpy
+from auv_ftc_ros.bench.numpy_calls import CountedArray, count_arrays, counting_numpy
 
 
 def test_each_kind_of_numpy_call_counts_once_and_changes_no_number():

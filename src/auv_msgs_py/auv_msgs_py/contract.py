@@ -20,7 +20,7 @@ from __future__ import annotations
 import math
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, NamedTuple
 
 CHANNELS = ("u", "r")  # the actuated channels: surge force tau_u, yaw moment tau_r
 NODES = ("plant", "reference", "actuator_channel", "controller")
@@ -266,6 +266,47 @@ FAULT_TRUTH_FIELDS = (
 )
 INTERNALS_LABEL = ",".join(INTERNALS_FIELDS).encode()  # dim[0].label, as the CDR fast path packs it
 FAULT_TRUTH_LABEL = ",".join(FAULT_TRUTH_FIELDS).encode()
+
+
+class FaultTruth(NamedTuple):
+    """One channel's fault ground truth as the record carries it (the core's ``FaultState``
+    has these fields and its activation besides).
+    """
+
+    gamma: float
+    chi: float
+    locked: bool
+
+
+def fault_truth_row(
+    stamp_s: float, faults: Sequence[Any], safe: bool, link: Sequence[float]
+) -> list[float]:
+    """The values of one ``auv/actuator/fault_truth`` message, in :data:`FAULT_TRUTH_FIELDS`'
+    order: the stamp, the channels' faults (``gamma``, ``chi``, ``locked`` per channel of
+    :data:`CHANNELS`), whether the channel failed safe, and the link's fields
+    (:data:`LINK_FIELDS`).
+    """
+    named: dict[str, float] = {"stamp_s": stamp_s, "safe": float(safe)}
+    for ch, f in zip(CHANNELS, faults, strict=True):
+        named[f"gamma_{ch}"], named[f"chi_{ch}"] = f.gamma, f.chi
+        named[f"locked_{ch}"] = float(f.locked)
+    named.update(zip(LINK_FIELDS, map(float, link), strict=True))
+    return [named[k] for k in FAULT_TRUTH_FIELDS]
+
+
+def fault_truth_parts(
+    values: Mapping[str, float],
+) -> tuple[tuple[FaultTruth, FaultTruth], bool, tuple[float, ...]]:
+    """:func:`fault_truth_row`'s arguments back from a message's labelled values (a recording
+    made before the link model has no link fields: NaN; nor the lock and fail-safe flags: off).
+    """
+    u, r = (
+        FaultTruth(values[f"gamma_{ch}"], values[f"chi_{ch}"], bool(values.get(f"locked_{ch}")))
+        for ch in CHANNELS
+    )
+    link = tuple(values.get(k, math.nan) for k in LINK_FIELDS)
+    return (u, r), bool(values.get("safe")), link
+
 
 # The run record (timeseries.npz of sim, sil and analyze): one array per signal per control
 # sample, these first, then NAME_1, NAME_2 for each pair of internals the controller reports

@@ -7,6 +7,7 @@ numbers whichever way a run is made.
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import Any
 
 from auv_msgs_py.frames import quaternion_from_yaw, yaw_from_quaternion
 
@@ -29,3 +30,13 @@ def measured_state(state: Sequence[float]) -> list[float]:
         float(v),
         float(r),
     ]
+
+
+def hand_point(x: Any, y: Any, cos_psi: Any, sin_psi: Any, l: Any) -> tuple[Any, Any]:
+    """The AUV's output of eq. (8), ``eta1 = (x + l cos psi, y + l sin psi)``: the point ``l``
+    ahead of the origin along the heading, the one every law and metric tracks.
+
+    Takes the heading's cosine and sine (each law has them at hand); floats for one run, arrays
+    over the runs for a batch. A negative ``l`` walks back from the point to the origin.
+    """
+    return x + l * cos_psi, y + l * sin_psi

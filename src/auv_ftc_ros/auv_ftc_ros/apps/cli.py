@@ -17,6 +17,7 @@ from pathlib import Path
 from typing import Any
 
 from auv_ftc_ros.apps.progress import Progress
+from auv_ftc_ros.bench.cli import add_bench_parser
 from auv_ftc_ros.builders.plugins import find_plugin
 from auv_ftc_ros.builders.scenario import Scenario, list_scenarios
 from auv_ftc_ros.core.controllers.fxtnn import VARIANTS
@@ -312,13 +313,6 @@ def _cmd_campaign(args: argparse.Namespace) -> int:
     return 0
 
 
-def _cmd_bench(args: argparse.Namespace) -> int:
-    from auv_ftc_ros.apps import benchmarks
-
-    command: int = getattr(benchmarks, f"bench_{args.what}")(args)
-    return command
-
-
 def build_parser() -> argparse.ArgumentParser:
     """The ``auv-ftc`` argument parser: one function per command adds its own."""
     parser = argparse.ArgumentParser(
@@ -336,7 +330,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     add_param_parser(sub)
     add_params_doc_parser(sub)
-    _add_bench(sub)
+    add_bench_parser(sub, _add_run_options)
     return parser
 
 
@@ -453,55 +447,6 @@ def _add_campaign(sub: Any) -> None:
     camp.add_argument("--chunk-size", type=int, help="runs per chunk (default: the spec's, 128)")
     camp.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     camp.set_defaults(func=_cmd_campaign)
-
-
-def _add_bench(sub: Any) -> None:
-    """``auv-ftc bench sim|sil|recorder|campaign``."""
-    bench = sub.add_parser("bench", help="benchmarks (print numbers)")
-    bench_sub = bench.add_subparsers(dest="what", required=True)
-    bsim = bench_sub.add_parser("sim", help="real-time factor of the offline loop")
-    _add_run_options(bsim)
-    bsim.add_argument("--repeat", type=int, default=3, help="number of runs (default 3)")
-    bsim.add_argument(
-        "--breakdown",
-        action="store_true",
-        help="also time each component alone (plant, controller, chain, ...) per control period",
-    )
-    bsim.set_defaults(func=_cmd_bench)
-    bsil = bench_sub.add_parser(
-        "sil", help="lock-step real-time factor (and equivalence) or real-time loop latency"
-    )
-    _add_run_options(bsil)
-    bsil.add_argument("--mode", choices=("lockstep", "realtime"), default="lockstep")
-    bsil.add_argument(
-        "--foxglove",
-        action="store_true",
-        help="the real-time factor without and with the live view and one connected client",
-    )
-    bsil.set_defaults(func=_cmd_bench)
-    brec = bench_sub.add_parser("recorder", help="recorder throughput: messages/s without loss")
-    brec.add_argument(
-        "--rate", type=float, default=2000.0, help="samples per second (default 2000)"
-    )
-    brec.add_argument("--topics", type=int, default=5, help="topics per sample, 1..5 (default 5)")
-    brec.add_argument("--seconds", type=float, default=5.0, help="duration (default 5 s)")
-    brec.set_defaults(func=_cmd_bench)
-    bcamp = bench_sub.add_parser(
-        "campaign", help="campaign throughput against the single-run loop (simulated s / wall s)"
-    )
-    _add_run_options(bcamp)
-    bcamp.add_argument("--runs", type=int, default=256, help="runs (default 256)")
-    bcamp.add_argument("--workers", type=int, default=os.cpu_count() or 1)
-    bcamp.add_argument("--chunk-size", type=int, default=128, help="runs per chunk (default 128)")
-    bcamp.add_argument("--engine", choices=("auto", "batch", "scalar"), default="auto")
-    bcamp.add_argument("--repeat", type=int, default=3, help="single-run loop runs (default 3)")
-    bcamp.add_argument(
-        "--breakdown",
-        action="store_true",
-        help="also time each component of one chunk per control period, count its numpy calls, "
-        "and measure its memory per run",
-    )
-    bcamp.set_defaults(func=_cmd_bench)
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -14,18 +14,16 @@ import numpy as np
 from auv_ftc_ros.builders.scenario import (
     CONTROLLER_PRESETS,
     Scenario,
-    build_chain,
+    build_command_path,
     build_controller,
     build_plant,
     build_trajectory,
     check_scenario,
     fault_time,
-    link_spec,
 )
-from auv_ftc_ros.core.actuator_chain import ActuatorChain
 from auv_ftc_ros.core.closed_loop import RunResult, simulate
+from auv_ftc_ros.core.command_path import CommandPath
 from auv_ftc_ros.core.controllers.base import Controller
-from auv_ftc_ros.core.link import LinkModel, LinkSpec
 from auv_ftc_ros.core.metrics import TRANSIENT_END_S, compute_metrics
 from auv_ftc_ros.core.trajectories import Trajectory
 from auv_msgs_py.contract import NODES
@@ -69,16 +67,16 @@ def configure(
 
 @dataclass
 class Parts:
-    """Every core object a scenario describes."""
+    """Every core object a scenario describes (the closed loop's
+    :class:`~auv_ftc_ros.core.closed_loop.LoopParts`, and the metrics' fault time).
+    """
 
     plant: PlantSimulator
     trajectory: Trajectory
-    chain: ActuatorChain
     controller: Controller
+    command: CommandPath  # link (an ideal one a wire), fail-safe, actuator chain
     fault_time: float | None
     hand_offset: float  # l of the scored point (scenario.hand_offset)
-    link: LinkSpec  # the command link (core/link.py); ideal by default
-    failsafe_tau: tuple[float, float]  # what the channel applies when the link fails safe
 
 
 def build_all(scenario: Scenario) -> Parts:
@@ -90,20 +88,15 @@ def build_all(scenario: Scenario) -> Parts:
     """
     check_scenario(scenario)
     pp, rp, ap, cp = (scenario.params(n) for n in NODES)
-    plant = build_plant(pp)
     trajectory = build_trajectory(rp)
-    chain = build_chain(ap)
-    controller = build_controller(cp, scenario.control_period, max(trajectory.max_speed, 1e-6))
-    safe = ap.get("failsafe.tau")
+    ts = scenario.control_period
     return Parts(
-        plant,
-        trajectory,
-        chain,
-        controller,
-        fault_time(ap),
-        scenario.hand_offset,
-        link_spec(ap),
-        (safe[0], safe[1]),
+        plant=build_plant(pp),
+        trajectory=trajectory,
+        controller=build_controller(cp, ts, max(trajectory.max_speed, 1e-6)),
+        command=build_command_path(ap, ts, model_ideal_link=False),
+        fault_time=fault_time(ap),
+        hand_offset=scenario.hand_offset,
     )
 
 
@@ -156,19 +149,7 @@ def run_offline(scenario: Scenario, progress: Callable[[float], None] | None = N
     parts = build_all(scenario)
     cp = scenario.params("controller")
     ts = scenario.control_period
-    plant, t_fault = parts.plant, parts.fault_time
-    result = simulate(
-        plant,
-        parts.chain,
-        parts.controller,
-        parts.trajectory,
-        scenario.duration,
-        ts,
-        parts.hand_offset,
-        progress,
-        link=None if parts.link.ideal else LinkModel(parts.link, ts),
-        failsafe_tau=parts.failsafe_tau,
-    )
+    result = simulate(parts, scenario.duration, ts, progress)
     metrics = assemble_metrics(
         result.series,
         scenario=scenario.name,
@@ -176,13 +157,13 @@ def run_offline(scenario: Scenario, progress: Callable[[float], None] | None = N
         variant=str(cp.get("variant")),
         duration_s=scenario.duration,
         control_period_s=ts,
-        fault_time=t_fault,
+        fault_time=parts.fault_time,
         switches=result.switches,
         diverged_at_s=result.diverged_at_s,
         divergence_reason=result.divergence_reason,
         wall_time_s=result.wall_time_s,
     )
-    metrics["plant_dt_s"] = plant.dt
+    metrics["plant_dt_s"] = parts.plant.dt
     return OfflineRun(scenario, result, metrics)
 
 

@@ -23,13 +23,14 @@ import yaml
 
 from auv_ftc_ros.builders.node_params import NODE_SPECS, controller_specs
 from auv_ftc_ros.builders.plugins import build_plugin, on_refresh
-from auv_ftc_ros.core.actuator_chain import ActuatorChain, ActuatorChannel
+from auv_ftc_ros.core.actuator_chain import ActuatorAxis, ActuatorChain
+from auv_ftc_ros.core.command_path import CommandPath
 from auv_ftc_ros.core.controllers.base import Controller
 from auv_ftc_ros.core.controllers.fxtnn import VARIANTS
 from auv_ftc_ros.core.controllers.plugin import ControllerContext, NominalModel
 from auv_ftc_ros.core.dead_zone import DeadZone
 from auv_ftc_ros.core.faults import ChannelFault, FaultSpec
-from auv_ftc_ros.core.link import BurstSpec, LinkSpec
+from auv_ftc_ros.core.link import BurstSpec, LinkModel, LinkSpec
 from auv_ftc_ros.core.quantizer import make_quantizer
 from auv_ftc_ros.core.trajectories import Circle, Lemniscate, StraightLine, Trajectory, WaypointPath
 from auv_msgs_py import contract
@@ -300,20 +301,20 @@ def build_chain(p: Params) -> ActuatorChain:
     a_r, a_l = p.get("dead_zone.a_right"), p.get("dead_zone.a_left")
     b_r, b_l = p.get("dead_zone.b_right"), p.get("dead_zone.b_left")
     sat = p.get("saturation")
-    channels = []
+    axes = []
     for i, name in enumerate(CHANNELS):
         fault = ChannelFault(fault_spec(p, name))
         # the vector parameters' element i is channel i: say which one is refused
         with refusing(f"actuator_channel, channel {name} (element [{i}])"):
-            channels.append(
-                ActuatorChannel(
+            axes.append(
+                ActuatorAxis(
                     quantizer=make_quantizer(kind, u_min[i], delta[i], levels, step[i]),
                     dead_zone=DeadZone(a_r[i], a_l[i], b_r[i], b_l[i]),
                     tau_max=sat[i] if sat[i] > 0.0 else math.inf,
                     fault=fault,
                 )
             )
-    return ActuatorChain((channels[0], channels[1]))
+    return ActuatorChain((axes[0], axes[1]))
 
 
 def link_spec(p: Params) -> LinkSpec:
@@ -322,6 +323,22 @@ def link_spec(p: Params) -> LinkSpec:
     values = {f.name: p.get(f"link.{f.name}") for f in fields(LinkSpec) if f.name != "burst"}
     with refusing("actuator_channel"):
         return LinkSpec(**values, burst=BurstSpec(**burst))
+
+
+def build_command_path(p: Params, control_period: float, model_ideal_link: bool) -> CommandPath:
+    """The command path from ``actuator_channel`` parameters: link, fail-safe, actuator chain.
+
+    Args:
+        p: the actuator channel's parameters.
+        control_period: ``Ts`` (s), the link's unit of time.
+        model_ideal_link: run the link model even while the link is ideal (the node: a live
+            change can make it lossy, and its counts must have run all along); else an ideal
+            link is a wire and the model is skipped (``auv-ftc sim``, campaigns).
+
+    """
+    safe = p.get("failsafe.tau")
+    link = LinkModel(link_spec(p), control_period)
+    return CommandPath(build_chain(p), link, (safe[0], safe[1]), not model_ideal_link)
 
 
 def fault_time(p: Params) -> float | None:

@@ -5,9 +5,10 @@ Per sample k (``t_k = k Ts`` on the plant's nanosecond grid): measure the state 
 carries it (:func:`auv_plant_sim.model.measured_state`: heading wrapped through the quaternion),
 sample the reference, compute ``mu_k``, pass it through the actuator chain, hold the resulting
 ``tau_k`` over ``[t_k, t_k+1)``. Every recorded signal is the value at ``t_k`` (``psi`` the
-measured, wrapped heading); ``tau`` is what the plant holds over the following period. The SIL
-node graph does exactly these operations in the same order, so its time series match these bit
-for bit.
+measured, wrapped heading); ``tau`` is what the plant holds over the following period. The
+command's half of the sample is :class:`auv_ftc_ros.core.command_path.CommandPath` (the SIL
+graph's actuator channel calls the same object), the record's row
+:func:`auv_msgs_py.contract.series_row` (the bag's decoding builds its rows there too).
 """
 
 from __future__ import annotations
@@ -20,13 +21,12 @@ from typing import Protocol
 
 import numpy as np
 
-from auv_ftc_ros.core.actuator_chain import ActuatorChain, failsafe_output
+from auv_ftc_ros.core.command_path import CommandPath
 from auv_ftc_ros.core.controllers.base import Controller, ControlOutput, FloatArray
-from auv_ftc_ros.core.link import LinkModel, ideal_record
 from auv_ftc_ros.core.trajectories import Trajectory
 from auv_msgs_py.contract import SERIES_SIGNALS, reported_internals, series_row
 from auv_msgs_py.errors import SimulationDiverged
-from auv_msgs_py.state import measured_state
+from auv_msgs_py.state import hand_point, measured_state
 
 # recorded at every control sample, in the run record's order (the contract's), then the pairs
 # of internals the controller reports, as NAME_1, NAME_2
@@ -54,6 +54,32 @@ class Plant(Protocol):
         """Hold ``tau`` over one period and integrate; raises SimulationDiverged."""
 
 
+class LoopParts(Protocol):
+    """What one closed-loop run is made of (the builders' ``Parts`` is one)."""
+
+    @property
+    def plant(self) -> Plant:
+        """The plant, at its initial state."""
+
+    @property
+    def controller(self) -> Controller:
+        """Any :class:`Controller`."""
+
+    @property
+    def trajectory(self) -> Trajectory:
+        """The reference."""
+
+    @property
+    def command(self) -> CommandPath:
+        """The command path between controller and plant (link, fail-safe, actuator chain)."""
+
+    @property
+    def hand_offset(self) -> float:
+        """``l`` of the scored point recorded as ``x1, y1`` (eq. (8)), the metrics' point
+        whatever offset the controller uses.
+        """
+
+
 @dataclass
 class RunResult:
     """Time series (one array per signal, sampled at every control step) and run facts."""
@@ -69,16 +95,10 @@ class RunResult:
 
 
 def simulate(
-    plant: Plant,
-    chain: ActuatorChain,
-    controller: Controller,
-    trajectory: Trajectory,
+    parts: LoopParts,
     duration: float,
     control_period: float = 0.01,
-    hand_offset: float = 0.12,
     progress: Callable[[float], None] | None = None,
-    link: LinkModel | None = None,
-    failsafe_tau: tuple[float, float] = (0.0, 0.0),
 ) -> RunResult:
     """Run the closed loop for ``duration`` seconds (``round(duration / Ts)`` samples).
 
@@ -87,20 +107,21 @@ def simulate(
     refuses a non-finite ``mu`` and the plant a non-finite ``tau``.
 
     Args:
-        plant: the plant, at its initial state.
-        chain: actuator chain between controller and plant.
-        controller: any :class:`Controller`.
-        trajectory: the reference.
+        parts: plant, controller, reference, command path and scored point.
         duration: simulated time (s).
         control_period: ``Ts`` (s), a multiple of the plant's ``dt``.
-        hand_offset: ``l`` of the scored point recorded as ``x1, y1`` (eq. (8)), the metrics'
-            point whatever offset the controller uses.
         progress: called with the simulated time about once per simulated second.
-        link: the command link between controller and chain (``None``: an ideal wire, every
-            command applied at its own sample; the loop then skips the model).
-        failsafe_tau: what the chain applies when the link's ``failsafe`` policy acts.
+
+    Returns:
+        The run record and its facts.
+
+    Raises:
+        ValueError: a duration or period that is not finite and positive, or a period that is
+            not a whole multiple of the plant's ``dt``.
 
     """
+    plant, controller, trajectory = parts.plant, parts.controller, parts.trajectory
+    command = parts.command
     if not (control_period > 0.0 and math.isfinite(duration) and duration > 0.0):
         raise ValueError("duration and control_period must be finite and > 0")
     n = round(duration / control_period)
@@ -113,7 +134,7 @@ def simulate(
     diverged_at: float | None = None
     reason: str | None = None
     every = max(1, round(1.0 / control_period))
-    ls = hand_offset
+    ls = parts.hand_offset
     cos, sin = math.cos, math.sin
     wall0 = time.perf_counter()
     k = 0
@@ -124,13 +145,7 @@ def simulate(
             ref = trajectory.sample(t)
             try:
                 out = controller.compute(t, st, ref)
-                if link is None:
-                    act = chain.apply(t, out.mu)
-                    lk: tuple[float, ...] = ideal_record(k)
-                else:
-                    rx = link.transfer(k, out.mu)
-                    act = failsafe_output(failsafe_tau) if rx.failsafe else chain.apply(t, rx.mu)
-                    lk = (rx.age * control_period, *map(float, link.stats))
+                act, lk, _ = command.apply(k, t, out.mu)
             except SimulationDiverged as exc:
                 diverged_at, reason = exc.t, exc.detail
                 break
@@ -144,7 +159,7 @@ def simulate(
                 diverged_at, reason = exc.t, f"{exc.detail}; {controller_context(out)}"
                 n = k + 1  # this sample's inputs are recorded below, then the loop ends
             d = plant.last_disturbance  # acting at t_k, at the start of the period
-            hand = (x + ls * cos(psi), y + ls * sin(psi))
+            hand = hand_point(x, y, cos(psi), sin(psi), ls)
             flat += series_row(t, st, hand, ref.pos, out.mu, act, d, lk)
             got = out.internals
             if k == 0:
@@ -154,11 +169,11 @@ def simulate(
             k += 1
             if progress is not None and k % every == 0:
                 progress(plant.t)
-    series = _series(flat, k, reported)
+    series = record_series(flat, k, reported)
     wall = time.perf_counter() - wall0  # the recording is part of the run's cost
     return RunResult(
         series=series,
-        switches=chain.switches,
+        switches=command.switches,
         diverged=diverged_at is not None,
         diverged_at_s=diverged_at,
         divergence_reason=reason,
@@ -168,9 +183,10 @@ def simulate(
     )
 
 
-def _series(flat: list[float], k: int, reported: list[str]) -> dict[str, FloatArray]:
-    """The run record of ``k`` samples from the loop's flat rows: one array per signal of
-    :data:`SIGNALS`, then ``NAME_1`` / ``NAME_2`` per reported internal pair.
+def record_series(flat: list[float], k: int, reported: list[str]) -> dict[str, FloatArray]:
+    """The run record of ``k`` samples from flat rows (each a :func:`series_row`, then the
+    ``reported`` internal pairs): one array per signal of :data:`SIGNALS`, then ``NAME_1`` /
+    ``NAME_2`` per pair.
     """
     rows = np.fromiter(flat, np.float64, len(flat)).reshape(k, len(SIGNALS) + 2 * len(reported))
     series = {name: rows[:, j].copy() for j, name in enumerate(SIGNALS)}

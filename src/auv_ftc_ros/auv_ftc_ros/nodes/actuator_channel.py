@@ -26,9 +26,13 @@ from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 
 from auv_ftc_ros.builders.node_params import channel_specs
-from auv_ftc_ros.builders.scenario import build_chain, fault_spec, link_spec, node_params
-from auv_ftc_ros.core.actuator_chain import ActuatorChain, ActuatorOutput, failsafe_output
-from auv_ftc_ros.core.link import LinkModel
+from auv_ftc_ros.builders.scenario import (
+    build_chain,
+    build_command_path,
+    link_spec,
+    node_params,
+)
+from auv_ftc_ros.core.command_path import CommandPath, Delivered
 from auv_msgs_py import contract
 from auv_msgs_py.cdr import pack_labelled, pack_wrench, unpack_clock, unpack_wrench
 from auv_msgs_py.node_tools import (
@@ -67,10 +71,10 @@ class ActuatorChannelNode(Node):
         self.specs = channel_specs()
         vals = declare(self, self.specs)
         table = node_params("actuator_channel", vals)
-        self.chain: ActuatorChain = build_chain(table)
         self.ts = vals["scenario.control_period"]
         self.ts_ns = period_ns(self.ts, "scenario.control_period")
-        self.link = LinkModel(link_spec(table), self.ts)
+        # the link modelled even while ideal: a live change can make it lossy
+        self.path: CommandPath = build_command_path(table, self.ts, model_ideal_link=True)
         self._apply_node_params(vals)
         self.add_on_set_parameters_callback(validator(self, self.specs, _check))
         self.add_post_set_parameters_callback(self._on_changed)
@@ -114,25 +118,17 @@ class ActuatorChannelNode(Node):
     # --- parameters -------------------------------------------------------------------
     def _apply_node_params(self, vals: dict[str, Any]) -> None:
         self.timeout_ns = int(vals["failsafe.timeout"] * 1e9)
-        self.safe_tau = (float(vals["failsafe.tau"][0]), float(vals["failsafe.tau"][1]))
         self.frame = vals["body_frame"].encode()
         self._vals = vals
 
     def _on_changed(self, params: list[Any]) -> None:
         vals = values(self, self.specs)
         table = node_params("actuator_channel", vals)
-        new = build_chain(table)
         changed = {p.name for p in params}
-        for i, ch in enumerate(contract.CHANNELS):
-            old = self.chain.channels[i]
-            if not any(n.startswith("quantizer.") for n in changed):
-                new.channels[i].quantizer = old.quantizer  # keep the relay's state
-            old.fault.set_spec(fault_spec(table, ch))
-            new.channels[i].fault = old.fault  # keep a lock's captured value
-        self.chain = new
+        safe = vals["failsafe.tau"]
+        # relays and locks kept unless their own parameters changed (CommandPath.retune)
+        self.path.retune(build_chain(table), link_spec(table), (safe[0], safe[1]))
         self._apply_node_params(vals)
-        if any(n.startswith("link.") for n in changed):
-            self.link.retune(link_spec(table))
         if "security.mu_sources" in changed:
             self.mu_pin.set_sources(vals["security.mu_sources"])
         self.get_logger().info(f"parameters changed: {', '.join(sorted(changed))}")
@@ -168,26 +164,23 @@ class ActuatorChannelNode(Node):
             self.stats["nonfinite_mu"] += 1
             self._publish_safe(ns, f"refused: non-finite mu [{mu[0]}, {mu[1]}]", LEVEL_ERROR)
             return
-        rx = self.link.transfer(self._sample(ns), mu)
-        if rx.failsafe:
-            out = failsafe_output(self.safe_tau)
-        else:
-            try:
-                out = self.chain.apply(seconds(ns), rx.mu)
-            except ValueError as exc:  # cannot happen for a finite mu; never let it through
-                self._publish_safe(ns, f"refused: {exc}", level=LEVEL_ERROR)
-                return
+        try:
+            out = self.path.apply(self._sample(ns), seconds(ns), mu)
+        except ValueError as exc:  # cannot happen for a finite mu; never let it through
+            self._publish_safe(ns, f"refused: {exc}", level=LEVEL_ERROR)
+            return
+        act = out[0]
         self._answered_ns = ns
-        self._last_tau = pack_wrench(ns, out.tau, self.frame)
+        self._last_tau = pack_wrench(ns, act.tau, self.frame)
         self.pub_tau.publish(self._last_tau)  # the critical path first
         if self.failsafe:
             self.failsafe = False
             self.pub_diag.publish(
                 diagnostic(self, LEVEL_OK, "mu valid again, fail-safe ended", stamp_ns=ns)
             )
-        self.pub_q.publish(pack_wrench(ns, out.q, self.frame))
-        self.pub_dz.publish(pack_wrench(ns, out.dead_zone, self.frame))
-        self._publish_truth(ns, out, rx.failsafe, rx.age * self.ts)
+        self.pub_q.publish(pack_wrench(ns, act.q, self.frame))
+        self.pub_dz.publish(pack_wrench(ns, act.dead_zone, self.frame))
+        self._publish_truth(ns, out)
 
     def _contract_violation(self, ns: int, newest: int) -> None:
         """A ``mu`` whose stamp is no sample the plant announced (a wall-clock stamp, a time
@@ -209,36 +202,23 @@ class ActuatorChannelNode(Node):
         """The control sample of stamp ``ns`` (the link model counts in samples)."""
         return round(ns / self.ts_ns)
 
-    def _publish_truth(self, ns: int, out: ActuatorOutput, safe: bool, age_s: float) -> None:
-        fu, fr = out.faults
-        truth = (
-            seconds(ns),
-            fu.gamma,
-            fr.gamma,
-            fu.chi,
-            fr.chi,
-            float(fu.locked),
-            float(fr.locked),
-            float(safe),
-            age_s,
-            *map(float, self.link.stats),
-        )
+    def _publish_truth(self, ns: int, out: Delivered) -> None:
+        truth = self.path.truth_row(seconds(ns), out)
         self.pub_fault.publish(pack_labelled(contract.FAULT_TRUTH_LABEL, truth))
 
     def _publish_safe(self, ns: int, why: str, level: bytes = LEVEL_WARN) -> None:
         """Fail safe for sample ``ns``: publish ``failsafe.tau`` and say why."""
         self._answered_ns = max(self._answered_ns, ns)
         self.stats["failsafe_samples"] += 1
-        self._last_tau = pack_wrench(ns, self.safe_tau, self.frame)
+        out = self.path.fail_safe(self._sample(ns))
+        self._last_tau = pack_wrench(ns, out[0].tau, self.frame)
         self.pub_tau.publish(self._last_tau)
-        age = max(0, self._sample(ns) - self.link.last_stamp) * self.ts
-        self._publish_truth(ns, failsafe_output(self.safe_tau), True, age)
+        self._publish_truth(ns, out)
         if not self.failsafe or level == LEVEL_ERROR:
             self.get_logger().warning(f"fail-safe at t={seconds(ns):.3f} s: {why}")
+            tau = self.path.failsafe_tau
             self.pub_diag.publish(
-                diagnostic(
-                    self, level, f"fail-safe: {why}", {"t": seconds(ns), "tau": self.safe_tau}, ns
-                )
+                diagnostic(self, level, f"fail-safe: {why}", {"t": seconds(ns), "tau": tau}, ns)
             )
         self.failsafe = True
 
@@ -252,7 +232,7 @@ class ActuatorChannelNode(Node):
     def _report(self) -> None:
         level = LEVEL_WARN if self.failsafe else LEVEL_OK
         msg = "fail-safe" if self.failsafe else "ok"
-        link = {f"link_{k}": v for k, v in self.link.stats._asdict().items()}
+        link = {f"link_{k}": v for k, v in self.path.link.stats._asdict().items()}
         entries = {
             **self.stats,
             **link,

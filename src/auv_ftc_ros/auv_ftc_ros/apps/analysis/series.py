@@ -10,7 +10,12 @@ from typing import Any
 
 import numpy as np
 
+from auv_ftc_ros.core.actuator_chain import ActuatorOutput
+from auv_ftc_ros.core.closed_loop import record_series
+from auv_ftc_ros.core.faults import FaultState
 from auv_msgs_py import contract
+from auv_msgs_py.contract import series_row
+from auv_msgs_py.state import hand_point
 
 
 def switches_from_series(series: dict[str, np.ndarray]) -> dict[str, int]:
@@ -25,11 +30,15 @@ def switches_from_series(series: dict[str, np.ndarray]) -> dict[str, int]:
 def series_from_raw(
     raw: Mapping[str, list[bytes]], l: float, namespace: str = ""
 ) -> dict[str, np.ndarray] | None:
-    """Decode raw messages by (resolved) topic name and align them by stamp into the run
-    record's layout (:data:`auv_msgs_py.contract.SERIES_SIGNALS`).
+    """Decode raw messages by (resolved) topic name and align them by stamp into the run record.
 
-    A sample is kept when every per-sample topic has a message with its stamp (the last
-    samples of an interrupted run may be incomplete).
+    Each sample's row is built by :func:`auv_msgs_py.contract.series_row` (the one place the
+    layout is written, the loops' too) from the decoded messages, the scored point by eq. (8)
+    (:func:`auv_msgs_py.state.hand_point`), the fault and link truth by the contract's layout
+    (:func:`auv_msgs_py.contract.fault_truth_parts`), and the rows shaped as the offline loop
+    shapes them (:func:`auv_ftc_ros.core.closed_loop.record_series`). A sample is kept when
+    every per-sample topic has a message with its stamp (the last samples of an interrupted run
+    may be incomplete); the controller's internals are kept when every sample has them.
     """
     from rclpy.serialization import deserialize_message
     from std_msgs.msg import Float64MultiArray
@@ -38,10 +47,7 @@ def series_from_raw(
     from auv_msgs_py.convert import labelled_values
 
     def decode(topic: contract.Topic, data: bytes) -> tuple[int, Any]:
-        if topic in (
-            contract.FAULT_TRUTH,
-            contract.INTERNALS,
-        ):  # labelled vectors carry their stamp
+        if topic in (contract.FAULT_TRUTH, contract.INTERNALS):  # labelled: carry their stamp
             vals = labelled_values(deserialize_message(data, Float64MultiArray))
             return round(vals["stamp_s"] * 1e9), vals
         if topic is contract.ODOMETRY:
@@ -49,69 +55,47 @@ def series_from_raw(
         if topic is contract.REFERENCE:
             ns, pos, _, _ = unpack_reference(data)
             return ns, pos
-        return unpack_wrench(data)
+        ns, w = unpack_wrench(data)
+        return ns, (w[0], w[5]) if topic is not contract.DISTURBANCE else (w[0], w[1], w[5])
 
-    by: dict[str, dict[int, Any]] = {}
-    for topic in contract.PER_SAMPLE:
-        by[topic.name] = dict(
+    by: dict[contract.Topic, dict[int, Any]] = {
+        topic: dict(
             decode(topic, data) for data in raw.get(contract.resolve(topic.name, namespace), [])
         )
-    needed = [
-        t for t in contract.PER_SAMPLE if t is not contract.INTERNALS
-    ]  # open loop reports none
-    stamps = sorted(set.intersection(*(set(by[t.name]) for t in needed)))
+        for topic in contract.PER_SAMPLE
+    }
+    # every topic but the internals (an open loop reports none)
+    needed = [t for t in contract.PER_SAMPLE if t is not contract.INTERNALS]
+    stamps = sorted(set.intersection(*(set(by[t]) for t in needed)))
     if not stamps:
         return None
-    cols: dict[str, list[float]] = {}
+    internals = [_pairs(by[contract.INTERNALS].get(ns, {})) for ns in stamps]
+    reported = contract.reported_internals(
+        name
+        for name in set.intersection(*(set(p) for p in internals))
+        if not all(math.isnan(p[name][0]) for p in internals)  # a built-in's unreported pairs
+    )
+    flat: list[float] = []
+    for ns, pairs in zip(stamps, internals, strict=True):
+        state = by[contract.ODOMETRY][ns]
+        x, y, psi = state[0], state[1], state[2]
+        (fu, fr), _, link = contract.fault_truth_parts(by[contract.FAULT_TRUTH][ns])
+        faults = (FaultState(*fu, math.nan), FaultState(*fr, math.nan))  # activation: unrecorded
+        chain = ActuatorOutput(
+            by[contract.QUANTIZED][ns], by[contract.DEAD_ZONE][ns], by[contract.TAU][ns], faults
+        )
+        hand = hand_point(x, y, math.cos(psi), math.sin(psi), l)
+        mu, ref, d = by[contract.MU][ns], by[contract.REFERENCE][ns], by[contract.DISTURBANCE][ns]
+        flat += series_row(ns / 1e9, state, hand, ref, mu, chain, d, link)
+        for name in reported:
+            flat += pairs[name]
+    return record_series(flat, len(stamps), reported)
 
-    def put(name: str, v: float) -> None:
-        cols.setdefault(name, []).append(v)
 
-    for ns in stamps:
-        x, y, psi, u, v, r = by[contract.ODOMETRY.name][ns]
-        pos = by[contract.REFERENCE.name][ns]
-        for name, val in (
-            ("t", ns / 1e9),
-            ("x", x),
-            ("y", y),
-            ("psi", psi),
-            ("u", u),
-            ("v", v),
-            ("r", r),
-            ("x1", x + l * math.cos(psi)),
-            ("y1", y + l * math.sin(psi)),
-            ("x_d", pos[0]),
-            ("y_d", pos[1]),
-        ):
-            put(name, val)
-        for topic, prefix in (
-            (contract.MU, "mu"),
-            (contract.QUANTIZED, "q"),
-            (contract.DEAD_ZONE, "tau_f"),
-            (contract.TAU, "tau"),
-        ):
-            w = by[topic.name][ns]
-            put(f"{prefix}_u", w[0])
-            put(f"{prefix}_r", w[5])
-        d = by[contract.DISTURBANCE.name][ns]
-        put("d_u", d[0])
-        put("d_v", d[1])
-        put("d_r", d[5])
-        f = by[contract.FAULT_TRUTH.name][ns]
-        for k in ("gamma_u", "gamma_r", "chi_u", "chi_r"):
-            put(k, f[k])
-        for k in contract.LINK_FIELDS:  # NaN in a recording made before the link model
-            put(k, f.get(k, math.nan))
-        internals = by[contract.INTERNALS.name].get(ns)
-        if internals is not None:  # any labelled layout, recorded as it comes
-            for k, val in internals.items():
-                if k != "stamp_s":
-                    put(k, val)
-    series = {k: np.asarray(v, dtype=float) for k, v in cols.items() if len(v) == len(stamps)}
-    # pairs every sample has; those a built-in does not report are NaN throughout: left out
-    reported = [
-        k[:-2]
-        for k in series
-        if k.endswith("_1") and k[:-2] + "_2" in series and not np.all(np.isnan(series[k]))
-    ]
-    return {k: series[k] for k in contract.series_keys(reported)}
+def _pairs(values: Mapping[str, float]) -> dict[str, tuple[float, float]]:
+    """A labelled internals message's pairs (``NAME_1``, ``NAME_2``) by name."""
+    return {
+        k[:-2]: (values[k], values[k[:-2] + "_2"])
+        for k in values
+        if k.endswith("_1") and k[:-2] + "_2" in values
+    }

@@ -5,7 +5,7 @@
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -22,12 +22,11 @@ from auv_ftc_ros.apps.campaign.spec import CampaignSpec
 from auv_ftc_ros.builders.offline import Parts, build_all, metrics_record
 from auv_ftc_ros.builders.scenario import Scenario
 from auv_ftc_ros.core.batch.chain import BatchChain
+from auv_ftc_ros.core.batch.command_path import BatchCommandPath
 from auv_ftc_ros.core.batch.controllers import batch_controller
-from auv_ftc_ros.core.batch.link import BatchLink
-from auv_ftc_ros.core.batch.loop import BatchResult, simulate_batch
+from auv_ftc_ros.core.batch.loop import BatchParts, BatchResult, simulate_batch
 from auv_ftc_ros.core.batch.reference import BatchReference
 from auv_ftc_ros.core.controllers.plugin import PluginBatch, PluginController
-from auv_ftc_ros.core.link import LinkModel
 from auv_msgs_py.contract import CHANNELS
 from auv_msgs_py.params import ScenarioError
 from auv_plant_sim.batch import BatchPlant
@@ -41,7 +40,7 @@ def unsupported(scenario: Scenario) -> str | None:
         return f"the scenario is refused: {exc}"
     for what, build in (
         ("controller", lambda: batch_controller([parts.controller])),
-        ("actuator chain", lambda: BatchChain([parts.chain])),
+        ("actuator chain", lambda: BatchChain([parts.command.chain])),
         ("reference", lambda: BatchReference([parts.trajectory])),
         ("plant", lambda: BatchPlant([parts.plant])),
     ):
@@ -65,59 +64,62 @@ class Batch:
     result: BatchResult
 
 
+def stack_parts(scenarios: Sequence[Scenario], parts: Sequence[Parts]) -> BatchParts:
+    """The batch form of the runs' parts (each run's objects, stacked).
+
+    Raises:
+        ValueError: runs that cannot share a batch (duration, control period, kinds).
+
+    """
+    durations = {s.duration for s in scenarios}
+    periods = {s.control_period for s in scenarios}
+    if len(durations) != 1 or len(periods) != 1:
+        raise ValueError("the runs of a batch share duration and control period")
+    return BatchParts(
+        plant=BatchPlant([p.plant for p in parts]),
+        controller=batch_controller([p.controller for p in parts]),
+        reference=BatchReference([p.trajectory for p in parts]),
+        command=BatchCommandPath([p.command for p in parts], periods.pop()),
+        hand_offset=np.array([p.hand_offset for p in parts]),
+        fault_time=np.array([math.inf if p.fault_time is None else p.fault_time for p in parts]),
+    )
+
+
 def simulate_scenarios(
     scenarios: Sequence[Scenario],
     window: tuple[float, float] | None = None,
     tol: float | None = None,
     record: bool = False,
-    wrap: Callable[[str, Any], Any] | None = None,
     keep_error: bool = False,
+    parts: Sequence[Parts] | None = None,
 ) -> Batch:
-    """Simulate valid scenarios (same structure: duration, Ts, dt, kinds) as one batch;
-    ``wrap(name, component)`` may stand in for the plant, chain, controller and reference
-    (``auv-ftc bench campaign --breakdown`` times them).
+    """Simulate valid scenarios (same structure: duration, Ts, dt, kinds) as one batch.
+
+    Args:
+        scenarios: the runs.
+        window: the convergence window (s) for the metrics.
+        tol: the convergence tolerance (m).
+        record: keep every run's full time series.
+        keep_error: keep every run's tracking error per sample.
+        parts: the runs' parts when the caller built them already (each run is built once).
 
     Raises:
         ScenarioError: a scenario the builders refuse.
         ValueError: scenarios that cannot share a batch.
 
     """
-    parts = [build_all(s) for s in scenarios]
-    durations = {s.duration for s in scenarios}
-    periods = {s.control_period for s in scenarios}
-    if len(durations) != 1 or len(periods) != 1:
-        raise ValueError("the runs of a batch share duration and control period")
-    components: dict[str, Any] = {
-        "plant": BatchPlant([p.plant for p in parts]),
-        "actuator chain": BatchChain([p.chain for p in parts]),
-        "controller": batch_controller([p.controller for p in parts]),
-        "reference": BatchReference([p.trajectory for p in parts]),
-    }
-    if wrap is not None:
-        components = {name: wrap(name, c) for name, c in components.items()}
+    built = [build_all(s) for s in scenarios] if parts is None else list(parts)
+    scenario = scenarios[0]
     result = simulate_batch(
-        components["plant"],
-        components["actuator chain"],
-        components["controller"],
-        components["reference"],
-        durations.pop(),
-        periods.pop(),
-        np.array([p.hand_offset for p in parts]),
-        np.array([math.inf if p.fault_time is None else p.fault_time for p in parts]),
-        window,
-        tol,
-        record,
-        link=(
-            None
-            if all(p.link.ideal for p in parts)
-            else BatchLink(
-                [LinkModel(p.link, s.control_period) for p, s in zip(parts, scenarios, strict=True)]
-            )
-        ),
-        failsafe_tau=np.array([p.failsafe_tau for p in parts]),
+        stack_parts(scenarios, built),
+        scenario.duration,
+        scenario.control_period,
+        window=window,
+        tol=tol,
+        record=record,
         keep_error=keep_error,
     )
-    return Batch(list(scenarios), parts, result)
+    return Batch(list(scenarios), built, result)
 
 
 def run_metrics(batch: Batch, i: int) -> dict[str, Any]:
@@ -145,7 +147,7 @@ def run_metrics(batch: Batch, i: int) -> dict[str, Any]:
 def batch_chunk(spec: CampaignSpec, chunk: int, runs: list[int]) -> list[dict[str, Any]]:
     """The rows of one chunk, its valid runs simulated as one batch."""
     base = spec.base_scenario()
-    rows, valid, scenarios = [], [], []
+    rows, valid, scenarios, parts = [], [], [], []
     for run in runs:
         draws = spec.draws(run)
         sets = spec.overrides(draws, base)
@@ -153,14 +155,17 @@ def batch_chunk(spec: CampaignSpec, chunk: int, runs: list[int]) -> list[dict[st
         rows.append(row)
         try:
             scn = run_scenario(spec, sets)
-            build_all(scn)
+            part = build_all(scn)
         except ScenarioError as exc:
             row["refused"] = str(exc)
             continue
         valid.append(row)
         scenarios.append(scn)
+        parts.append(part)
     if scenarios:
-        batch = simulate_scenarios(scenarios, spec.window, spec.converge_tol, keep_error=True)
+        batch = simulate_scenarios(
+            scenarios, spec.window, spec.converge_tol, keep_error=True, parts=parts
+        )
         for i, row in enumerate(valid):
             row.update(flatten_metrics(run_metrics(batch, i)))
             row.update(batch.result.metrics.convergence(i))

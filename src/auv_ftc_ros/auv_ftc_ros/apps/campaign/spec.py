@@ -32,6 +32,7 @@ from auv_ftc_ros.builders.scenario import Scenario, build_trajectory
 from auv_ftc_ros.core.controllers.fxtnn import VARIANTS
 from auv_msgs_py.contract import NODES
 from auv_msgs_py.params import Params, ParamSpec, ScenarioError, check_value, spec_table
+from auv_msgs_py.state import hand_point
 
 DISTRIBUTIONS = ("uniform", "loguniform", "normal", "choice", "integers", "grid")
 START_OFFSET = "start_offset"
@@ -398,7 +399,8 @@ def start_state(
     px = ref.pos[0] + distance * math.cos(bearing)
     py = ref.pos[1] + distance * math.sin(bearing)
     l = scenario.hand_offset
-    return [px - l * math.cos(psi), py - l * math.sin(psi), psi, 0.0, 0.0, 0.0]
+    x, y = hand_point(px, py, math.cos(psi), math.sin(psi), -l)  # eq. (8) walked back
+    return [x, y, psi, 0.0, 0.0, 0.0]
 
 
 def _split(column: str) -> tuple[str, int | None]:

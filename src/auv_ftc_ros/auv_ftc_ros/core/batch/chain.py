@@ -13,7 +13,7 @@ from typing import Any, NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
-from auv_ftc_ros.core.actuator_chain import ActuatorChain, ActuatorChannel
+from auv_ftc_ros.core.actuator_chain import ActuatorAxis, ActuatorChain
 from auv_ftc_ros.core.batch.stacking import shared, stacked
 from auv_ftc_ros.core.faults import FaultSpec, fault_law
 from auv_ftc_ros.core.ops import ARRAY, RowPerRun
@@ -145,14 +145,14 @@ class BatchChainOutput(NamedTuple):
 
 
 class BatchChain:
-    """Both channels of every run's actuator chain."""
+    """Both axes of every run's actuator chain."""
 
     def __init__(self, chains: Sequence[ActuatorChain]) -> None:
         self.n = len(chains)
-        self.channels = []
+        self.axes = []
         for i in range(2):
-            chans: list[ActuatorChannel] = [c.channels[i] for c in chains]
-            self.channels.append(
+            chans: list[ActuatorAxis] = [c.axes[i] for c in chains]
+            self.axes.append(
                 (
                     BatchQuantizer([ch.quantizer for ch in chans]),
                     stacked([ch.dead_zone for ch in chans]),
@@ -163,21 +163,21 @@ class BatchChain:
 
     def reset(self) -> None:
         """Every relay and lock back to the start."""
-        for q, _, _, f in self.channels:
+        for q, _, _, f in self.axes:
             q.reset()
             f.reset()
 
     @property
     def switches(self) -> IntArray:
         """Quantizer output switches per channel and run, shape ``(2, runs)``."""
-        return np.array([q.switches for q, _, _, _ in self.channels])
+        return np.array([q.switches for q, _, _, _ in self.axes])
 
     def apply(
         self, t: float, mu: tuple[FloatArray, FloatArray], active: BoolArray
     ) -> BatchChainOutput:
         """One sample for every run (only ``active`` runs update their states)."""
         qs, dzs, taus, states = [], [], [], []
-        for (quant, dead_zone, tau_max, fault), m in zip(self.channels, mu, strict=True):
+        for (quant, dead_zone, tau_max, fault), m in zip(self.axes, mu, strict=True):
             j = quant.quantize(m, active)
             tau_f = ARRAY.saturate(dead_zone(j, ARRAY), tau_max)
             tau, st = fault.apply(t, tau_f, active)

@@ -22,17 +22,15 @@ from typing import Any, Protocol
 import numpy as np
 from numpy.typing import NDArray
 
-from auv_ftc_ros.core.actuator_chain import failsafe_output
-from auv_ftc_ros.core.batch.chain import BatchChain, BatchChainOutput, BatchFaultState
+from auv_ftc_ros.core.batch.command_path import BatchCommandPath
 from auv_ftc_ros.core.batch.controllers import BatchController, BatchOutput, run_internals
-from auv_ftc_ros.core.batch.link import BatchLink
 from auv_ftc_ros.core.batch.reference import BatchReference
 from auv_ftc_ros.core.closed_loop import controller_context
 from auv_ftc_ros.core.controllers.base import ControlOutput
-from auv_ftc_ros.core.link import ideal_record
 from auv_ftc_ros.core.metrics import MetricsAccumulator
 from auv_msgs_py.contract import LINK_FIELDS, SERIES_SIGNALS, reported_internals, series_row
 from auv_msgs_py.frames import quaternion_from_yaw, yaw_from_quaternion
+from auv_msgs_py.state import hand_point
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
@@ -97,54 +95,62 @@ def _atan2_per_run(y: FloatArray, x: FloatArray) -> FloatArray:
     return np.fromiter(map(math.atan2, y.tolist(), x.tolist()), np.float64, len(y))
 
 
+@dataclass
+class BatchParts:
+    """What the runs of a batch are made of, each part holding every run."""
+
+    plant: BatchPlant
+    controller: BatchController
+    reference: BatchReference
+    command: BatchCommandPath
+    hand_offset: FloatArray  # l of each run's scored point (eq. (8))
+    fault_time: FloatArray  # each run's first fault time (inf: healthy), for the metrics
+
+
 def simulate_batch(
-    plant: BatchPlant,
-    chain: BatchChain,
-    controller: BatchController,
-    reference: BatchReference,
+    parts: BatchParts,
     duration: float,
     control_period: float,
-    hand_offset: FloatArray,
-    fault_time: FloatArray,
+    *,
     window: tuple[float, float] | None = None,
     tol: float | None = None,
     record: bool = False,
     progress: Callable[[float], None] | None = None,
-    link: BatchLink | None = None,
-    failsafe_tau: FloatArray | None = None,
     keep_error: bool = False,
 ) -> BatchResult:
     """Run every run's closed loop for ``duration`` s (``round(duration / Ts)`` samples).
 
     Args:
-        plant: the runs' plants.
-        chain: their actuator chains.
-        controller: their controllers.
-        reference: their references.
+        parts: the runs' plants, controllers, references, command paths, scored points and
+            fault times.
         duration: simulated time (s).
         control_period: ``Ts`` (s), a multiple of the plant's ``dt``.
-        hand_offset: ``l`` of each run's scored point (eq. (8)).
-        fault_time: each run's first fault time (``inf``: healthy).
         window: the convergence window (s) for the metrics.
         tol: the convergence tolerance (m).
         record: also return every run's full time series (the run record's layout).
         progress: called with the simulated time about once per simulated second.
-        link: the runs' command links (``None``: ideal wires, the model skipped).
-        failsafe_tau: ``(runs, 2)``, what each chain applies when its link fails safe.
         keep_error: also return every run's tracking error per sample (``times``, ``errors``:
             8 bytes a run and sample, against the full series' ~60 signals).
 
+    Returns:
+        Every run's metrics, samples, divergence and, when asked, series.
+
     """
+    plant, controller, reference, command = (
+        parts.plant,
+        parts.controller,
+        parts.reference,
+        parts.command,
+    )
     n = plant.n
     n_samples = round(duration / control_period)
     plant.substeps(control_period)
-    acc = MetricsAccumulator(n, fault_time, window, tol)
+    acc = MetricsAccumulator(n, parts.fault_time, window, tol)
     runs = _Stops.of(n)
     block = _MetricsBlock(acc)
     series = _SeriesRecorder(n) if record else None
     times = np.zeros(n_samples) if keep_error else None
     errors = np.zeros((n_samples, n)) if keep_error else None
-    safe = np.zeros((n, 2)) if failsafe_tau is None else np.asarray(failsafe_tau, dtype=float)
     every = max(1, round(1.0 / control_period))
     wall0 = time.perf_counter()
 
@@ -161,18 +167,11 @@ def simulate_batch(
             runs.stop(out.bad, t, functools.partial(controller.reason, out=out))
             alive = runs.alive
             mu = (np.where(alive, out.mu[0], 0.0), np.where(alive, out.mu[1], 0.0))
-            if link is None:
-                act = chain.apply(t, mu, alive)
-                lk: tuple[Any, ...] = ideal_record(k)
-            else:
-                rx = link.transfer(k, mu)
-                act = _failsafe(chain.apply(t, rx.mu, alive & ~rx.failsafe), rx.failsafe, safe)
-                lk = (rx.age * control_period, *link.stats)
+            act, lk, _ = command.apply(k, t, mu, alive)
             tau_u, tau_r = np.where(alive, act.tau[0], 0.0), np.where(alive, act.tau[1], 0.0)
             plant.step(tau_u, tau_r, control_period)
             d = plant.last_disturbance  # acting at t_k, at the start of the period
-            ls = hand_offset
-            x1, y1 = x + ls * np.cos(psi), y + ls * np.sin(psi)
+            x1, y1 = hand_point(x, y, np.cos(psi), np.sin(psi), parts.hand_offset)
             err = np.hypot(x1 - ref.pos[0], y1 - ref.pos[1])
             if errors is not None and times is not None:
                 times[k], errors[k] = t, err
@@ -198,7 +197,7 @@ def simulate_batch(
         samples=runs.samples,
         diverged_at_s=runs.diverged_at,
         reasons=runs.reasons,
-        switches=chain.switches,
+        switches=command.switches,
         wall_time_s=time.perf_counter() - wall0,
         control_period_s=control_period,
         series=None if series is None else series.per_run(runs.samples),
@@ -319,29 +318,6 @@ class _SeriesRecorder:
             {key: arr[: int(samples[i]), i].copy() for key, arr in stacked.items()}
             for i in range(self.n)
         ]
-
-
-def _failsafe(act: BatchChainOutput, failsafe: BoolArray, safe: FloatArray) -> BatchChainOutput:
-    """:func:`auv_ftc_ros.core.actuator_chain.failsafe_output` for the runs whose link fails
-    safe (their chains did not step).
-    """
-    if not failsafe.any():
-        return act
-    fs = failsafe_output((0.0, 0.0))  # what the chain's signals read when it fails safe
-
-    def pick(value: Any, other: Any) -> Any:
-        return np.where(failsafe, other, value)
-
-    faults = tuple(
-        BatchFaultState(pick(f.gamma, h.gamma), pick(f.chi, h.chi), pick(f.locked, h.locked))
-        for f, h in zip(act.faults, fs.faults, strict=True)
-    )
-    return BatchChainOutput(
-        (pick(act.q[0], fs.q[0]), pick(act.q[1], fs.q[1])),
-        (pick(act.dead_zone[0], fs.dead_zone[0]), pick(act.dead_zone[1], fs.dead_zone[1])),
-        (pick(act.tau[0], safe[:, 0]), pick(act.tau[1], safe[:, 1])),
-        (faults[0], faults[1]),
-    )
 
 
 def _plant_reason(

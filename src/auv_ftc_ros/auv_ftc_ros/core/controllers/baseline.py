@@ -33,6 +33,7 @@ from auv_ftc_ros.core.trajectories import RefSample
 from auv_ftc_ros.core.yaw_damping import lateral_damping, reference_turn_rate
 from auv_msgs_py.errors import SimulationDiverged
 from auv_msgs_py.params import param
+from auv_msgs_py.state import hand_point
 
 
 @dataclass(frozen=True)
@@ -136,7 +137,8 @@ class BaselineController:
             r_ref = reference_turn_rate(ref.vel, ref.acc, ops)
             vl += lateral_damping(u, r, r_ref, g.yaw_damping, g.yaw_damping_deadband, ops)
         eta2 = (u * c - vl * s, u * s + vl * c)
-        s1 = (x + g.l * c - ref.pos[0], y + g.l * s - ref.pos[1])
+        x1, y1 = hand_point(x, y, c, s, g.l)  # (8)
+        s1 = (x1 - ref.pos[0], y1 - ref.pos[1])
         fb = (-self._k1[0] * s1[0], -self._k1[1] * s1[1])
         shrink = ops.sqrt(1.0 + (fb[0] * fb[0] + fb[1] * fb[1]) / g.alpha_bound**2)
         alpha = (fb[0] / shrink + ref.vel[0], fb[1] / shrink + ref.vel[1])

@@ -33,6 +33,7 @@ from auv_ftc_ros.core.trajectories import RefSample
 from auv_ftc_ros.core.yaw_damping import lateral_damping, reference_turn_rate
 from auv_msgs_py.errors import SimulationDiverged
 from auv_msgs_py.params import param
+from auv_msgs_py.state import hand_point
 
 GAIN_SCALINGS = ("none", "output", "estimate")
 NN_INPUTS = ("raw_velocity", "ref_velocity", "velocity")
@@ -326,7 +327,8 @@ class FxtnnController:
         (px, py), (vx, vy) = ref.pos, ref.vel
 
         (k11x, k11y), (k12x, k12y) = k.k11, k.k12
-        s1x, s1y = x + l * c - px, y + l * s - py  # (19), (8)
+        x1, y1 = hand_point(x, y, c, s, l)  # (8)
+        s1x, s1y = x1 - px, y1 - py  # (19)
         n1 = sqrt(s1x * s1x + s1y * s1y + iota2)
         fbx = -k11x * s1x / n1 - k12x * s1x * s1x * s1x  # (22)
         fby = -k11y * s1y / n1 - k12y * s1y * s1y * s1y

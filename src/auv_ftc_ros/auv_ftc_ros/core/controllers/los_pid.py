@@ -36,6 +36,7 @@ from auv_ftc_ros.core.controllers.base import ControlOutput
 from auv_ftc_ros.core.controllers.plugin import ControllerContext, gain
 from auv_ftc_ros.core.ops import SCALAR, Ops
 from auv_ftc_ros.core.yaw_damping import reference_turn_rate
+from auv_msgs_py.state import hand_point
 
 
 @dataclass(frozen=True)
@@ -125,7 +126,8 @@ class LosPidLaw:
         g, ts, ops = self.gains, self.control_period, self.ops
         x, y, psi, u, v, r = state
         c, s = ops.cos(psi), ops.sin(psi)
-        ex, ey = x + g.l * c - ref.pos[0], y + g.l * s - ref.pos[1]
+        x1, y1 = hand_point(x, y, c, s, g.l)  # (8)
+        ex, ey = x1 - ref.pos[0], y1 - ref.pos[1]
         vx, vy = ref.vel
         speed = ops.hypot(vx, vy)
         # the path frame at the reference point; at rest, the direction towards the reference

@@ -1,6 +1,6 @@
 """Load generator for the recorder benchmark and tests: per-sample topics at a fixed rate.
 
-``python -m auv_ftc_ros.builders.recording.load_publisher RATE SECONDS [TOPICS]`` waits until every
+``python -m auv_ftc_ros.bench.load_publisher RATE SECONDS [TOPICS]`` waits until every
 topic is matched, publishes, and prints ``PUBLISHED <samples> <seconds>`` (and ``HASH <type
 hash of /auv/control/mu>``). Each topic comes from a node named as its contract publisher, so the
 recorder's source pinning records them as the graph's own.

@@ -16,7 +16,7 @@ Every callback reads the stamp and publishes bytes of the right type and size (p
 :mod:`auv_msgs_py.cdr`, as the nodes do): no core, no parameters, no source pinning, no sim-time
 clock (nothing waits on a timer), on the ``EventsExecutor`` spun as
 :func:`auv_msgs_py.node_tools.run` spins the graph's nodes
-(:func:`auv_msgs_py.node_tools.spin_while`). ``python -m auv_ftc_ros.apps.bare_graph ROLE
+(:func:`auv_msgs_py.node_tools.spin_while`). ``python -m auv_ftc_ros.bench.bare_graph ROLE
 SAMPLES`` runs one process; :func:`bare_graph_rate` all five.
 """
 
@@ -207,7 +207,7 @@ class _Role:
 
 
 def main(argv: list[str]) -> int:
-    """``python -m auv_ftc_ros.apps.bare_graph ROLE SAMPLES``."""
+    """``python -m auv_ftc_ros.bench.bare_graph ROLE SAMPLES``."""
     role, samples = argv[0], int(argv[1])
     if role not in ROLES:
         print(f"bare_graph: unknown role {role!r}; expected one of {ROLES}", file=sys.stderr)
@@ -231,7 +231,7 @@ def bare_graph_rate(
     env = child_environment(domain_id)
     procs = {
         role: subprocess.Popen(
-            [sys.executable, "-m", "auv_ftc_ros.apps.bare_graph", role, str(samples)],
+            [sys.executable, "-m", "auv_ftc_ros.bench.bare_graph", role, str(samples)],
             env=env,
             stdin=subprocess.PIPE,
             stdout=subprocess.PIPE,
