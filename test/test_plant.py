@@ -5,9 +5,9 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from auv_msgs_py.errors import SimulationDiverged
+from auv_msgs_py.hull import Hull
 from auv_plant_sim.disturbances import GaussMarkovCurrent, NoDisturbance, PaperSinusoids
 from auv_plant_sim.model import (
-    PlantParams,
     hand_acceleration,
     hand_position,
     hand_velocity,
@@ -15,7 +15,7 @@ from auv_plant_sim.model import (
 )
 from auv_plant_sim.simulator import PlantSimulator
 
-P = PlantParams()
+P = Hull()
 
 
 def tau_schedule(t: float) -> np.ndarray:
@@ -141,6 +141,6 @@ def test_divergence_is_reported_with_time_and_state():
 
 def test_parameters_validated():
     with pytest.raises(ValueError, match="m11"):
-        PlantParams(m11=0.0)
+        Hull(m11=0.0)
     with pytest.raises(ValueError, match="initial_state"):
         PlantSimulator(P, [0, 0, math.nan, 0, 0, 0])

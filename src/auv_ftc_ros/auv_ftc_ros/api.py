@@ -42,17 +42,20 @@ from auv_ftc_ros.core.controllers.plugin import (
     ControllerContext,
     ControllerPlugin,
     Law,
-    NominalModel,
     gain,
 )
 from auv_ftc_ros.core.ops import SCALAR, Ops, array_ops
 from auv_ftc_ros.core.trajectories import RefSample
+from auv_msgs_py.hull import Hull
+
+NominalModel = Hull  # ControllerContext.nominal's type under its earlier name in this API
 
 __all__ = [
     "SCALAR",
     "ControlOutput",
     "ControllerContext",
     "ControllerPlugin",
+    "Hull",
     "Law",
     "NominalModel",
     "Ops",

@@ -10,11 +10,13 @@ same objects as the single-run plants'), the limits checked per run.
 
 from __future__ import annotations
 
+import copy
 from collections.abc import Sequence
 
 import numpy as np
 from numpy.typing import NDArray
 
+from auv_msgs_py.hull import DAMPING, INERTIA
 from auv_msgs_py.state import STATE_NAMES
 from auv_msgs_py.timebase import seconds
 from auv_plant_sim.disturbances import NoDisturbance, PaperSinusoids
@@ -64,15 +66,18 @@ class BatchPlant:
         self.t0_ns = plants[0].t0_ns
         self.plants = list(plants)
         self.kind = kinds.pop()
-        params = [p.params for p in plants]
+        hulls = [p.params for p in plants]
         limits = [p.limits for p in plants]
-        self.m11, self.m22, self.m33 = (_col(params, k) for k in ("m11", "m22", "m33"))
-        self.d11, self.d22, self.d33 = (_col(params, k) for k in ("d11", "d22", "d33"))
+        # one Hull whose coefficients are arrays over the runs: rk4_period's p for every run
+        columns = {name: _col(hulls, name) for name in (*INERTIA, *DAMPING)}
+        self.hull = copy.copy(hulls[0])
+        for name, column in columns.items():
+            object.__setattr__(self.hull, name, column)
         self.max_speed = _col(limits, "max_speed")
         self.max_yaw_rate = _col(limits, "max_yaw_rate")
         self.max_position = _col(limits, "max_position")
         # the same masses for every run: a disturbance without a per-run part is one column
-        self._shared_forcing = all(bool((m == m[0]).all()) for m in (self.m11, self.m22, self.m33))
+        self._shared_forcing = all(bool((columns[m] == columns[m][0]).all()) for m in INERTIA)
         self.reset()
 
     def reset(self) -> None:
@@ -118,7 +123,8 @@ class BatchPlant:
             current = np.stack([c for c in samples if c is not None], axis=2)
         self._body_forces = forces[::2].copy()
         self._body_current = None if current is None else current[::2].copy()
-        im = np.array([half / self.m11, half / self.m22, half / self.m33])  # (3, n)
+        h = self.hull
+        im = np.array([half / h.m11, half / h.m22, half / h.m33])  # (3, n)
         if forces.shape[2] == 1:
             im = im[:, :1]
         self._forces = forces * im[None, :, :]
@@ -139,7 +145,7 @@ class BatchPlant:
         cur = None if self._current is None else self._current[2 * k : 2 * (k + n_sub) + 1]
         current = None if cur is None else cur.reshape(-1, cur.shape[2])
         self.state = rk4_period(
-            self.state, tau_u, tau_r, forcing, current, self.dt, self, np.cos, np.sin
+            self.state, tau_u, tau_r, forcing, current, self.dt, self.hull, np.cos, np.sin
         )
         self.steps += n_sub
         self.t_ns = self.t0_ns + self.steps * self.dt_ns
@@ -152,7 +158,7 @@ class BatchPlant:
             return
         cx, cy = self._body_current[k]
         self.last_disturbance = current_damping(
-            fu, fv, fr, cx, cy, self.state[2], self, np.cos, np.sin
+            fu, fv, fr, cx, cy, self.state[2], self.hull, np.cos, np.sin
         )
 
     def _disturbances(self, kind: type[PaperSinusoids]) -> list[PaperSinusoids]:

@@ -9,14 +9,22 @@ dataclasses.
 from __future__ import annotations
 
 from auv_msgs_py.contract import DEFAULT_BODY_FRAME, DEFAULT_WORLD_FRAME
-from auv_msgs_py.params import RESOLVE_TIMEOUT, SCENARIO_SPECS, Params, ParamSpec, refusing
+from auv_msgs_py.hull import DAMPING, INERTIA, Hull, hull_units
+from auv_msgs_py.params import (
+    RESOLVE_TIMEOUT,
+    SCENARIO_SPECS,
+    Params,
+    ParamSpec,
+    dataclass_from,
+    refusing,
+    specs_from_fields,
+)
 from auv_plant_sim.disturbances import (
     DISTURBANCE_TYPES,
     GaussMarkovCurrent,
     PaperSinusoids,
     make_disturbance,
 )
-from auv_plant_sim.model import PlantParams
 from auv_plant_sim.simulator import DEFAULT_DT, DivergenceLimits, PlantSimulator
 
 MODES = ("lockstep", "realtime")
@@ -24,7 +32,7 @@ MODES = ("lockstep", "realtime")
 
 def plant_specs() -> list[ParamSpec]:
     """Every parameter of the plant (structural ones read-only)."""
-    m, cur, lim = PlantParams(), GaussMarkovCurrent(), DivergenceLimits()
+    hull = Hull()
     return [
         *SCENARIO_SPECS,
         ParamSpec("mode", "lockstep", "lockstep | realtime", choices=MODES, read_only=True),
@@ -40,9 +48,10 @@ def plant_specs() -> list[ParamSpec]:
         ),
         ParamSpec("body_frame", DEFAULT_BODY_FRAME, "FLU body frame id (REP-103)", read_only=True),
         ParamSpec("dt", DEFAULT_DT, "RK4 step (s)", lo=1e-6, hi=1.0, read_only=True),
-        ParamSpec("mass", [m.m11, m.m22, m.m33], "m11, m22 (kg), m33 (kg m^2)", read_only=True),
+        # the hull's coefficients as two vectors, in the order and units of its fields
+        ParamSpec("mass", [getattr(hull, n) for n in INERTIA], hull_units(INERTIA), read_only=True),
         ParamSpec(
-            "damping", [m.d11, m.d22, m.d33], "d11, d22 (kg/s), d33 (kg m^2/s)", read_only=True
+            "damping", [getattr(hull, n) for n in DAMPING], hull_units(DAMPING), read_only=True
         ),
         ParamSpec(
             "initial_state", [0.0] * 6, "x, y (m), psi (rad), u, v (m/s), r (rad/s)", read_only=True
@@ -54,65 +63,10 @@ def plant_specs() -> list[ParamSpec]:
             choices=DISTURBANCE_TYPES,
             read_only=True,
         ),
-        ParamSpec(
-            "disturbance.scale",
-            PaperSinusoids().scale,
-            "scale of the paper's sinusoids",
-            read_only=True,
-        ),
-        ParamSpec(
-            "disturbance.current.mean_speed",
-            cur.mean_speed,
-            "mean current speed (m/s)",
-            read_only=True,
-        ),
-        ParamSpec(
-            "disturbance.current.direction",
-            cur.direction,
-            "current direction (rad, ENU)",
-            read_only=True,
-        ),
-        ParamSpec(
-            "disturbance.current.sigma",
-            cur.sigma,
-            "Gauss-Markov std (m/s)",
-            lo=0.0,
-            hi=1e3,
-            read_only=True,
-        ),
-        ParamSpec(
-            "disturbance.current.time_constant",
-            cur.time_constant,
-            "Gauss-Markov time constant (s)",
-            read_only=True,
-        ),
-        ParamSpec(
-            "disturbance.current.update_period",
-            cur.update_period,
-            "Gauss-Markov grid (s)",
-            read_only=True,
-        ),
-        ParamSpec(
-            "disturbance.current.seed", cur.seed, "random seed of the current", read_only=True
-        ),
-        ParamSpec(
-            "divergence.max_speed",
-            lim.max_speed,
-            "divergence bound on |u|, |v| (m/s)",
-            read_only=True,
-        ),
-        ParamSpec(
-            "divergence.max_yaw_rate",
-            lim.max_yaw_rate,
-            "divergence bound on |r| (rad/s)",
-            read_only=True,
-        ),
-        ParamSpec(
-            "divergence.max_position",
-            lim.max_position,
-            "divergence bound on |x|, |y| (m)",
-            read_only=True,
-        ),
+        # each from its field (disturbances.py, simulator.py)
+        *specs_from_fields(PaperSinusoids, "disturbance."),
+        *specs_from_fields(GaussMarkovCurrent, "disturbance.current."),
+        *specs_from_fields(DivergenceLimits, "divergence."),
     ]
 
 
@@ -123,10 +77,10 @@ def plant_from_params(p: Params) -> PlantSimulator:
         ScenarioError: for a value the plant cannot use, naming it.
 
     """
-    m, d = p.get("mass"), p.get("damping")
+    coefficients = zip((*INERTIA, *DAMPING), (*p.get("mass"), *p.get("damping")), strict=True)
     with refusing("plant"):
         return PlantSimulator(
-            PlantParams(m11=m[0], m22=m[1], m33=m[2], d11=d[0], d22=d[1], d33=d[2]),
+            Hull(**dict(coefficients)),
             p.get("initial_state"),
             make_disturbance(
                 p.get("disturbance.type"),
@@ -139,9 +93,5 @@ def plant_from_params(p: Params) -> PlantSimulator:
                 seed=p.get("disturbance.current.seed"),
             ),
             dt=p.get("dt"),
-            limits=DivergenceLimits(
-                max_speed=p.get("divergence.max_speed"),
-                max_yaw_rate=p.get("divergence.max_yaw_rate"),
-                max_position=p.get("divergence.max_position"),
-            ),
+            limits=dataclass_from(p, DivergenceLimits, "divergence."),
         )

@@ -18,6 +18,8 @@ from typing import Protocol
 import numpy as np
 from numpy.typing import NDArray
 
+from auv_msgs_py.params import param
+
 FloatArray = NDArray[np.float64]
 
 
@@ -49,7 +51,7 @@ class PaperSinusoids:
     ``d_ev = 5 + 0.4 sin(0.1t) + 0.2 cos(0.6t)`` N, ``d_er = 0``; ``scale`` multiplies all.
     """
 
-    scale: float = 1.0
+    scale: float = param(1.0, "scale of the paper's sinusoids", read_only=True)
 
     def reset(self) -> None:
         """Deterministic in time: nothing to reset."""
@@ -74,12 +76,12 @@ class GaussMarkovCurrent:
     order, so a run is reproducible bit for bit whatever times are asked for.
     """
 
-    mean_speed: float = 0.5
-    direction: float = 0.0
-    sigma: float = 0.1
-    time_constant: float = 20.0
-    update_period: float = 0.1
-    seed: int = 0
+    mean_speed: float = param(0.5, "mean current speed", unit="m/s", read_only=True)
+    direction: float = param(0.0, "current direction", unit="rad, ENU", read_only=True)
+    sigma: float = param(0.1, "Gauss-Markov std", unit="m/s", lo=0.0, hi=1e3, read_only=True)
+    time_constant: float = param(20.0, "Gauss-Markov time constant", unit="s", read_only=True)
+    update_period: float = param(0.1, "Gauss-Markov grid", unit="s", read_only=True)
+    seed: int = param(0, "random seed of the current", read_only=True)
     _g: list[float] = field(default_factory=list, init=False, repr=False)
     _rng: np.random.Generator = field(init=False, repr=False)
 

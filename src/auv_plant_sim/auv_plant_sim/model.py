@@ -11,34 +11,17 @@ Everything here is numpy only; the fast fixed-step integrator lives in
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
 
+from auv_msgs_py.hull import Hull
+
 FloatArray = NDArray[np.float64]
 
 
-@dataclass(frozen=True)
-class PlantParams:
-    """Inertia (added mass included) and linear damping, Section IV values by default."""
-
-    m11: float = 200.0
-    m22: float = 250.0
-    m33: float = 80.0
-    d11: float = 70.0
-    d22: float = 100.0
-    d33: float = 50.0
-
-    def __post_init__(self) -> None:
-        for name in ("m11", "m22", "m33", "d11", "d22", "d33"):
-            value = getattr(self, name)
-            if not math.isfinite(value) or value <= 0.0:
-                raise ValueError(f"plant parameter {name} must be finite and > 0, got {value!r}")
-
-
 def state_derivative(
-    state: FloatArray, tau: FloatArray, disturbance: FloatArray, p: PlantParams
+    state: FloatArray, tau: FloatArray, disturbance: FloatArray, p: Hull
 ) -> FloatArray:
     """Right-hand side of eqs. (1)-(3).
 
@@ -90,7 +73,7 @@ def hand_velocity(state: FloatArray, l: float) -> FloatArray:
 
 
 def output_dynamics(
-    state: FloatArray, p: PlantParams, l: float
+    state: FloatArray, p: Hull, l: float
 ) -> tuple[FloatArray, FloatArray, FloatArray]:
     """Body-frame terms of ``eta1'' = R(psi) (F + G tau + D)``, eq. (9) as corrected in the errata.
 
@@ -118,7 +101,7 @@ def output_dynamics(
 
 
 def hand_acceleration(
-    state: FloatArray, tau: FloatArray, disturbance: FloatArray, p: PlantParams, l: float
+    state: FloatArray, tau: FloatArray, disturbance: FloatArray, p: Hull, l: float
 ) -> FloatArray:
     """``eta1''`` from eq. (9) (corrected): ``R(psi) (F + G tau + D)``."""
     f, g, dmap = output_dynamics(state, p, l)

@@ -12,16 +12,17 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
-from typing import Any, Protocol
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 from auv_msgs_py.errors import SimulationDiverged
+from auv_msgs_py.hull import Hull
+from auv_msgs_py.params import param
 from auv_msgs_py.state import STATE_NAMES
 from auv_msgs_py.timebase import period_ns, seconds, to_ns, whole_steps
 from auv_plant_sim.disturbances import Disturbance, NoDisturbance
-from auv_plant_sim.model import PlantParams
 
 FloatArray = NDArray[np.float64]
 
@@ -33,39 +34,9 @@ DEFAULT_DT = 0.001  # s, the RK4 step of Section IV's runs
 class DivergenceLimits:
     """Bounds past which the plant state is treated as diverged (not physically meaningful)."""
 
-    max_speed: float = 100.0  # m/s, on |u| and |v|
-    max_yaw_rate: float = 20.0  # rad/s
-    max_position: float = 1.0e6  # m, on |x| and |y|
-
-
-class InertiaDamping(Protocol):
-    """The coefficients of eqs. (2)-(3): floats for one plant (:class:`PlantParams`), ``(n,)``
-    arrays for a batch of plants (:class:`auv_plant_sim.batch.BatchPlant`).
-    """
-
-    @property
-    def m11(self) -> Any:
-        """Surge inertia (kg)."""
-
-    @property
-    def m22(self) -> Any:
-        """Sway inertia (kg)."""
-
-    @property
-    def m33(self) -> Any:
-        """Yaw inertia (kg m^2)."""
-
-    @property
-    def d11(self) -> Any:
-        """Surge damping (kg/s)."""
-
-    @property
-    def d22(self) -> Any:
-        """Sway damping (kg/s)."""
-
-    @property
-    def d33(self) -> Any:
-        """Yaw damping (kg m^2/s)."""
+    max_speed: float = param(100.0, "divergence bound on |u|, |v|", unit="m/s", read_only=True)
+    max_yaw_rate: float = param(20.0, "divergence bound on |r|", unit="rad/s", read_only=True)
+    max_position: float = param(1.0e6, "divergence bound on |x|, |y|", unit="m", read_only=True)
 
 
 def rk4_period(
@@ -75,7 +46,7 @@ def rk4_period(
     forcing: Iterable[Any],
     current: Iterable[Any] | None,
     dt: float,
-    p: InertiaDamping,
+    p: Hull,
     cos: Callable[[Any], Any] = math.cos,
     sin: Callable[[Any], Any] = math.sin,
 ) -> list[Any]:
@@ -178,7 +149,7 @@ def current_damping(
     cx: Any,
     cy: Any,
     psi: Any,
-    p: InertiaDamping,
+    p: Hull,
     cos: Callable[[Any], Any] = math.cos,
     sin: Callable[[Any], Any] = math.sin,
 ) -> tuple[Any, Any, Any]:
@@ -205,7 +176,7 @@ class PlantSimulator:
 
     def __init__(
         self,
-        params: PlantParams,
+        params: Hull,
         initial_state: FloatArray | list[float],
         disturbance: Disturbance | None = None,
         dt: float = DEFAULT_DT,

@@ -48,7 +48,7 @@ def _pair(value: float) -> list[float]:
 
 def reference_specs() -> list[ParamSpec]:
     """Every parameter of the reference (all structural: read-only)."""
-    circ, line, lem, wp = Circle(), StraightLine(), Lemniscate(), WaypointPath()
+    wp = WaypointPath()
     return [
         *SCENARIO_SPECS,
         ParamSpec("world_frame", DEFAULT_WORLD_FRAME, "frame id of eta_d", read_only=True),
@@ -59,17 +59,10 @@ def reference_specs() -> list[ParamSpec]:
             choices=TRAJECTORY_TYPES,
             read_only=True,
         ),
-        ParamSpec("trajectory.circle.radius", circ.radius, "circle radius R (m)", read_only=True),
-        ParamSpec("trajectory.circle.omega", circ.omega, "angular rate (rad/s)", read_only=True),
-        ParamSpec("trajectory.circle.center", list(circ.center), "centre (m)", read_only=True),
-        ParamSpec("trajectory.circle.phase", circ.phase, "phase (rad)", read_only=True),
-        ParamSpec("trajectory.line.start", list(line.start), "start point (m)", read_only=True),
-        ParamSpec("trajectory.line.heading", line.heading, "direction (rad, ENU)", read_only=True),
-        ParamSpec("trajectory.line.speed", line.speed, "speed (m/s)", read_only=True),
-        ParamSpec("trajectory.lemniscate.a", lem.a, "x amplitude (m)", read_only=True),
-        ParamSpec("trajectory.lemniscate.b", lem.b, "y amplitude (m)", read_only=True),
-        ParamSpec("trajectory.lemniscate.omega", lem.omega, "rate (rad/s)", read_only=True),
-        ParamSpec("trajectory.lemniscate.center", list(lem.center), "centre (m)", read_only=True),
+        # each from its field (core/trajectories.py)
+        *specs_from_fields(Circle, "trajectory.circle."),
+        *specs_from_fields(StraightLine, "trajectory.line."),
+        *specs_from_fields(Lemniscate, "trajectory.lemniscate."),
         ParamSpec(
             "trajectory.waypoints.points",
             [float(c) for pt in wp.waypoints for c in pt],
@@ -77,7 +70,7 @@ def reference_specs() -> list[ParamSpec]:
             variable_length=True,
             read_only=True,
         ),
-        ParamSpec("trajectory.waypoints.speed", wp.speed, "nominal speed (m/s)", read_only=True),
+        *specs_from_fields(WaypointPath, "trajectory.waypoints.", exclude=("waypoints",)),
     ]
 
 

@@ -15,7 +15,7 @@ import functools
 import math
 import sys
 from collections.abc import Iterable, Mapping
-from dataclasses import asdict, dataclass, fields
+from dataclasses import dataclass, fields
 from pathlib import Path
 from typing import Any
 
@@ -27,7 +27,7 @@ from auv_ftc_ros.core.actuator_chain import ActuatorAxis, ActuatorChain
 from auv_ftc_ros.core.command_path import CommandPath
 from auv_ftc_ros.core.controllers.base import Controller
 from auv_ftc_ros.core.controllers.fxtnn import VARIANTS
-from auv_ftc_ros.core.controllers.plugin import ControllerContext, NominalModel
+from auv_ftc_ros.core.controllers.plugin import ControllerContext
 from auv_ftc_ros.core.dead_zone import DeadZone
 from auv_ftc_ros.core.faults import ChannelFault, FaultSpec
 from auv_ftc_ros.core.link import BurstSpec, LinkModel, LinkSpec
@@ -35,6 +35,7 @@ from auv_ftc_ros.core.quantizer import make_quantizer
 from auv_ftc_ros.core.trajectories import Circle, Lemniscate, StraightLine, Trajectory, WaypointPath
 from auv_msgs_py import contract
 from auv_msgs_py.contract import CHANNELS, NODES
+from auv_msgs_py.hull import Hull
 from auv_msgs_py.params import (
     FOREIGN_PARAMETERS,
     Params,
@@ -42,16 +43,16 @@ from auv_msgs_py.params import (
     ScenarioError,
     check_timing,
     check_value,
+    dataclass_from,
     refusing,
     spec_table,
 )
 from auv_plant_sim.config import plant_from_params
-from auv_plant_sim.model import PlantParams
 from auv_plant_sim.simulator import PlantSimulator
 
 SHARED = "/**"
 # what a controller knows of the hull: Section IV's values, the plant's defaults
-NOMINAL_HULL = NominalModel(**asdict(PlantParams()))
+NOMINAL_HULL = Hull()
 # the comparison controller runs with a static quantizer (docs/controller.md, baseline)
 CONTROLLER_PRESETS: dict[str, dict[str, Any]] = {
     "baseline": {"actuator_channel.quantizer.type": "logarithmic"},
@@ -251,29 +252,10 @@ def build_trajectory(p: Params) -> Trajectory:
     """Reference trajectory from ``reference`` parameters."""
     kind = p.get("trajectory.type")
     with refusing("reference"):
-        if kind == "circle":
-            center = p.get("trajectory.circle.center")
-            return Circle(
-                radius=p.get("trajectory.circle.radius"),
-                omega=p.get("trajectory.circle.omega"),
-                center=(center[0], center[1]),
-                phase=p.get("trajectory.circle.phase"),
-            )
-        if kind == "line":
-            s = p.get("trajectory.line.start")
-            return StraightLine(
-                start=(s[0], s[1]),
-                heading=p.get("trajectory.line.heading"),
-                speed=p.get("trajectory.line.speed"),
-            )
-        if kind == "lemniscate":
-            center = p.get("trajectory.lemniscate.center")
-            return Lemniscate(
-                a=p.get("trajectory.lemniscate.a"),
-                b=p.get("trajectory.lemniscate.b"),
-                omega=p.get("trajectory.lemniscate.omega"),
-                center=(center[0], center[1]),
-            )
+        shapes = {"circle": Circle, "line": StraightLine, "lemniscate": Lemniscate}
+        if kind in shapes:  # each field its parameter trajectory.KIND.NAME
+            shape: Trajectory = dataclass_from(p, shapes[kind], f"trajectory.{kind}.")
+            return shape
         if kind == "waypoints":
             flat = p.get("trajectory.waypoints.points")
             if len(flat) < 4 or len(flat) % 2:

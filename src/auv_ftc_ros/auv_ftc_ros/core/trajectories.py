@@ -16,6 +16,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from auv_ftc_ros.core.ops import SCALAR, Ops
+from auv_msgs_py.params import param
 
 FloatArray = NDArray[np.float64]
 
@@ -48,10 +49,10 @@ class Circle:
     (clockwise in an ENU frame; R = 100 m, w = 0.02 pi rad/s in the paper).
     """
 
-    radius: float = 100.0
-    omega: float = 0.02 * math.pi
-    center: tuple[float, float] = (0.0, 0.0)
-    phase: float = 0.0
+    radius: float = param(100.0, "circle radius R", unit="m", read_only=True)
+    omega: float = param(0.02 * math.pi, "angular rate", unit="rad/s", read_only=True)
+    center: tuple[float, float] = param((0.0, 0.0), "centre", unit="m", read_only=True)
+    phase: float = param(0.0, "phase", unit="rad", read_only=True)
 
     def sample(self, t: float, ops: Ops = SCALAR) -> RefSample:
         """Analytic samples of the circle."""
@@ -74,9 +75,9 @@ class Circle:
 class StraightLine:
     """``eta_d = start + speed t [cos heading, sin heading]``."""
 
-    start: tuple[float, float] = (0.0, 0.0)
-    heading: float = 0.0
-    speed: float = 2.0
+    start: tuple[float, float] = param((0.0, 0.0), "start point", unit="m", read_only=True)
+    heading: float = param(0.0, "direction", unit="rad, ENU", read_only=True)
+    speed: float = param(2.0, "speed", unit="m/s", read_only=True)
 
     def sample(self, t: float, ops: Ops = SCALAR) -> RefSample:
         """Constant velocity, zero acceleration."""
@@ -95,10 +96,10 @@ class Lemniscate:
     ``y_d = cy + (B/2) sin(2 w t)``.
     """
 
-    a: float = 100.0
-    b: float = 60.0
-    omega: float = 0.02 * math.pi
-    center: tuple[float, float] = (0.0, 0.0)
+    a: float = param(100.0, "x amplitude", unit="m", read_only=True)
+    b: float = param(60.0, "y amplitude", unit="m", read_only=True)
+    omega: float = param(0.02 * math.pi, "rate", unit="rad/s", read_only=True)
+    center: tuple[float, float] = param((0.0, 0.0), "centre", unit="m", read_only=True)
 
     def sample(self, t: float, ops: Ops = SCALAR) -> RefSample:
         """Analytic samples of the figure eight."""
@@ -125,8 +126,9 @@ class WaypointPath:
     velocity (a clamped spline), so the path starts and ends at rest and holds the last waypoint.
     """
 
+    # the parameter is trajectory.waypoints.points, flat: x0, y0, x1, y1, ... (node_params)
     waypoints: tuple[tuple[float, float], ...] = ((0.0, 0.0), (50.0, 0.0), (50.0, 50.0))
-    speed: float = 2.0
+    speed: float = param(2.0, "nominal speed", unit="m/s", read_only=True)
     _knots: FloatArray = field(init=False, repr=False)
     _coef: FloatArray = field(init=False, repr=False)
 

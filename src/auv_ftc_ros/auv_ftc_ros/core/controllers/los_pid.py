@@ -41,7 +41,9 @@ from auv_msgs_py.state import hand_point
 
 @dataclass(frozen=True)
 class LosPidGains:
-    """Guidance and autopilot gains; the nominal hull is the context's (:class:`NominalModel`)."""
+    """Guidance and autopilot gains; the nominal hull is the context's
+    (:class:`auv_msgs_py.hull.Hull`).
+    """
 
     # the tuning is explained in docs/controller.md, sec. 9
     l: float = gain(

@@ -21,6 +21,7 @@ from auv_ftc_ros.core.controllers.base import ControlOutput, State
 from auv_ftc_ros.core.ops import SCALAR, Ops, array_ops
 from auv_ftc_ros.core.trajectories import RefSample
 from auv_msgs_py.errors import SimulationDiverged
+from auv_msgs_py.hull import Hull
 from auv_msgs_py.params import param
 
 if TYPE_CHECKING:
@@ -33,21 +34,6 @@ gain = param
 
 
 @dataclass(frozen=True)
-class NominalModel:
-    """The nominal hull of eqs. (1)-(3): the builders give Section IV's values (the plant's
-    defaults, ``auv_plant_sim.model.PlantParams``), as known from sea trials: the simulated
-    vehicle may differ, e.g. in a campaign over masses.
-    """
-
-    m11: float  # kg
-    m22: float  # kg
-    m33: float  # kg m^2
-    d11: float  # kg/s
-    d22: float  # kg/s
-    d33: float  # kg m^2/s
-
-
-@dataclass(frozen=True)
 class ControllerContext:
     """What a law knows of the run besides its gains (floats; ``hand_offset`` and
     ``ref_speed`` are ``(n,)`` arrays in a batch).
@@ -56,7 +42,7 @@ class ControllerContext:
     control_period: float  # Ts (s)
     hand_offset: Any  # l of the scored point p + l (cos psi, sin psi) (m), eq. (8)
     ref_speed: Any  # the reference's top speed (m/s), to normalise with
-    nominal: NominalModel
+    nominal: Hull  # the hull the law is told (eqs. (2)-(3)): Section IV's by default
 
 
 class Law(Protocol):
