@@ -1,6 +1,7 @@
-"""Every command of the README that can run here runs, so the README cannot go stale.
+"""Every command of the README and of the guides it points to (:data:`PAGES`) that can run here
+runs, so none of them can go stale.
 
-The fenced ``bash`` blocks are parsed in order. A block preceded by
+The fenced ``bash`` blocks are parsed in order, page after page. A block preceded by
 ``<!-- readme-test: skip (REASON) -->`` is not run (a ROS install, a Docker engine, or ``make``
 itself); a block preceded by ``<!-- readme-test: live graph -->`` runs against a lock-step graph
 the test starts, with its ``ROS_DOMAIN_ID`` for the ``export`` line. Everything else runs as
@@ -35,30 +36,43 @@ from conftest import fresh_domain, long_sil_run
 ROOT = Path(__file__).resolve().parents[1]
 MARKER = re.compile(r"<!-- readme-test: (skip \((?P<why>[^)]+)\)|live graph) -->")
 SHORT = {"sim": "3", "sil": "1", "bench sil": "1"}  # a graph run costs its bring-up, not its length
+# the pages whose commands run, in this order (a later page may read what an earlier one wrote)
+PAGES = ("README.md", "docs/running.md", "docs/live-view.md", "docs/docker.md")
 
 
 @dataclass
 class Block:
-    line: int  # README line of the opening fence
+    line: int  # line of the opening fence on its page
+
+    @property
+    def where(self) -> str:
+        """``PAGE line N``, for messages."""
+        return f"{self.page} line {self.line}"
+
     commands: list[str]
     marker: str  # "", "skip" or "live graph"
+    page: str = "README.md"
 
 
 def readme_blocks() -> list[Block]:
-    lines = (ROOT / "README.md").read_text().splitlines()
-    blocks, i = [], 0
-    while i < len(lines):
-        if lines[i].strip() == "```bash":
-            m = MARKER.search(lines[i - 1]) if i else None
-            marker = "" if m is None else ("skip" if m.group("why") else "live graph")
-            start, body = i + 1, []
-            i += 1
-            while lines[i].strip() != "```":
-                body.append(lines[i])
+    """Every ``bash`` block of :data:`PAGES`, in order."""
+    blocks = []
+    for page in PAGES:
+        lines = (ROOT / page).read_text().splitlines()
+        i = 0
+        while i < len(lines):
+            if lines[i].strip() == "```bash":
+                m = MARKER.search(lines[i - 1]) if i else None
+                marker = "" if m is None else ("skip" if m.group("why") else "live graph")
+                start, body = i + 1, []
                 i += 1
-            text = "\n".join(body).replace("\\\n", " ")
-            blocks.append(Block(start, [c for c in text.splitlines() if c.strip()], marker))
-        i += 1
+                while lines[i].strip() != "```":
+                    body.append(lines[i])
+                    i += 1
+                text = "\n".join(body).replace("\\\n", " ")
+                commands = [c for c in text.splitlines() if c.strip()]
+                blocks.append(Block(start, commands, marker, page))
+            i += 1
     return blocks
 
 
@@ -109,7 +123,7 @@ def run_block(block: Block, tmp: Path, env: dict[str, str]) -> None:
         t0 = time.monotonic()
         res = subprocess.run(cmd, cwd=ROOT, env=env, capture_output=True, text=True, timeout=600)
         print(f"{time.monotonic() - t0:6.1f} s  {text.strip()[:90]}")
-        where = f"README line {block.line}: {text.strip()}\n{res.stdout}\n{res.stderr}"
+        where = f"{block.where}: {text.strip()}\n{res.stdout}\n{res.stderr}"
         assert "Traceback" not in res.stderr, where
         if "refused" in comment:
             assert res.returncode != 0 and res.stderr.strip(), where
@@ -122,7 +136,11 @@ def run_block(block: Block, tmp: Path, env: dict[str, str]) -> None:
 
 def test_the_readme_has_the_blocks_this_test_knows():
     blocks = readme_blocks()
-    assert len(blocks) >= 8
+    assert {b.page for b in blocks} == set(PAGES)
+    for page in PAGES:  # every fence of every page parsed, none swallowed by another
+        fences = (ROOT / page).read_text().count("\n```bash\n")
+        assert len([b for b in blocks if b.page == page]) == fences, page
+    assert len([b for b in blocks if b.page == "README.md" and b.marker != "skip"]) >= 6
     assert [b.marker for b in blocks].count("live graph") == 1
     assert all(b.commands for b in blocks)
 
@@ -150,7 +168,7 @@ def lanes(blocks: list[Block], n: int = 2) -> list[list[Block]]:
     for block in blocks:
         written, read = _outputs_and_inputs(block)
         deps = {writer[r] for r in read if r in writer}
-        assert len(deps) <= 1, f"README line {block.line} reads results of two lanes"
+        assert len(deps) <= 1, f"{block.where} reads results of two lanes"
         lane = deps.pop() if deps else cost.index(min(cost))
         out[lane].append(block)
         cost[lane] += sum(10.0 if " sil " in f" {c} " else 2.5 for c in block.commands)
@@ -177,11 +195,11 @@ def run_lane(blocks: list[Block], tmp: Path, env: dict[str, str]) -> int:
 def test_lanes_keep_a_reader_after_its_writer():
     blocks = [b for b in readme_blocks() if b.marker != "skip"]
     split = lanes(blocks)
-    assert sorted(b.line for lane in split for b in lane) == [b.line for b in blocks]
+    assert sorted(b.where for lane in split for b in lane) == sorted(b.where for b in blocks)
     for lane in split:
         others = {p for o in split if o is not lane for b in o for p in _outputs_and_inputs(b)[0]}
         for b in lane:
-            assert not (_outputs_and_inputs(b)[1] & others), f"README line {b.line}"
+            assert not (_outputs_and_inputs(b)[1] & others), b.where
     assert all(split), "a lane without work"
 
 

@@ -11,24 +11,15 @@ EventsExecutor cannot call a message-info callback at all (``SystemError``). So 
 - the executor's subscription is a doorbell: its callback says that a sample has arrived (its
   copy of the bytes is not used);
 - a :class:`Reader`, rclpy's subscription object created on the node's own handle but not
-  registered with the node, so that no executor knows it (and the graph lists the node once: a
-  helper node for it, the design before 2026-12-17, was listed beside each node), from which the
+  registered with the node, so that no executor knows it (and the graph lists the node once),
+  from which the
   samples are taken with ``rcl_take_serialized_message`` (through ``ctypes``), bytes and GID of
   the same sample together, so a sample is never paired with another's GID. Each ring delivers
   the reader's next sample, each guard tick every sample it holds. A node off the lock-step
   path (the recorder, the live view) needs no bell: its readers alone read the topic, drained
   by its timers (``ring=False``).
 
-Tried and dropped: pairing the doorbell's bytes with the reader's GIDs, by count (one sample
-lost by either reader shifted every later GID by one) and by content (the two readers see two
-writers' samples in different orders; under a flood across containers the samples waiting for
-their doorbell overflowed and genuine commands were lost); and one reader woken by rcl's
-new-message callback (``rcl_subscription_set_on_new_message_callback``, through ``ctypes``,
-posting a task to the executor): the callback runs in the DDS thread and must take the GIL, and
-the lock-step graph ran 20 % slower than with the doorbell (A/B 2026-12-17, docs/performance.md);
-and the GID reader as a ``Waitable`` of the ``EventsExecutor`` (one reader, woken in C++): as
-fast as the doorbell, not faster (the executor builds a task per sample), and an exception in it
-aborts the process at teardown.
+The designs tried before this one, and why each was dropped: ``docs/security.md``.
 
 Each sample's GID goes to a :class:`auv_msgs_py.source_gate.SourceGate`, which looks it up in the
 graph (``get_publishers_info_by_topic``, whose ``endpoint_gid`` is the same DDS GUID): a sample of

@@ -79,8 +79,8 @@ class RecorderNode(Node):
             )
         rate = vals["scene.rate"]
         self.scene = SceneTracker(round(1e9 / rate)) if rate > 0.0 else None
-        # /clock too: no executor wake-up a sample for it (the recorder's CPU a sample 275-306
-        # against 324-344 us, A/B 2026-12-17), and a stranger's clock stays out of the bag's
+        # /clock too: no executor wake-up a sample for it (docs/performance.md: the recorder's
+        # CPU a sample), and a stranger's clock stays out of the bag's
         pinned = {t.name for t in (*contract.PER_SAMPLE, contract.CLOCK)}
         for name in vals["topics"]:
             topic = by_name[name]

@@ -25,8 +25,7 @@ RECORD_QUIET_S = 5.0
 # s without growth before a finished run whose plant resent a sample has its record (4 reports)
 RESENT_SETTLE_S = 1.0
 # the topics whose writers must have matched the recorder's readers before the plant starts: a
-# volatile sample published before is lost to the bag (the launcher used to wait half a second
-# for that instead)
+# volatile sample published before is lost to the bag
 HANDED_OFF = (contract.CLOCK, *contract.PER_SAMPLE)
 
 
