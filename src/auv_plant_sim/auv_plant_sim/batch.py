@@ -27,6 +27,7 @@ from auv_plant_sim.simulator import (
     period_detail,
     rk4_period,
 )
+from auv_plant_sim.vehicle import VehicleModel, rk4_vehicle_period
 
 FloatArray = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]
@@ -76,9 +77,33 @@ class BatchPlant:
         self.max_speed = _col(limits, "max_speed")
         self.max_yaw_rate = _col(limits, "max_yaw_rate")
         self.max_position = _col(limits, "max_position")
+        # a vehicle in Fossen's form: every run's, one structure (vehicle.py)
+        models = [p.model is not None for p in plants]
+        if any(models) and not all(models):
+            raise ValueError("the plants of a batch are all the paper's model or all vehicles")
+        self.model = (
+            VehicleModel([p.vehicle for p in plants if p.vehicle], self.dt, batch=True)
+            if all(models)
+            else None
+        )
+        if self.model is not None:
+            faults = {p.model.faults for p in plants if p.model is not None}
+            if len(faults) != 1:
+                raise ValueError("the runs of a batch share their actuator faults")
+            self.model.faults = faults.pop()
         # the same masses for every run: a disturbance without a per-run part is one column
         self._shared_forcing = all(bool((columns[m] == columns[m][0]).all()) for m in INERTIA)
         self.reset()
+
+    def actuator_signals(self) -> list[str]:
+        """The names of :meth:`actuator_record`'s values (the single-run plant's)."""
+        return self.plants[0].actuator_signals()
+
+    def actuator_record(self) -> list[FloatArray]:
+        """Every run's actuator signals after the last step (arrays over the runs)."""
+        if self.model is None:
+            return []
+        return [np.broadcast_to(np.asarray(v, float), (self.n,)) for v in self.model.record()]
 
     def reset(self) -> None:
         """Back to the initial states, time and disturbance states."""
@@ -89,6 +114,8 @@ class BatchPlant:
         self.t = seconds(self.t_ns)
         for p in self.plants:
             p.disturbance.reset()
+        if self.model is not None:
+            self.model.reset()
         self._chunk_start, self._chunk_steps = 0, 0
         self._forces: FloatArray = np.zeros((0, 3, self.n))
         self._current: FloatArray | None = None
@@ -125,6 +152,8 @@ class BatchPlant:
         self._body_current = None if current is None else current[::2].copy()
         h = self.hull
         im = np.array([half / h.m11, half / h.m22, half / h.m33])  # (3, n)
+        if self.model is not None:  # a vehicle takes its forces in N (rk4_vehicle_period)
+            im = np.ones_like(im)
         if forces.shape[2] == 1:
             im = im[:, :1]
         self._forces = forces * im[None, :, :]
@@ -144,16 +173,23 @@ class BatchPlant:
         forcing = f.reshape(-1, f.shape[2])
         cur = None if self._current is None else self._current[2 * k : 2 * (k + n_sub) + 1]
         current = None if cur is None else cur.reshape(-1, cur.shape[2])
-        self.state = rk4_period(
-            self.state, tau_u, tau_r, forcing, current, self.dt, self.hull, np.cos, np.sin
-        )
+        if self.model is None:
+            self.state = rk4_period(
+                self.state, tau_u, tau_r, forcing, current, self.dt, self.hull, np.cos, np.sin
+            )
+        else:
+            self.model.allocate(tau_u, tau_r, self.state[3])
+            t0 = seconds(self.t0_ns + self.steps * self.dt_ns)
+            self.state = rk4_vehicle_period(
+                self.state, self.model, forcing, current, t0, n_sub, np.cos, np.sin
+            )
         self.steps += n_sub
         self.t_ns = self.t0_ns + self.steps * self.dt_ns
         self.t = seconds(self.t_ns)
 
     def _body_disturbance(self, k: int) -> None:
         fu, fv, fr = self._body_forces[k]
-        if self._body_current is None:
+        if self._body_current is None or self.model is not None:
             self.last_disturbance = (fu, fv, fr)
             return
         cx, cy = self._body_current[k]

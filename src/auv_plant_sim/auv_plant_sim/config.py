@@ -26,12 +26,60 @@ from auv_plant_sim.disturbances import (
     make_disturbance,
 )
 from auv_plant_sim.simulator import DEFAULT_DT, DivergenceLimits, PlantSimulator
+from auv_plant_sim.vehicle import SCALE_GROUPS, ActuatorFault, Vehicle
+from auv_plant_sim.vehicle_file import PAPER, check_vehicle, list_vehicles, load_vehicle
 
 MODES = ("lockstep", "realtime")
 
 
-def plant_specs() -> list[ParamSpec]:
-    """Every parameter of the plant (structural ones read-only)."""
+VEHICLE = ParamSpec(
+    "vehicle",
+    PAPER,
+    "the vehicle: paper (the hull of mass and damping, ideal actuators), a packaged one "
+    f"({', '.join(list_vehicles())}) or a vehicle file's path (docs/vehicles.md)",
+    read_only=True,
+)
+
+
+def vehicle_specs(vehicle: str = PAPER) -> list[ParamSpec]:
+    """The vehicle's parameters: which one, the factors on its coefficient groups (a model
+    mismatch to draw in a campaign), and each actuator's fault (live).
+    """
+    paper = {"inertia": "the paper's: m11, m22, m33", "damping": "the paper's: d11, d22, d33"}
+    scales = [
+        ParamSpec(
+            f"vehicle.scale.{group}",
+            1.0,
+            f"factor on the vehicle's {group.replace('_', ' ')} ({', '.join(names)}; "
+            f"{paper.get(group, 'none in the paper hull')})",
+            lo=0.0,
+            hi=10.0,
+            read_only=True,
+        )
+        for group, names in SCALE_GROUPS.items()
+    ]
+    faults = [
+        spec
+        for name in actuator_names(vehicle)
+        for spec in specs_from_fields(ActuatorFault, f"actuator.{name}.fault.")
+    ]
+    return [VEHICLE, *scales, *faults]
+
+
+def actuator_names(vehicle: str) -> list[str]:
+    """The actuators of ``vehicle`` (none for the paper's, or for one that cannot be read: the
+    plant refuses that one with its reason when it is built).
+    """
+    if vehicle == PAPER:
+        return []
+    try:
+        return [a.name for a in load_vehicle(vehicle).actuators]
+    except ValueError:
+        return []
+
+
+def plant_specs(vehicle: str = PAPER) -> list[ParamSpec]:
+    """Every parameter of the plant (structural ones read-only) for ``vehicle``."""
     hull = Hull()
     return [
         *SCENARIO_SPECS,
@@ -67,6 +115,7 @@ def plant_specs() -> list[ParamSpec]:
         *specs_from_fields(PaperSinusoids, "disturbance."),
         *specs_from_fields(GaussMarkovCurrent, "disturbance.current."),
         *specs_from_fields(DivergenceLimits, "divergence."),
+        *vehicle_specs(vehicle),
     ]
 
 
@@ -78,9 +127,18 @@ def plant_from_params(p: Params) -> PlantSimulator:
 
     """
     coefficients = zip((*INERTIA, *DAMPING), (*p.get("mass"), *p.get("damping")), strict=True)
+    scales = {group: p.get(f"vehicle.scale.{group}") for group in SCALE_GROUPS}
     with refusing("plant"):
-        return PlantSimulator(
-            Hull(**dict(coefficients)),
+        hull = Hull(**dict(coefficients))
+        vehicle = None
+        if p.get("vehicle") == PAPER:
+            hull = _scaled_paper_hull(hull, scales)
+        else:
+            where = f"vehicle {p.get('vehicle')}"
+            vehicle = load_vehicle(p.get("vehicle")).scaled(scales)
+            check_vehicle(vehicle, f"{where} scaled by vehicle.scale.*")
+        plant = PlantSimulator(
+            hull,
             p.get("initial_state"),
             make_disturbance(
                 p.get("disturbance.type"),
@@ -94,4 +152,35 @@ def plant_from_params(p: Params) -> PlantSimulator:
             ),
             dt=p.get("dt"),
             limits=dataclass_from(p, DivergenceLimits, "divergence."),
+            vehicle=vehicle,
         )
+        plant.set_actuator_faults(actuator_faults(p, vehicle))
+    return plant
+
+
+def actuator_faults(p: Params, vehicle: Vehicle | None) -> list[ActuatorFault]:
+    """Each actuator's fault from ``actuator.NAME.fault.*`` (none for ideal actuators)."""
+    if vehicle is None:
+        return []
+    return [
+        dataclass_from(p, ActuatorFault, f"actuator.{a.name}.fault.") for a in vehicle.actuators
+    ]
+
+
+def _scaled_paper_hull(hull: Hull, scales: dict[str, float]) -> Hull:
+    """The paper's hull with ``vehicle.scale.inertia`` on its m's and ``.damping`` on its d's
+    (its hull has no added mass or lift apart: those factors are refused unless 1).
+    """
+    for group in ("added_mass", "lift"):
+        if scales[group] != 1.0:
+            raise ValueError(
+                f"vehicle.scale.{group} = {scales[group]}: the paper's hull has no {group} "
+                "apart from its M and D (use vehicle.scale.inertia and .damping)"
+            )
+    if scales["inertia"] == scales["damping"] == 1.0:
+        return hull  # as it was built: the default stays bit for bit
+    m, d = scales["inertia"], scales["damping"]
+    return Hull(
+        m11=hull.m11 * m, m22=hull.m22 * m, m33=hull.m33 * m,
+        d11=hull.d11 * d, d22=hull.d22 * d, d33=hull.d33 * d,
+    )  # fmt: skip

@@ -23,6 +23,7 @@ from auv_msgs_py.params import param
 from auv_msgs_py.state import STATE_NAMES
 from auv_msgs_py.timebase import period_ns, seconds, to_ns, whole_steps
 from auv_plant_sim.disturbances import Disturbance, NoDisturbance
+from auv_plant_sim.vehicle import ActuatorFault, Vehicle, VehicleModel, rk4_vehicle_period
 
 FloatArray = NDArray[np.float64]
 
@@ -165,12 +166,15 @@ class PlantSimulator:
     """The AUV plant: state, disturbance and a zero-order-hold step over one control period.
 
     Args:
-        params: plant parameters.
+        params: the paper's hull, eqs. (2)-(3).
         initial_state: ``[x, y, psi, u, v, r]`` at ``t0``.
         disturbance: environmental disturbance model (default calm water).
         dt: integration step (s).
         limits: divergence bounds.
         t0: initial time (s).
+        vehicle: a vehicle in Fossen's form with its actuators
+            (:mod:`auv_plant_sim.vehicle`) in place of ``params``; ``None``, or one that is
+            the paper's model, runs eqs. (2)-(3) with :func:`rk4_period` as always.
 
     """
 
@@ -182,6 +186,7 @@ class PlantSimulator:
         dt: float = DEFAULT_DT,
         limits: DivergenceLimits | None = None,
         t0: float = 0.0,
+        vehicle: Vehicle | None = None,
     ) -> None:
         x0 = np.asarray(initial_state, dtype=float)
         if x0.shape != (6,) or not np.all(np.isfinite(x0)):
@@ -191,6 +196,14 @@ class PlantSimulator:
         self.params = params
         self.dt = float(dt)
         self.dt_ns = period_ns(dt, "plant dt")
+        self.vehicle = vehicle
+        general = vehicle is not None and not vehicle.is_paper_model()
+        self.model = VehicleModel([vehicle], self.dt) if general and vehicle else None
+        # the forcing's layout: eqs. (2)-(3) take forces over inertia times dt/2, the vehicle N
+        h = 0.5 * self.dt
+        self._force_scale = (
+            np.ones(3) if self.model else h / np.array([params.m11, params.m22, params.m33])
+        )
         self.limits = limits or DivergenceLimits()
         self.disturbance: Disturbance = disturbance or NoDisturbance()
         self._x0 = x0.copy()
@@ -221,6 +234,8 @@ class PlantSimulator:
         self._chunk_forcing: list[float] = []
         self._chunk_current: list[float] | None = None
         self._chunk_body: tuple[FloatArray, FloatArray | None] = (np.zeros((0, 3)), None)
+        if self.model is not None:
+            self.model.reset()
 
     @property
     def state(self) -> FloatArray:
@@ -259,7 +274,11 @@ class PlantSimulator:
         forcing, current = self._forcing(self._steps, n)
         self.last_disturbance = self._body_disturbance(self._steps, self._state[2])
         try:
-            new = rk4_period(self._state, tau_u, tau_r, forcing, current, self.dt, self.params)
+            if self.model is None:
+                new = rk4_period(self._state, tau_u, tau_r, forcing, current, self.dt, self.params)
+            else:
+                self.model.allocate(tau_u, tau_r, self._state[3])
+                new = rk4_vehicle_period(self._state, self.model, forcing, current, t0, n)
         except (ValueError, OverflowError) as exc:  # math.cos(inf), float overflow
             raise SimulationDiverged(
                 t0,
@@ -284,6 +303,31 @@ class PlantSimulator:
             self._check(new, t0, tau_u, tau_r)
         self._state = new
 
+    def set_actuator_faults(self, faults: Sequence[ActuatorFault]) -> None:
+        """Each actuator's fault (:attr:`Vehicle.actuators`' order), from the next step on.
+
+        Raises:
+            ValueError: a fault for a plant without actuators, or not one per actuator.
+
+        """
+        if self.model is None or self.vehicle is None:
+            if any(f.mode != "none" for f in faults):
+                raise ValueError("this vehicle has no actuators to fail (ideal actuators)")
+            return
+        if len(faults) != len(self.vehicle.actuators):
+            raise ValueError(f"one fault per actuator: {len(self.vehicle.actuators)}")
+        self.model.faults = tuple(faults)
+
+    def actuator_signals(self) -> list[str]:
+        """The names of :meth:`actuator_record`'s values (:meth:`Vehicle.signal_names`)."""
+        return [] if self.model is None or self.vehicle is None else self.vehicle.signal_names()
+
+    def actuator_record(self) -> list[float]:
+        """The actuator signals of the last step (:meth:`Vehicle.signal_names`; none without
+        actuators).
+        """
+        return [] if self.model is None else [float(v) for v in self.model.record()]
+
     CHUNK_STEPS = 2000
 
     def _forcing(self, first: int, count: int) -> tuple[list[float], list[float] | None]:
@@ -300,8 +344,7 @@ class PlantSimulator:
             half_steps = np.arange(2 * first, 2 * (first + steps) + 1, dtype=np.float64)
             times = seconds(self._t0_ns) + half * half_steps
             forces, current = self.disturbance.sample(times)
-            p = self.params
-            scaled = forces * (half / np.array([p.m11, p.m22, p.m33]))
+            scaled = forces * self._force_scale
             self._chunk_start, self._chunk_steps, k = first, steps, 0
             self._chunk_forcing = scaled.ravel().tolist()
             self._chunk_current = None if current is None else current.ravel().tolist()
@@ -318,6 +361,8 @@ class PlantSimulator:
         k = step - self._chunk_start
         fu, fv, fr = forces[k].tolist()
         if current is None:
+            return fu, fv, fr
+        if self.model is not None:  # a vehicle's current acts through its relative velocity
             return fu, fv, fr
         cx, cy = current[k].tolist()
         return current_damping(fu, fv, fr, cx, cy, psi, self.params)

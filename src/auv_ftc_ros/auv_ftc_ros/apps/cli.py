@@ -40,6 +40,28 @@ def _add_run_options(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument("--variant", choices=VARIANTS, help="fxtnn variant")
     _add_set(p, "override a parameter, e.g. actuator_channel.fault.u.loe=0.5 (repeatable, YAML)")
+    _add_vehicle(p)
+
+
+class _Vehicle(argparse.Action):
+    """``--vehicle NAME|PATH``: ``--set plant.vehicle=...`` (a file's path made absolute, so
+    the nodes of ``sil``, started elsewhere, find it too).
+    """
+
+    def __call__(self, parser: Any, ns: argparse.Namespace, value: Any, option: Any = None) -> None:
+        path = Path(str(value)).expanduser()
+        name = str(path.resolve()) if path.suffix in (".yaml", ".yml") and path.is_file() else value
+        ns.overrides = [*getattr(ns, "overrides", []), f"plant.vehicle={name}"]
+
+
+def _add_vehicle(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--vehicle",
+        action=_Vehicle,
+        metavar="NAME|PATH",
+        help="the vehicle: paper (default), a packaged one (otter, paper_mismatch, remus100) or "
+        "a vehicle file (docs/vehicles.md); the same as --set plant.vehicle=...",
+    )
 
 
 def _add_set(p: argparse.ArgumentParser, text: str) -> None:
@@ -421,6 +443,7 @@ def _add_campaign(sub: Any) -> None:
     camp.add_argument("spec", help="campaign spec (YAML, docs/campaigns.md)")
     camp.add_argument("--out", required=True, help="output directory")
     _add_set(camp, "append to the spec's fixed set (repeatable), e.g. for an ablation")
+    _add_vehicle(camp)
     camp.add_argument("--seed", type=int, help="replace the spec's seed")
     camp.add_argument(
         "--runs", type=int, help="only the first N runs (a quick look; the same draws as the full)"

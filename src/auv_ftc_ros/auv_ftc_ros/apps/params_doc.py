@@ -14,16 +14,23 @@ from typing import Any
 from auv_ftc_ros.builders.node_params import NODE_SPECS, controller_specs, recorder_specs
 from auv_ftc_ros.builders.scenario import Scenario
 from auv_msgs_py.contract import NODES
-from auv_msgs_py.params import SCENARIO_SPECS, ParamSpec
+from auv_msgs_py.params import SCENARIO_SPECS, ParamSpec, refusing
+from auv_plant_sim.config import plant_specs
+from auv_plant_sim.vehicle_file import load_vehicle
 
 SHARED_NAMES = frozenset(s.name for s in SCENARIO_SPECS)
 # the recorder is started by the launcher (auv-ftc sil), not configured by scenario files
 LISTED = (*NODES, "recorder")
 
 
-def node_table(node: str) -> list[ParamSpec]:
-    """``node``'s parameters without the ``scenario.*`` ones every node shares."""
-    specs = recorder_specs() if node == "recorder" else NODE_SPECS[node]()
+def node_table(node: str, vehicle: str = "paper") -> list[ParamSpec]:
+    """``node``'s parameters without the ``scenario.*`` ones every node shares (the plant's with
+    ``vehicle``'s actuators).
+    """
+    if node == "plant":
+        specs = plant_specs(vehicle)
+    else:
+        specs = recorder_specs() if node == "recorder" else NODE_SPECS[node]()
     return [s for s in specs if s.name not in SHARED_NAMES]
 
 
@@ -76,8 +83,12 @@ def _paper_options() -> list[str]:
     ]
 
 
-def render(nodes: Sequence[str], scenario: Scenario | None, markdown: bool) -> str:
-    """The parameter tables of ``nodes`` (``scenario``'s values in a column when given)."""
+def render(
+    nodes: Sequence[str], scenario: Scenario | None, markdown: bool, vehicle: str = "paper"
+) -> str:
+    """The parameter tables of ``nodes`` (``scenario``'s values in a column when given; the
+    plant's for ``vehicle``).
+    """
     head = ["parameter", "type", "default", "range / choices", "read-only"]
     if scenario is not None:
         head.append(f"{scenario.name}")
@@ -97,7 +108,7 @@ def render(nodes: Sequence[str], scenario: Scenario | None, markdown: bool) -> s
             "controller": "defaults of the `practical` variant; `paper` differs in "
             + ", ".join(_paper_options()),
         }.get(node, f"`--set {node}.NAME=VALUE`, `auv-ftc param set /{node} NAME VALUE`")
-        sections.append((node, how, node_table(node)))
+        sections.append((node, how, node_table(node, vehicle)))
     out: list[str] = []
     if markdown:
         out += [
@@ -140,8 +151,14 @@ def run(args: argparse.Namespace) -> int:
     if args.node and args.node not in LISTED:
         raise ScenarioError(f"unknown node {args.node!r}; expected one of {', '.join(LISTED)}")
     scenario = Scenario.load(args.scenario) if args.scenario else None
+    vehicle = args.vehicle or (
+        str(scenario.params("plant").get("vehicle")) if scenario is not None else "paper"
+    )
+    if vehicle != "paper":
+        with refusing("plant"):  # refused with its reason (exit 2), not listed without actuators
+            load_vehicle(vehicle)
     nodes = [args.node] if args.node else list(LISTED)
-    print(render(nodes, scenario, args.format == "md"), end="")
+    print(render(nodes, scenario, args.format == "md", vehicle), end="")
     return 0
 
 
@@ -153,4 +170,7 @@ def add_parser(sub: Any) -> None:
     p.add_argument("node", nargs="?", help=f"one node ({', '.join(LISTED)}); default: all")
     p.add_argument("--scenario", help="add a column with this scenario's values (name or path)")
     p.add_argument("--format", choices=("text", "md"), default="text", help="text or Markdown")
+    p.add_argument(
+        "--vehicle", help="list the plant's parameters for this vehicle (name or vehicle file)"
+    )
     p.set_defaults(func=run)

@@ -47,7 +47,7 @@ from auv_msgs_py.params import (
     refusing,
     spec_table,
 )
-from auv_plant_sim.config import plant_from_params
+from auv_plant_sim.config import plant_from_params, plant_specs
 from auv_plant_sim.simulator import PlantSimulator
 
 SHARED = "/**"
@@ -72,12 +72,14 @@ def flatten(tree: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
 
 
 @functools.cache
-def _table(node: str, variant: str) -> dict[str, ParamSpec]:
+def _table(node: str, variant: str, vehicle: str = "paper") -> dict[str, ParamSpec]:
     """A node's table by name (built once: the specs are frozen and nobody changes the dict;
-    the controller's again when the installed controllers are looked up again).
+    the controller's again when the installed controllers are looked up again). The
+    controller's follows its variant, the plant's its vehicle (each actuator's fault).
     """
-    specs = controller_specs(variant) if node == "controller" else NODE_SPECS[node]()
-    return spec_table(specs)
+    if node == "controller":
+        return spec_table(controller_specs(variant))
+    return spec_table(plant_specs(vehicle) if node == "plant" else NODE_SPECS[node]())
 
 
 on_refresh(_table.cache_clear)
@@ -88,7 +90,10 @@ def node_params(node: str, values: dict[str, Any]) -> Params:
     variant = str(values.get("variant", "practical")) if node == "controller" else ""
     if variant not in VARIANTS:
         variant = "practical"  # the value is refused with its reason when it is read
-    return Params(node, values, _table(node, variant))
+    vehicle = values.get("vehicle", "paper") if node == "plant" else "paper"
+    if not isinstance(vehicle, str):
+        vehicle = "paper"  # likewise
+    return Params(node, values, _table(node, variant, vehicle))
 
 
 @dataclass

@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Protocol
 
@@ -52,6 +52,14 @@ class Plant(Protocol):
 
     def step(self, tau: tuple[float, float], period: float) -> None:
         """Hold ``tau`` over one period and integrate; raises SimulationDiverged."""
+
+    def actuator_signals(self) -> list[str]:
+        """The names of the vehicle's actuator signals the run record holds (none for ideal
+        actuators).
+        """
+
+    def actuator_record(self) -> list[float]:
+        """Those signals after the last :meth:`step`."""
 
 
 class LoopParts(Protocol):
@@ -131,6 +139,7 @@ def simulate(
     # per sample) and shaped at the end
     flat: list[float] = []
     reported: list[str] = []
+    actuators = plant.actuator_signals()
     diverged_at: float | None = None
     reason: str | None = None
     every = max(1, round(1.0 / control_period))
@@ -166,10 +175,12 @@ def simulate(
                 reported = reported_internals(got)
             for name in reported:
                 flat += got[name]
+            if actuators:
+                flat += plant.actuator_record()
             k += 1
             if progress is not None and k % every == 0:
                 progress(plant.t)
-    series = record_series(flat, k, reported)
+    series = record_series(flat, k, reported, actuators)
     wall = time.perf_counter() - wall0  # the recording is part of the run's cost
     return RunResult(
         series=series,
@@ -183,17 +194,23 @@ def simulate(
     )
 
 
-def record_series(flat: list[float], k: int, reported: list[str]) -> dict[str, FloatArray]:
+def record_series(
+    flat: list[float], k: int, reported: list[str], extra: Sequence[str] = ()
+) -> dict[str, FloatArray]:
     """The run record of ``k`` samples from flat rows (each a :func:`series_row`, then the
-    ``reported`` internal pairs): one array per signal of :data:`SIGNALS`, then ``NAME_1`` /
-    ``NAME_2`` per pair.
+    ``reported`` internal pairs, then the ``extra`` signals: the vehicle's actuators): one array
+    per signal of :data:`SIGNALS`, then ``NAME_1`` / ``NAME_2`` per pair, then the extras.
     """
-    rows = np.fromiter(flat, np.float64, len(flat)).reshape(k, len(SIGNALS) + 2 * len(reported))
+    width = len(SIGNALS) + 2 * len(reported) + len(extra)
+    rows = np.fromiter(flat, np.float64, len(flat)).reshape(k, width)
     series = {name: rows[:, j].copy() for j, name in enumerate(SIGNALS)}
     for j, name in enumerate(reported):
         col = len(SIGNALS) + 2 * j
         series[name + "_1"] = rows[:, col].copy()
         series[name + "_2"] = rows[:, col + 1].copy()
+    first = len(SIGNALS) + 2 * len(reported)
+    for j, name in enumerate(extra):
+        series[name] = rows[:, first + j].copy()
     return series
 
 

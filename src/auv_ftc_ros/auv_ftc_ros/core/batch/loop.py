@@ -15,7 +15,7 @@ from __future__ import annotations
 import functools
 import math
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any, Protocol
 
@@ -80,6 +80,12 @@ class BatchPlant(Protocol):
 
     def divergence_detail(self, i: int, t0: float, tau_u: float, tau_r: float) -> str:
         """Why run ``i`` left its limits, in the single-run plant's words."""
+
+    def actuator_signals(self) -> list[str]:
+        """The names of the vehicle's actuator signals (none for ideal actuators)."""
+
+    def actuator_record(self) -> list[FloatArray]:
+        """Those signals of every run after the last step."""
 
 
 def _yaw_through_quaternion(psi: FloatArray) -> FloatArray:
@@ -148,7 +154,7 @@ def simulate_batch(
     acc = MetricsAccumulator(n, parts.fault_time, window, tol)
     runs = _Stops.of(n)
     block = _MetricsBlock(acc)
-    series = _SeriesRecorder(n) if record else None
+    series = _SeriesRecorder(n, plant.actuator_signals()) if record else None
     times = np.zeros(n_samples) if keep_error else None
     errors = np.zeros((n_samples, n)) if keep_error else None
     every = max(1, round(1.0 / control_period))
@@ -179,7 +185,7 @@ def simulate_batch(
                 # what the plant got: a stopped run's tau is 0
                 applied = act._replace(tau=(tau_u, tau_r))
                 row = series_row(t, (x, y, psi, u, v, r), (x1, y1), ref.pos, mu, applied, d, lk)
-                series.add(row, out.internals)
+                series.add(row, out.internals, plant.actuator_record())
             signals = (x, y, psi, u, v, r, err, *mu, *act.q, *act.dead_zone, tau_u, tau_r, *d)
             finite = _finite(signals, out.internals.values())
             block.add(t, (err, u, r, tau_u, tau_r), lk, alive, finite)
@@ -295,13 +301,19 @@ class _MetricsBlock:
 class _SeriesRecorder:
     """Every run's full time series (the run record's layout), sample by sample."""
 
-    def __init__(self, n: int) -> None:
+    def __init__(self, n: int, actuators: Sequence[str] = ()) -> None:
         self.n = n
+        self.actuators = list(actuators)
         self.columns: dict[str, list[FloatArray]] = {}
         self.reported: list[str] | None = None  # internals recorded, from the first sample
 
-    def add(self, row: tuple[Any, ...], internals: dict[str, tuple[Any, Any]]) -> None:
-        """One sample: the ``series_row`` and the controller's internals."""
+    def add(
+        self,
+        row: tuple[Any, ...],
+        internals: dict[str, tuple[Any, Any]],
+        actuators: Sequence[FloatArray] = (),
+    ) -> None:
+        """One sample: the ``series_row``, the controller's internals, the actuator signals."""
         cols, n = self.columns, self.n
         for key, val in zip(SERIES_SIGNALS, row, strict=True):
             cols.setdefault(key, []).append(np.broadcast_to(np.asarray(val, float), (n,)))
@@ -310,6 +322,8 @@ class _SeriesRecorder:
         for name in self.reported:
             for j, val in enumerate(internals[name], start=1):
                 cols.setdefault(f"{name}_{j}", []).append(val)
+        for name, val in zip(self.actuators, actuators, strict=True):
+            cols.setdefault(name, []).append(val)
 
     def per_run(self, samples: IntArray) -> list[dict[str, FloatArray]]:
         """Run ``i``'s series: its first ``samples[i]`` samples."""
