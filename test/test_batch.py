@@ -272,3 +272,58 @@ def test_every_option_of_every_controller_on_the_batch_engine(case):
             assert got["diverged_at_s"] - off.metrics["diverged_at_s"] == pytest.approx(0.01)
         skip = ("diverged_at_s", "divergence_reason") if "RK4 overflowed" in why else ()
         assert_run_equals(batch, i, off, skip)
+
+
+VEHICLE_CASES = {
+    "otter": ("plant.vehicle=otter",),
+    "remus100": ("plant.vehicle=remus100",),
+    "paper_mismatch": ("plant.vehicle=paper_mismatch",),
+    "otter_current_scaled": (
+        "plant.vehicle=otter",
+        "plant.disturbance.type=current",
+        "plant.vehicle.scale.added_mass=1.3",
+        "plant.vehicle.scale.damping=0.7",
+    ),
+    "paper_mismatch_loe": (
+        "plant.vehicle=paper_mismatch",
+        "plant.actuator.port.fault.mode=loe",
+        "plant.actuator.port.fault.start=1.0",
+    ),
+    "otter_bias": (
+        "plant.vehicle=otter",
+        "plant.actuator.starboard.fault.mode=bias",
+        "plant.actuator.starboard.fault.bias=-5.0",
+    ),
+    "otter_stuck_hold": (
+        "plant.vehicle=otter",
+        "plant.actuator.port.fault.mode=stuck",
+        "plant.actuator.port.fault.start=0.5",
+    ),
+    "otter_stuck_value": (
+        "plant.vehicle=otter",
+        "plant.actuator.port.fault.mode=stuck",
+        "plant.actuator.port.fault.stuck_hold=false",
+        "plant.actuator.port.fault.stuck_value=30.0",
+    ),
+    "remus100_dead_rudder": (
+        "plant.vehicle=remus100",
+        "plant.actuator.rudder.fault.mode=dead",
+        "plant.actuator.rudder.fault.start=1.0",
+    ),
+}
+
+
+@pytest.mark.parametrize("case", sorted(VEHICLE_CASES))
+def test_a_batch_of_vehicles_equals_their_single_runs(case):
+    """Every preset and actuator option on the batch engine: the same vehicle code on arrays,
+    every signal of every run (the actuators' included) within 1e-9 of ``auv-ftc sim``.
+    """
+    scns = _scenarios("line", 3, *VEHICLE_CASES[case], duration=3.0)
+    batch = simulate_scenarios(scns, record=True)
+    assert batch.result.series is not None
+    for i, scn in enumerate(scns):
+        single = run_offline(scn).result.series
+        got = batch.result.series[i]
+        assert set(got) == set(single) and "alloc_scale" in got
+        for key, want in single.items():
+            np.testing.assert_allclose(got[key], want, rtol=1e-9, atol=1e-9, err_msg=key)

@@ -155,6 +155,15 @@ FAULT_TRUTH = Topic(
     "link model's state: age of the applied command (s), cumulative sent, delivered, lost, late, "
     "duplicated",
 )
+ACTUATORS = Topic(
+    "auv/vehicle/actuators",
+    "std_msgs/msg/Float64MultiArray",
+    DATA_QOS,
+    "plant",
+    (),
+    "labelled vector: stamp, then per actuator of the vehicle act_NAME_setpoint, _state, _output "
+    "(rad/s and N for a thruster, rad for a fin) and alloc_scale; none for ideal actuators",
+)
 DIAGNOSTICS = Topic(
     "diagnostics",
     "diagnostic_msgs/msg/DiagnosticArray",
@@ -200,6 +209,7 @@ TOPICS = (
     QUANTIZED,
     DEAD_ZONE,
     FAULT_TRUTH,
+    ACTUATORS,
     DIAGNOSTICS,
 )
 # published once per control sample by a node of the graph: a sample is complete when it has all
@@ -213,9 +223,11 @@ PER_SAMPLE = (
     QUANTIZED,
     DEAD_ZONE,
     FAULT_TRUTH,
+    ACTUATORS,
 )
-# of those, what a controller may leave out (an external one need not publish internals)
-OPTIONAL = (INTERNALS,)
+# of those, what a sample may lack: an external controller's internals, the actuators of a
+# vehicle with ideal actuators (the paper's)
+OPTIONAL = (INTERNALS, ACTUATORS)
 # rclpy's own global topics, recorded beside the contract's
 PARAMETER_EVENTS = Topic(
     "/parameter_events",

@@ -24,7 +24,7 @@ from rclpy.node import Node
 from std_srvs.srv import Trigger
 
 from auv_msgs_py import contract
-from auv_msgs_py.cdr import pack_clock, pack_odometry, pack_wrench, unpack_wrench
+from auv_msgs_py.cdr import pack_clock, pack_labelled, pack_odometry, pack_wrench, unpack_wrench
 from auv_msgs_py.errors import SimulationDiverged
 from auv_msgs_py.node_tools import (
     LEVEL_ERROR,
@@ -37,10 +37,12 @@ from auv_msgs_py.node_tools import (
     publisher,
     run,
     unmatched_readers,
+    validator,
+    values,
 )
 from auv_msgs_py.params import Params, check_timing, spec_table
-from auv_msgs_py.timebase import period_ns, steady_ns
-from auv_plant_sim.config import plant_from_params, plant_specs
+from auv_msgs_py.timebase import period_ns, seconds, steady_ns
+from auv_plant_sim.config import VEHICLE, actuator_faults, plant_from_params, plant_specs
 
 
 class PlantNode(Node):
@@ -48,9 +50,14 @@ class PlantNode(Node):
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__("plant", **kwargs)
-        self.specs = plant_specs()
-        vals = declare(self, self.specs)
-        self.plant = plant_from_params(Params("plant", vals, spec_table(self.specs)))
+        # the vehicle first: its actuators name the rest of the table (their faults)
+        vehicle = declare(self, [VEHICLE])["vehicle"]
+        self.specs = plant_specs(vehicle)
+        vals = {**declare(self, [s for s in self.specs if s is not VEHICLE]), "vehicle": vehicle}
+        self.table = spec_table(self.specs)
+        self.plant = plant_from_params(Params("plant", vals, self.table))
+        self.add_on_set_parameters_callback(validator(self, self.specs, self._check))
+        self.add_post_set_parameters_callback(self._on_changed)
         self.mode = vals["mode"]
         self.ts = vals["scenario.control_period"]
         self.ts_ns = period_ns(self.ts, "scenario.control_period")
@@ -61,6 +68,9 @@ class PlantNode(Node):
         self.pub_clock = publisher(self, contract.CLOCK)
         self.pub_odom = publisher(self, contract.ODOMETRY)
         self.pub_dist = publisher(self, contract.DISTURBANCE)
+        self.pub_act = publisher(self, contract.ACTUATORS)
+        names = self.plant.actuator_signals()
+        self.act_label = ",".join(["stamp_s", *names]).encode() if names else b""
         self.pub_diag = diagnostics_publisher(self)
         # tau from actuator_channel only
         self.guard = SourceGuard(
@@ -71,6 +81,7 @@ class PlantNode(Node):
                 (self.pub_clock, contract.CLOCK),
                 (self.pub_odom, contract.ODOMETRY),
                 (self.pub_dist, contract.DISTURBANCE),
+                (self.pub_act, contract.ACTUATORS),
             ],
         )
         self.guard.subscribe(contract.TAU, self._on_tau)
@@ -95,6 +106,17 @@ class PlantNode(Node):
         self._ready_since: int | None = None
         if vals["autostart"]:
             self._autostart = self.create_timer(0.1, self._try_autostart, clock=self._steady)
+
+    # --- parameters: the actuators' faults, live --------------------------------------
+    def _check(self, vals: dict[str, Any]) -> None:
+        actuator_faults(Params("plant", vals, self.table), self.plant.vehicle)
+
+    def _on_changed(self, params: list[Any]) -> None:
+        vals = values(self, self.specs)
+        faults = actuator_faults(Params("plant", vals, self.table), self.plant.vehicle)
+        self.plant.set_actuator_faults(faults)  # from the next integration step on
+        changed = ", ".join(sorted(p.name for p in params))
+        self.get_logger().info(f"parameters changed: {changed}")
 
     # --- run control ------------------------------------------------------------------
     def _try_autostart(self) -> None:
@@ -170,6 +192,9 @@ class PlantNode(Node):
             self._publish_sample()  # the next sample first: it is on the critical path
         d = self.plant.last_disturbance
         self.pub_dist.publish(pack_wrench(ns, (d[0], d[2]), self.body, force_y=d[1]))
+        if self.act_label:  # the vehicle's actuators over the period just integrated
+            record = [seconds(ns), *self.plant.actuator_record()]
+            self.pub_act.publish(pack_labelled(self.act_label, record))
         if done:
             self.state = "finished"
             self.pub_diag.publish(

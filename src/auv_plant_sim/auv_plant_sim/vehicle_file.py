@@ -223,17 +223,18 @@ def check_vehicle(v: Vehicle, where: str) -> None:
             raise ValueError(f"{at}: drag_x = {f.drag_x} is not dissipative (it is <= 0)")
         _check_dynamics(f.time_constant, f.rate_limit, at)
     if v.actuators:
-        surge = any(abs(math.cos(t.angle)) > 1e-9 for t in v.thrusters)
-        yaw = any(
-            abs(t.x * math.sin(t.angle) - t.y * math.cos(t.angle)) > 1e-9 for t in v.thrusters
-        )
-        yaw = yaw or any(f.lift_n != 0.0 for f in v.fins)
-        if not (surge and yaw):
-            lacks = "a surge force" if not surge else "a yaw moment"
+        b = np.array(
+            [[math.cos(t.angle) for t in v.thrusters],
+             [t.x * math.sin(t.angle) - t.y * math.cos(t.angle) for t in v.thrusters]]
+        ).reshape(2, -1)  # fmt: skip
+        surge = bool(np.any(np.abs(b[0]) > 1e-9))
+        both = b.shape[1] > 0 and int(np.linalg.matrix_rank(b, tol=1e-9)) == 2
+        if not (both or (surge and any(f.lift_n != 0.0 for f in v.fins))):
+            lacks = "a surge force" if not surge else "a yaw moment apart from the surge force"
             raise ValueError(
                 f"{where}: the actuators cannot make {lacks}, and the controller commands both "
-                "tau_u and tau_r (a thruster off the centre line or at an angle, or a fin with "
-                "lift_n, makes yaw moment)"
+                "tau_u and tau_r: two thrusters apart from the centre line, or a thruster and a "
+                "fin with lift_n, can"
             )
 
 

@@ -171,8 +171,10 @@ class _Role:
         def count(_data: bytes) -> None:
             self.counts += 1
 
+        # the paper graph's shape: its vehicle has ideal actuators, so no actuator signals
         for topic in (*contract.PER_SAMPLE, contract.CLOCK):
-            sub(topic, count)
+            if topic is not contract.ACTUATORS:
+                sub(topic, count)
 
     # --- running -----------------------------------------------------------------------------
 

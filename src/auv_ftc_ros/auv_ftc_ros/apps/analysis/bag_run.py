@@ -78,27 +78,53 @@ def _find_run_info(contents: BagContents) -> tuple[str, dict[str, Any]]:
     return contract.resolve(contract.DIAGNOSTICS.name), {}
 
 
+def is_fault_parameter(name: str) -> bool:
+    """A channel's fault (``fault.u.loe``) or an actuator's (``actuator.port.fault.mode``)."""
+    return name.startswith("fault.") or (name.startswith("actuator.") and ".fault." in name)
+
+
+def _wall_to_simulated(contents: BagContents, namespace: str) -> Any:
+    """Wall ns -> the simulated time of the last ``/clock`` the bag recorded by then (the
+    sample under way; 0 before the first).
+    """
+    from auv_msgs_py.cdr import unpack_clock
+
+    name = contract.resolve(contract.CLOCK.name, namespace)
+    wall = np.asarray(contents.log_times.get(name, []), dtype=np.int64)
+    sim = np.array([unpack_clock(d) / 1e9 for d in contents.messages(name)])
+
+    def convert(ns: int) -> float:
+        i = int(np.searchsorted(wall, ns, side="right")) - 1
+        return float(sim[i]) if i >= 0 else 0.0
+
+    return convert
+
+
 def fault_timeline(
     contents: BagContents, series: dict[str, np.ndarray] | None, namespace: str = ""
 ) -> list[dict[str, Any]]:
-    """What was injected when: ``fault.*`` parameter changes of this graph's nodes from
-    ``/parameter_events`` (node clock = simulated time) and the ground-truth transitions of
-    ``auv/fault_truth``.
+    """What was injected when: fault parameter changes of this graph's nodes from
+    ``/parameter_events`` (node clock = simulated time; the plant's, the wall clock, mapped to
+    the sample under way) and the ground-truth transitions of ``auv/fault_truth``.
     """
     events: list[dict[str, Any]] = []
     ours = {contract.resolve(n, namespace) for n in contract.NODES}
+    plant = contract.resolve("plant", namespace)
+    wall_to_sim = _wall_to_simulated(contents, namespace)
     for data in contents.messages(contract.PARAMETER_EVENTS.name):
         ev = deserialize_message(data, ParameterEvent)
         if ev.node not in ours:
             continue  # another graph on the same domain
         changed = [
-            p for p in (*ev.new_parameters, *ev.changed_parameters) if p.name.startswith("fault.")
+            p for p in (*ev.new_parameters, *ev.changed_parameters) if is_fault_parameter(p.name)
         ]
         if not changed:
             continue
         from rclpy.parameter import parameter_value_to_python
 
         t = ev.stamp.sec + ev.stamp.nanosec * 1e-9
+        if ev.node == plant:  # the clock of the graph keeps the wall clock: its sample then
+            t = wall_to_sim(ev.stamp.sec * 1_000_000_000 + ev.stamp.nanosec)
         events.append(
             {
                 "t": t,

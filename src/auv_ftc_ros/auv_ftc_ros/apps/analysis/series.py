@@ -38,7 +38,8 @@ def series_from_raw(
     (:func:`auv_msgs_py.contract.fault_truth_parts`), and the rows shaped as the offline loop
     shapes them (:func:`auv_ftc_ros.core.closed_loop.record_series`). A sample is kept when
     every per-sample topic has a message with its stamp (the last samples of an interrupted run
-    may be incomplete); the controller's internals are kept when every sample has them.
+    may be incomplete); the controller's internals and the vehicle's actuator signals are kept
+    when every sample has them.
     """
     from rclpy.serialization import deserialize_message
     from std_msgs.msg import Float64MultiArray
@@ -47,7 +48,7 @@ def series_from_raw(
     from auv_msgs_py.convert import labelled_values
 
     def decode(topic: contract.Topic, data: bytes) -> tuple[int, Any]:
-        if topic in (contract.FAULT_TRUTH, contract.INTERNALS):  # labelled: carry their stamp
+        if topic in LABELLED:  # labelled vectors carry their stamp
             vals = labelled_values(deserialize_message(data, Float64MultiArray))
             return round(vals["stamp_s"] * 1e9), vals
         if topic is contract.ODOMETRY:
@@ -64,8 +65,9 @@ def series_from_raw(
         )
         for topic in contract.PER_SAMPLE
     }
-    # every topic but the internals (an open loop reports none)
-    needed = [t for t in contract.PER_SAMPLE if t is not contract.INTERNALS]
+    # every topic but the optional ones (an open loop reports no internals, the paper's vehicle
+    # no actuators)
+    needed = [t for t in contract.PER_SAMPLE if t not in contract.OPTIONAL]
     stamps = sorted(set.intersection(*(set(by[t]) for t in needed)))
     if not stamps:
         return None
@@ -75,8 +77,10 @@ def series_from_raw(
         for name in set.intersection(*(set(p) for p in internals))
         if not all(math.isnan(p[name][0]) for p in internals)  # a built-in's unreported pairs
     )
+    actuators: list[dict[str, float]] = [by[contract.ACTUATORS].get(ns, {}) for ns in stamps]
+    signals = [k for k in actuators[0] if k != "stamp_s"] if all(actuators) else []
     flat: list[float] = []
-    for ns, pairs in zip(stamps, internals, strict=True):
+    for ns, pairs, acts in zip(stamps, internals, actuators, strict=True):
         state = by[contract.ODOMETRY][ns]
         x, y, psi = state[0], state[1], state[2]
         (fu, fr), _, link = contract.fault_truth_parts(by[contract.FAULT_TRUTH][ns])
@@ -89,7 +93,12 @@ def series_from_raw(
         flat += series_row(ns / 1e9, state, hand, ref, mu, chain, d, link)
         for name in reported:
             flat += pairs[name]
-    return record_series(flat, len(stamps), reported)
+        if signals:
+            flat += [acts[k] for k in signals]
+    return record_series(flat, len(stamps), reported, signals)
+
+
+LABELLED = (contract.FAULT_TRUTH, contract.INTERNALS, contract.ACTUATORS)
 
 
 def _pairs(values: Mapping[str, float]) -> dict[str, tuple[float, float]]:
