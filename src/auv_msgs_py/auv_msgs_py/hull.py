@@ -12,7 +12,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, fields
 
-from auv_msgs_py.params import param
+from auv_msgs_py.params import Params, ParamSpec, param
 
 INERTIA = ("m11", "m22", "m33")  # the plant's parameter mass, in this order
 DAMPING = ("d11", "d22", "d33")  # the plant's parameter damping, in this order
@@ -46,3 +46,31 @@ def hull_units(names: tuple[str, ...]) -> str:
         last = i + 1 == len(names) or unit[names[i + 1]] != unit[name]
         parts.append(f"{name} ({unit[name]})" if last else name)
     return ", ".join(parts)
+
+
+def hull_specs(prefix: str, whose: str) -> list[ParamSpec]:
+    """The hull as two parameters, ``PREFIX mass`` and ``PREFIX damping`` (vectors in the order
+    and units of the fields, Section IV's by default, read-only): the plant's (``prefix`` empty)
+    and the one a controller is told (``nominal.``).
+    """
+    hull = Hull()
+    return [
+        ParamSpec(
+            f"{prefix}{group}",
+            [getattr(hull, n) for n in names],
+            f"{whose}{hull_units(names)}",
+            read_only=True,
+        )
+        for group, names in (("mass", INERTIA), ("damping", DAMPING))
+    ]
+
+
+def hull_from(p: Params, prefix: str) -> Hull:
+    """The hull of :func:`hull_specs`' two parameters.
+
+    Raises:
+        ValueError: a coefficient that is not finite and > 0.
+
+    """
+    values = (*p.get(f"{prefix}mass"), *p.get(f"{prefix}damping"))
+    return Hull(**dict(zip((*INERTIA, *DAMPING), values, strict=True)))

@@ -9,7 +9,7 @@ dataclasses.
 from __future__ import annotations
 
 from auv_msgs_py.contract import DEFAULT_BODY_FRAME, DEFAULT_WORLD_FRAME
-from auv_msgs_py.hull import DAMPING, INERTIA, Hull, hull_units
+from auv_msgs_py.hull import Hull, hull_from, hull_specs
 from auv_msgs_py.params import (
     RESOLVE_TIMEOUT,
     SCENARIO_SPECS,
@@ -80,7 +80,6 @@ def actuator_names(vehicle: str) -> list[str]:
 
 def plant_specs(vehicle: str = PAPER) -> list[ParamSpec]:
     """Every parameter of the plant (structural ones read-only) for ``vehicle``."""
-    hull = Hull()
     return [
         *SCENARIO_SPECS,
         ParamSpec("mode", "lockstep", "lockstep | realtime", choices=MODES, read_only=True),
@@ -96,11 +95,7 @@ def plant_specs(vehicle: str = PAPER) -> list[ParamSpec]:
         ),
         ParamSpec("body_frame", DEFAULT_BODY_FRAME, "FLU body frame id (REP-103)", read_only=True),
         ParamSpec("dt", DEFAULT_DT, "RK4 step (s)", lo=1e-6, hi=1.0, read_only=True),
-        # the hull's coefficients as two vectors, in the order and units of its fields
-        ParamSpec("mass", [getattr(hull, n) for n in INERTIA], hull_units(INERTIA), read_only=True),
-        ParamSpec(
-            "damping", [getattr(hull, n) for n in DAMPING], hull_units(DAMPING), read_only=True
-        ),
+        *hull_specs("", ""),  # the paper's vehicle (vehicle: paper)
         ParamSpec(
             "initial_state", [0.0] * 6, "x, y (m), psi (rad), u, v (m/s), r (rad/s)", read_only=True
         ),
@@ -126,10 +121,9 @@ def plant_from_params(p: Params) -> PlantSimulator:
         ScenarioError: for a value the plant cannot use, naming it.
 
     """
-    coefficients = zip((*INERTIA, *DAMPING), (*p.get("mass"), *p.get("damping")), strict=True)
     scales = {group: p.get(f"vehicle.scale.{group}") for group in SCALE_GROUPS}
     with refusing("plant"):
-        hull = Hull(**dict(coefficients))
+        hull = hull_from(p, "")
         vehicle = None
         if p.get("vehicle") == PAPER:
             hull = _scaled_paper_hull(hull, scales)

@@ -1,7 +1,10 @@
 """``plant`` node: the AUV simulator, the clock of the graph.
 
 Publishes ``/clock``, ``/auv/odometry`` and the disturbance ground truth; applies
-``/auv/actuator/tau``. Two modes (parameter ``mode``):
+``/auv/actuator/tau``. With a vehicle of actuators (parameter ``vehicle``, docs/vehicles.md) it
+allocates ``tau`` to them, publishes their set-points, states and outputs
+(``/auv/vehicle/actuators``) and takes each one's fault live (``actuator.NAME.fault.*``, from
+the next integration step). Two modes (parameter ``mode``):
 
 - ``lockstep``: the plant advances one control period only when it holds the ``tau`` stamped with
   the current sample, so a run is deterministic and as fast as the graph allows.

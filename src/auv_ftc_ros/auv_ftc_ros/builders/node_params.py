@@ -33,6 +33,7 @@ from auv_msgs_py.contract import (
     DEFAULT_WORLD_FRAME,
     RECORDED,
 )
+from auv_msgs_py.hull import hull_specs
 from auv_msgs_py.params import (
     RESOLVE_TIMEOUT,
     SCENARIO_SPECS,
@@ -175,6 +176,8 @@ def controller_specs(variant: str = "practical") -> list[ParamSpec]:
         ),
         ParamSpec("body_frame", DEFAULT_BODY_FRAME, "frame id of mu", read_only=True),
         RESOLVE_TIMEOUT,
+        # what the law is told of the hull (ControllerContext.nominal), apart from the plant's
+        *hull_specs("nominal.", "the hull the controller is told: "),
     ]
     for name in names:
         specs += plugin_specs(name, variant)

@@ -20,6 +20,7 @@ from auv_ftc_ros.builders.scenario import (
     build_trajectory,
     check_scenario,
     fault_time,
+    vehicle_record,
 )
 from auv_ftc_ros.core.closed_loop import RunResult, simulate
 from auv_ftc_ros.core.command_path import CommandPath
@@ -243,11 +244,21 @@ def save_series(path: Path, series: Mapping[str, np.ndarray]) -> None:
 
 
 def write_run(run: OfflineRun, out_dir: Path) -> None:
-    """``metrics.json``, ``timeseries.npz`` and the scenario actually run (``scenario.yaml``)."""
+    """``metrics.json``, ``timeseries.npz``, the scenario actually run (``scenario.yaml``) and
+    its vehicle (``vehicle.yaml``, unless the paper's).
+    """
     out_dir.mkdir(parents=True, exist_ok=True)
     write_json(out_dir / "metrics.json", run.metrics)
     save_series(out_dir / "timeseries.npz", run.result.series)
     (out_dir / "scenario.yaml").write_text(run.scenario.to_yaml())
+    write_vehicle(out_dir, run.scenario)
+
+
+def write_vehicle(out_dir: Path, scenario: Scenario) -> None:
+    """``vehicle.yaml``: the vehicle as it ran (not for the paper's: ``scenario.yaml`` has it)."""
+    text = vehicle_record(scenario)
+    if text is not None:
+        (out_dir / "vehicle.yaml").write_text(text)
 
 
 def why_missing(m: Mapping[str, Any], key: str) -> str:

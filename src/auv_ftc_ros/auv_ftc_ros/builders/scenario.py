@@ -35,7 +35,7 @@ from auv_ftc_ros.core.quantizer import make_quantizer
 from auv_ftc_ros.core.trajectories import Circle, Lemniscate, StraightLine, Trajectory, WaypointPath
 from auv_msgs_py import contract
 from auv_msgs_py.contract import CHANNELS, NODES
-from auv_msgs_py.hull import Hull
+from auv_msgs_py.hull import hull_from
 from auv_msgs_py.params import (
     FOREIGN_PARAMETERS,
     Params,
@@ -49,10 +49,11 @@ from auv_msgs_py.params import (
 )
 from auv_plant_sim.config import plant_from_params, plant_specs
 from auv_plant_sim.simulator import PlantSimulator
+from auv_plant_sim.vehicle import SCALE_GROUPS
+from auv_plant_sim.vehicle_file import load_vehicle, vehicle_yaml
 
 SHARED = "/**"
 # what a controller knows of the hull: Section IV's values, the plant's defaults
-NOMINAL_HULL = Hull()
 # the comparison controller runs with a static quantizer (docs/controller.md, baseline)
 CONTROLLER_PRESETS: dict[str, dict[str, Any]] = {
     "baseline": {"actuator_channel.quantizer.type": "logarithmic"},
@@ -248,6 +249,19 @@ def list_scenarios() -> list[str]:
 # --- builders -----------------------------------------------------------------------------
 
 
+def vehicle_record(scenario: Scenario) -> str | None:
+    """The vehicle a run simulates, as a vehicle file with its ``vehicle.scale.*`` applied
+    (``vehicle.yaml`` beside ``scenario.yaml``, and in the bag's run facts); ``None`` for the
+    paper's, whose hull is the scenario's ``plant.mass`` and ``plant.damping``.
+    """
+    p = scenario.params("plant")
+    if p.get("vehicle") == "paper":
+        return None
+    with refusing("plant"):
+        scales = {group: p.get(f"vehicle.scale.{group}") for group in SCALE_GROUPS}
+        return vehicle_yaml(load_vehicle(p.get("vehicle")).scaled(scales))
+
+
 def build_plant(p: Params) -> PlantSimulator:
     """Plant from ``plant`` parameters (:func:`auv_plant_sim.config.plant_from_params`)."""
     return plant_from_params(p)
@@ -345,13 +359,13 @@ def build_controller(p: Params, control_period: float, ref_speed: float = 0.0) -
     of every controller it is compared with.
     """
     kind = str(p.get("type"))
-    context = ControllerContext(
-        control_period=control_period,
-        hand_offset=float(p.get("scenario.hand_offset")),
-        ref_speed=float(p.get("ref_speed") or ref_speed),
-        nominal=NOMINAL_HULL,
-    )
     with refusing("controller"):
+        context = ControllerContext(
+            control_period=control_period,
+            hand_offset=float(p.get("scenario.hand_offset")),
+            ref_speed=float(p.get("ref_speed") or ref_speed),
+            nominal=hull_from(p, "nominal."),
+        )
         controller: Controller = build_plugin(kind, p, context)
     return controller
 

@@ -32,6 +32,17 @@ from auv_msgs_py.params import ScenarioError
 from auv_plant_sim.batch import BatchPlant
 
 
+def unsupported_spec(spec: CampaignSpec) -> str | None:
+    """Why the batch engine cannot run ``spec``'s runs (``None``: it can). The runs of a batch
+    share their vehicle (its structure) and its actuators' faults, so a campaign that draws them
+    per run goes to the scalar engine; its coefficients' scales may differ run by run.
+    """
+    for entry in spec.entries:
+        if entry.column == "plant.vehicle" or entry.column.startswith("plant.actuator."):
+            return f"{entry.column} is drawn per run, and the runs of a batch share it"
+    return unsupported(spec.base_scenario())
+
+
 def unsupported(scenario: Scenario) -> str | None:
     """Why the batch engine cannot run ``scenario`` (``None``: it can)."""
     try:

@@ -17,7 +17,7 @@ from typing import Any
 
 import numpy as np
 
-from auv_ftc_ros.apps.campaign.batch_engine import batch_chunk, unsupported
+from auv_ftc_ros.apps.campaign.batch_engine import batch_chunk, unsupported_spec
 from auv_ftc_ros.apps.campaign.rows import (
     converged,
     flatten_metrics,
@@ -77,7 +77,7 @@ def run_chunk(
         raise ValueError(f"engine must be one of {ENGINES}, got {engine!r}")
     if engine != "scalar":
         spec = CampaignSpec.from_dict(spec_doc)
-        why = unsupported(spec.base_scenario())
+        why = unsupported_spec(spec)
         if why is None:
             rows: list[dict[str, Any]] = batch_chunk(spec, chunk, runs)
             return rows

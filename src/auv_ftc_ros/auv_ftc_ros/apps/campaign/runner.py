@@ -33,7 +33,7 @@ from typing import Any
 import numpy as np
 import yaml
 
-from auv_ftc_ros.apps.campaign.batch_engine import unsupported
+from auv_ftc_ros.apps.campaign.batch_engine import unsupported_spec
 from auv_ftc_ros.apps.campaign.engine import ignore_sigint, run_chunk
 from auv_ftc_ros.apps.campaign.rows import ERROR_SERIES, worst_indices
 from auv_ftc_ros.apps.campaign.spec import CampaignSpec
@@ -69,7 +69,7 @@ def resolved_engine(spec: CampaignSpec, engine: str) -> tuple[str, str | None]:
     """
     if engine != "auto":
         return engine, None
-    why = unsupported(spec.base_scenario())
+    why = unsupported_spec(spec)
     return ("batch" if why is None else "scalar"), why
 
 

@@ -35,7 +35,7 @@ from auv_ftc_ros.apps.launcher.codes import EXIT_INTERNAL, EXIT_INTERRUPTED, EXI
 from auv_ftc_ros.apps.launcher.collection import SilResult, collect
 from auv_ftc_ros.apps.launcher.graph import NODE_MODULES, Graph, child_environment, pick_domain_id
 from auv_ftc_ros.apps.launcher.supervision import Recording, Supervisor, supervise
-from auv_ftc_ros.builders.offline import write_json
+from auv_ftc_ros.builders.offline import write_json, write_vehicle
 from auv_ftc_ros.builders.recording.run_facts import RUN_END, RUN_INFO
 from auv_ftc_ros.builders.scenario import (
     FAULT_SPEC_FIELDS,
@@ -43,6 +43,7 @@ from auv_ftc_ros.builders.scenario import (
     build_trajectory,
     fault_spec,
     fault_time,
+    vehicle_record,
 )
 from auv_msgs_py import contract
 from auv_msgs_py.params import ScenarioError
@@ -120,6 +121,7 @@ def run_info(scenario: Scenario, mode: str, namespace: str) -> dict[str, Any]:
         "mode": mode,
         "source": "auv-ftc sil",
         "namespace": contract.normalize_namespace(namespace),
+        "vehicle": vehicle_record(scenario) or "paper",
     }
 
 
@@ -174,6 +176,7 @@ def run_sil(
         exits = _stop_graph(graph, sup, rec, code, wall, domain)
     write_json(out / "events.json", rec.events)
     (out / "scenario.yaml").write_text(scenario.to_yaml())
+    write_vehicle(out, scenario)
     return collect(out, code, message, exits, wall, rec.events)
 
 
