@@ -17,7 +17,17 @@ PACKAGES = ("auv_msgs_py", "auv_plant_sim", "auv_ftc_ros")
 # docs/architecture.md, bottom to top; a module may import its own layer and the ones below
 BOTTOM = {
     "auv_msgs_py." + m
-    for m in ("contract", "frames", "timebase", "state", "errors", "params", "source_gate", "hull")
+    for m in (
+        "contract",
+        "frames",
+        "timebase",
+        "state",
+        "errors",
+        "params",
+        "source_gate",
+        "hull",
+        "realtime",
+    )
 }
 ADAPTERS = {"auv_msgs_py." + m for m in ("node_tools", "cdr", "convert", "pinned")}
 # one folder per layer in auv_ftc_ros (its package docstring says so): a module is placed by the

@@ -40,6 +40,7 @@ from auv_msgs_py.contract import (
     Topic,
 )
 from auv_msgs_py.params import ParamSpec, check_value
+from auv_msgs_py.realtime import RealtimeStatus, apply_realtime
 from auv_msgs_py.source_gate import DEFAULT_RESOLVE_TIMEOUT_S, NO_PUBLISHER
 from auv_msgs_py.timebase import stamp_parts, steady_ns
 
@@ -289,6 +290,29 @@ def spin_while(executor: Any, running: Callable[[], bool]) -> None:
 OFF_PATH_NICENESS = 5
 
 
+# what this process asked of the real-time scheduler and got (auv_msgs_py.realtime), announced
+# with its sources (SourceGuard) for the launcher's record; None: it asked for nothing
+REALTIME: list[RealtimeStatus] = []
+
+
+def _realtime(node: Node) -> None:
+    """Apply the node's ``realtime.*`` parameters when ``realtime.enabled`` (once, at start,
+    before the first sample), and say once what it runs with and what was refused.
+    """
+    if not node.has_parameter("realtime.enabled"):
+        return
+    if not node.get_parameter("realtime.enabled").value:
+        return
+    got = apply_realtime(
+        int(node.get_parameter("realtime.priority").value),
+        bool(node.get_parameter("realtime.lock_memory").value),
+        str(node.get_parameter("realtime.cpus").value),
+    )
+    REALTIME[:] = [got]
+    log = node.get_logger()
+    (log.warning if got.refused else log.info)(f"real time: {got.line()}")
+
+
 def run(factory: Callable[[], Node], args: Sequence[str] | None = None, niceness: int = 0) -> int:
     """Jazzy ``main()``: init, spin until SIGINT / SIGTERM or external shutdown, destroy the node
     (its context still valid: a callback in flight finishes first), try_shutdown.
@@ -314,6 +338,7 @@ def run(factory: Callable[[], Node], args: Sequence[str] | None = None, niceness
     code = 0
     try:
         node = factory()
+        _realtime(node)
         # the EventsExecutor: about twice the lock-step rate of the SingleThreadedExecutor
         # (docs/interfaces.md)
         events = os.environ.get("AUV_FTC_EXECUTOR", "events") == "events"
@@ -483,7 +508,8 @@ class SourceGuard:
                 self.diag.publish(diagnostic(self.node, LEVEL_OK, SOURCES_RESOLVED, self._reported))
             return
         lacks, readers = self._readiness()
-        values = lacks or {**self.stats(), **readers}
+        realtime = REALTIME[0].values() if REALTIME else {}
+        values = lacks or {**self.stats(), **readers, **realtime}
         now = steady_ns()
         if now >= self._announce_at or values != self._announced:
             self.resolved = not lacks

@@ -19,6 +19,7 @@ from auv_msgs_py.params import (
     refusing,
     specs_from_fields,
 )
+from auv_msgs_py.realtime import realtime_specs
 from auv_plant_sim.disturbances import (
     DISTURBANCE_TYPES,
     GaussMarkovCurrent,
@@ -111,6 +112,7 @@ def plant_specs(vehicle: str = PAPER) -> list[ParamSpec]:
         *specs_from_fields(GaussMarkovCurrent, "disturbance.current."),
         *specs_from_fields(DivergenceLimits, "divergence."),
         *vehicle_specs(vehicle),
+        *realtime_specs("plant"),
     ]
 
 

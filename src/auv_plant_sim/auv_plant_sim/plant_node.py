@@ -62,6 +62,11 @@ class PlantNode(Node):
         self.add_on_set_parameters_callback(validator(self, self.specs, self._check))
         self.add_post_set_parameters_callback(self._on_changed)
         self.mode = vals["mode"]
+        if self.mode == "lockstep" and vals["realtime.enabled"]:
+            raise ValueError(
+                "realtime.enabled in lock-step: CPU-bound processes at real-time priority would "
+                "starve the machine (real-time scheduling is for mode realtime)"
+            )
         self.ts = vals["scenario.control_period"]
         self.ts_ns = period_ns(self.ts, "scenario.control_period")
         check_timing(vals["scenario.duration"], self.ts, vals["dt"])  # as auv-ftc sim checks it

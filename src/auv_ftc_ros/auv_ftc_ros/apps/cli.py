@@ -185,6 +185,10 @@ def _cmd_sil(args: argparse.Namespace) -> int:
     from auv_ftc_ros.apps.launcher.graph import pick_domain_id
     from auv_ftc_ros.builders.offline import run_comparison, summary_line
 
+    if args.cpus:  # each node of the sample path (applied in real time: realtime.enabled)
+        from auv_ftc_ros.apps.launcher import REALTIME_NODES
+
+        args.overrides += [f'{node}.realtime.cpus="{args.cpus}"' for node in REALTIME_NODES]
     scenario, compared = _configured(args)  # a bad parameter is refused before any process starts
     foxglove = parse_endpoint(args.foxglove) if args.foxglove else None
     commands = {}
@@ -382,6 +386,12 @@ def _add_sil(sub: Any) -> None:
     _add_run_options(sil)
     sil.add_argument("--out", required=True, help="output directory")
     sil.add_argument("--mode", choices=("lockstep", "realtime"), default="lockstep")
+    sil.add_argument(
+        "--cpus",
+        metavar="LIST",
+        help="real time: the CPUs the graph's four nodes may run on, e.g. 1 or 0,1 "
+        "(realtime.cpus; docs/performance.md)",
+    )
     _add_compare(sil, "overlay these controllers, run offline (default: baseline)")
     sil.add_argument(
         "--exec",

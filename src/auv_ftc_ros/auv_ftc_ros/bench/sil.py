@@ -45,6 +45,7 @@ def bench_sil(args: argparse.Namespace) -> int:
         f"real-time factor {m['real_time_factor']:.2f}, {n / m['wall_time_s']:.0f} control steps/s"
     )
     if args.mode == "realtime":
+        print(scheduling_line(m.get("scheduling", {})))
         print(
             f"loop latency (odometry out -> tau in, at the plant): median "
             f"{m.get('latency_median_ms', float('nan')):.3f} ms, p99 "
@@ -71,6 +72,16 @@ def bench_sil(args: argparse.Namespace) -> int:
             f"max |difference| {worst if worst is not None else 'n/a (length differs)'}"
         )
     return 0 if res.code == 0 else res.code
+
+
+def scheduling_line(scheduling: dict[str, Any]) -> str:
+    """``scheduling: plant SCHED_FIFO 49 locked, ...`` (each process as the run started)."""
+    parts = []
+    for name, got in sorted(scheduling.items()):
+        lock = "locked" if got.get("memory_locked") else "not locked"
+        refused = f" (refused: {got['refused']})" if got.get("refused") else ""
+        parts.append(f"{name} {got.get('policy')} {got.get('priority')} {lock}{refused}")
+    return "scheduling: " + (", ".join(parts) if parts else "n/a (no /proc)")
 
 
 def _cpu_line(what: str, cpu_us: dict[str, float]) -> str:

@@ -40,6 +40,7 @@ from auv_msgs_py.params import (
     ParamSpec,
     specs_from_fields,
 )
+from auv_msgs_py.realtime import realtime_specs
 from auv_plant_sim.config import plant_specs
 
 
@@ -72,6 +73,7 @@ def reference_specs() -> list[ParamSpec]:
             read_only=True,
         ),
         *specs_from_fields(WaypointPath, "trajectory.waypoints.", exclude=("waypoints",)),
+        *realtime_specs("reference"),
     ]
 
 
@@ -135,6 +137,7 @@ def channel_specs() -> list[ParamSpec]:
         ParamSpec("failsafe.tau", _pair(0.0), "tau applied when mu is stale or non-finite"),
         ParamSpec("body_frame", DEFAULT_BODY_FRAME, "frame id of the wrenches", read_only=True),
         *link_specs(),
+        *realtime_specs("actuator_channel"),
     ]
     for ch in CHANNELS:
         specs += specs_from_fields(FaultSpec, f"fault.{ch}.")
@@ -178,6 +181,7 @@ def controller_specs(variant: str = "practical") -> list[ParamSpec]:
         RESOLVE_TIMEOUT,
         # what the law is told of the hull (ControllerContext.nominal), apart from the plant's
         *hull_specs("nominal.", "the hull the controller is told: "),
+        *realtime_specs("controller"),
     ]
     for name in names:
         specs += plugin_specs(name, variant)

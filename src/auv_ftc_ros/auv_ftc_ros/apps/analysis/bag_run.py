@@ -287,7 +287,7 @@ def analyze_bag(path: Path | str) -> BagRun:
         metrics["mode"] = info.get("mode")
         if "plant_dt_s" in info:
             metrics["plant_dt_s"] = info["plant_dt_s"]
-        for key in ("exit_code", "node_exit_codes", "ros_domain_id"):
+        for key in ("exit_code", "node_exit_codes", "ros_domain_id", "scheduling"):
             if key in end:
                 metrics[key] = end[key]
         if end.get("cpu_s") and len(series["t"]):

@@ -47,6 +47,9 @@ from auv_ftc_ros.builders.scenario import (
 )
 from auv_msgs_py import contract
 from auv_msgs_py.params import ScenarioError
+from auv_msgs_py.realtime import DEFAULT_PRIORITIES
+
+REALTIME_NODES = tuple(DEFAULT_PRIORITIES)  # the graph's nodes on the sample path
 
 
 def prepare(scenario: Scenario, mode: str) -> tuple[Scenario, dict[str, Any]]:
@@ -58,6 +61,15 @@ def prepare(scenario: Scenario, mode: str) -> tuple[Scenario, dict[str, Any]]:
     parameters' exact ROS types.
     """
     sets = [f"plant.mode={mode}"]
+    for node in REALTIME_NODES:  # real-time scheduling in real time, unless the run says not
+        asked = scenario.params(node).values.get("realtime.enabled")
+        if mode == "lockstep" and asked:
+            raise ScenarioError(
+                f"{node}.realtime.enabled in lock-step: CPU-bound processes at real-time "
+                "priority would starve the machine (it is for --mode realtime)"
+            )
+        if mode == "realtime" and asked is None:
+            sets.append(f"{node}.realtime.enabled=true")
     if not scenario.params("controller").get("ref_speed"):
         traj = build_trajectory(scenario.params("reference"))
         sets.append(f"controller.ref_speed={max(traj.max_speed, 1e-6)!r}")
@@ -285,12 +297,28 @@ def _run(sup: Supervisor, graph: Graph, rec: Recording, stop: dict[str, Any], pl
     )
     wall0 = time.monotonic()
     cpu0 = graph.cpu_seconds()
+    _record_scheduling(graph, rec)
     sup.start_plant()
     timeout = float(plan.node_scn.params("actuator_channel").get("failsafe.timeout"))
     supervise(sup, graph, stop, timeout, plan.progress)
     cpu1 = graph.cpu_seconds()
     rec.run_cpu_s = {n: cpu1[n] - cpu0[n] for n in cpu1 if n in cpu0}
     return wall0
+
+
+def _record_scheduling(graph: Graph, rec: Recording) -> None:
+    """What each process runs with as the run starts (the kernel's word), and, once per node
+    that asked for real-time scheduling, an event with what it got and what was refused.
+    """
+    rec.scheduling = graph.scheduling()
+    for node, asked in sorted(rec.realtime.items()):
+        name = node.rsplit("/", 1)[-1]
+        refused = asked.get("realtime.refused", "")
+        got = rec.scheduling.setdefault(name, {})
+        got["refused"] = refused
+        rec.event("realtime", node=node, **got)
+        if refused:
+            print(f"auv-ftc sil: {node}: real time refused: {refused}", file=sys.stderr)
 
 
 def _stop_graph(
@@ -305,6 +333,7 @@ def _stop_graph(
             "node_exit_codes": exits,
             "ros_domain_id": domain,
             "cpu_s": rec.run_cpu_s,  # each process's, while the plant ran
+            "scheduling": rec.scheduling,  # each process's, as the run started
         }
         sup.publish_run(RUN_END, end, last=True)
         sup.close()

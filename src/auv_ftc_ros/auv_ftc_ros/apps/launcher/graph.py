@@ -20,6 +20,7 @@ from typing import Any
 from auv_ftc_ros.apps.launcher.codes import EXIT_NO_GRAPH, EXIT_NODE_DIED, LaunchError
 from auv_msgs_py import contract
 from auv_msgs_py.params import ScenarioError
+from auv_msgs_py.realtime import POLICIES
 
 NODE_MODULES = {
     "plant": "auv_plant_sim.plant_node",
@@ -57,6 +58,30 @@ def cpu_seconds(pids: Mapping[str, int]) -> dict[str, float]:
             continue
         used[name] = (int(fields[11]) + int(fields[12])) / tick  # utime, stime
     return used
+
+
+def scheduling(pids: Mapping[str, int]) -> dict[str, dict[str, Any]]:
+    """Each named process's scheduling policy, priority and whether its memory is locked, from
+    the kernel (``sched_getscheduler``, ``/proc/PID/status``); a process that has gone is left
+    out.
+    """
+    out: dict[str, dict[str, Any]] = {}
+    for name, pid in pids.items():
+        try:
+            policy = os.sched_getscheduler(pid)
+            priority = os.sched_getparam(pid).sched_priority
+            status = Path(f"/proc/{pid}/status").read_text()
+        except OSError:
+            continue
+        locked = any(
+            line.startswith("VmLck:") and int(line.split()[1]) > 0 for line in status.splitlines()
+        )
+        out[name] = {
+            "policy": POLICIES.get(policy, str(policy)),
+            "priority": priority,
+            "memory_locked": locked,
+        }
+    return out
 
 
 def pick_domain_id() -> int:
@@ -272,6 +297,10 @@ class Graph:
         """Every process of the run by name, the recorder included."""
         recorder = {contract.RECORDER: self.recorder} if self.recorder is not None else {}
         return {**self.nodes, **recorder}
+
+    def scheduling(self) -> dict[str, dict[str, Any]]:
+        """Each process's scheduling now (:func:`scheduling`)."""
+        return scheduling({name: p.pid for name, p in self.watched.items()})
 
     def cpu_seconds(self) -> dict[str, float]:
         """The CPU time each process of the run has used so far (:func:`cpu_seconds`)."""

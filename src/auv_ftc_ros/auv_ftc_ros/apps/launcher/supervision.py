@@ -48,6 +48,9 @@ class Recording:
     resolving: dict[str, dict[str, str]] = field(default_factory=dict)  # node -> what it lacks
     violation: str = ""  # the first contract violation a node reported
     run_cpu_s: dict[str, float] = field(default_factory=dict)  # process -> CPU s from start to end
+    # node -> what it announced of its real-time request (realtime.*: policy, refused, ...)
+    realtime: dict[str, dict[str, str]] = field(default_factory=dict)
+    scheduling: dict[str, dict[str, Any]] = field(default_factory=dict)  # process -> at start
 
     def event(self, kind: str, **info: Any) -> None:
         """Log an event with the wall-clock time of its receipt (launcher only)."""
@@ -121,6 +124,9 @@ class Supervisor:
                 self.rec.recorder_ready = True
                 self.rec.recorded = {k: int(v) for k, v in values.items() if v.isdigit()}
             if st.message == contract.SOURCES_RESOLVED:
+                asked = {k: v for k, v in values.items() if k.startswith("realtime.")}
+                if asked:
+                    self.rec.realtime[st.name] = asked
                 self.rec.resolved.add(st.name)
                 self.rec.resolving.pop(st.name, None)
                 self.rec.readers.setdefault(st.name, {}).update(
