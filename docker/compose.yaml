@@ -23,6 +23,12 @@ x-graph: &graph
     ROS_STATIC_PEERS: ${AUV_FTC_NET:-10.231.7}.10;${AUV_FTC_NET:-10.231.7}.11;${AUV_FTC_NET:-10.231.7}.12;${AUV_FTC_NET:-10.231.7}.13;${AUV_FTC_NET:-10.231.7}.14
     FASTDDS_BUILTIN_TRANSPORTS: UDPv4  # shared memory does not cross containers
   init: true  # signals reach the node; no zombie is left behind
+  # what a node of --mode realtime asks for (SCHED_FIFO, mlockall: docs/performance.md); a
+  # lock-step node asks for nothing, so the grants change nothing there
+  cap_add: [SYS_NICE, IPC_LOCK]
+  ulimits:
+    rtprio: {soft: 98, hard: 98}
+    memlock: {soft: -1, hard: -1}
 
 services:
   plant:

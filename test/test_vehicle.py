@@ -20,7 +20,9 @@ import pytest
 import yaml
 from scipy.optimize import fsolve
 
+from auv_ftc_ros.apps.analysis.bag_run import fault_timeline
 from auv_ftc_ros.builders.offline import configure, run_offline
+from auv_ftc_ros.builders.recording.bag import read_bag
 from auv_ftc_ros.builders.scenario import Scenario
 from auv_msgs_py.hull import Hull
 from auv_plant_sim.simulator import PlantSimulator, rk4_period
@@ -310,13 +312,7 @@ def test_a_vehicle_over_the_graph_equals_sim_and_takes_a_thruster_fault_live(tmp
     before = slice(0, k)
     for key in s:
         assert np.array_equal(s[key][before], offline[key][before]), key
-    analysis = tmp_path / "analysis"
-    res = subprocess.run(
-        [sys.executable, "-m", "auv_ftc_ros.apps.cli", "analyze", str(run / "bag"),
-         "--out", str(analysis)],
-        env=env, capture_output=True, text=True, timeout=180,
-    )  # fmt: skip
-    assert res.returncode == 0, res.stderr
-    timeline = json.loads((analysis / "fault_timeline.json").read_text())
+    # the bag's fault timeline (what auv-ftc analyze writes as fault_timeline.json)
+    timeline = fault_timeline(read_bag(run / "bag"), None)
     changed = [e for e in timeline if "actuator.port.fault.mode=dead" in e["what"]]
     assert changed and changed[0]["t"] <= float(s["t"][k]) + 1e-9, timeline

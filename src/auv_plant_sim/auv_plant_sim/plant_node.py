@@ -256,14 +256,18 @@ class PlantNode(Node):
         }
         self._advance(self._tau)
 
-    def _summary(self) -> dict[str, Any]:
+    def _summary(self, final: bool = True) -> dict[str, Any]:
+        """The run's counts; with ``final``, the latency statistics too (sorting every latency
+        is milliseconds by the end of a long run: not in the 1 Hz report, whose callback would
+        delay the next tick).
+        """
         out: dict[str, Any] = {
             "t": self.plant.t,
             "samples": self.k,
             **self.stats,
             **self.guard.stats(),
         }
-        if self.latencies_ms:
+        if final and self.latencies_ms:
             lat = sorted(self.latencies_ms)
             out["latency_median_ms"] = statistics.median(lat)
             out["latency_p99_ms"] = lat[min(len(lat) - 1, int(0.99 * len(lat)))]
@@ -274,7 +278,7 @@ class PlantNode(Node):
         level = LEVEL_WARN if self.stats["unexpected_tau"] else LEVEL_OK
         if self.state == "running":
             self.pub_diag.publish(
-                diagnostic(self, level, "running", self._summary(), self.plant.t_ns)
+                diagnostic(self, level, "running", self._summary(final=False), self.plant.t_ns)
             )
 
     def on_shutdown(self) -> None:

@@ -219,13 +219,10 @@ class VehicleModel:
         self.a23 = -hyd("Y_rdot")
         self.m11, self.m22, self.m33 = m + self.a11, m + self.a22, iz + self.a33
         self.m23 = self.mxg + self.a23
+        # M^-1: surge apart, the sway-yaw block's 2 x 2 inverse
         det = self.m22 * self.m33 - self.m23 * self.m23
-        self.i11, self.i22, self.i23, self.i33 = (
-            1.0 / self.m11,
-            self.m33 / det,
-            -self.m23 / det,
-            (self.m22 / det),
-        )
+        self.i11 = 1.0 / self.m11
+        self.i22, self.i23, self.i33 = self.m33 / det, -self.m23 / det, self.m22 / det
         self.munk = first.munk
         self.d = {name: hyd(name) for name in (*LINEAR_DAMPING_FIELDS, *QUADRATIC_DAMPING_FIELDS)}
         self.lift = {name: hyd(name) for name in LIFT_FIELDS}

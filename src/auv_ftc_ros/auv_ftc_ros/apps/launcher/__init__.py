@@ -314,7 +314,16 @@ def _record_scheduling(graph: Graph, rec: Recording) -> None:
     for node, asked in sorted(rec.realtime.items()):
         name = node.rsplit("/", 1)[-1]
         refused = asked.get("realtime.refused", "")
-        got = rec.scheduling.setdefault(name, {})
+        # the kernel's word for the processes this launcher started; a node it did not start
+        # (its own container, --external) says what it runs with itself
+        got = rec.scheduling.setdefault(
+            name,
+            {
+                "policy": asked.get("realtime.policy", ""),
+                "priority": int(asked.get("realtime.priority", "0") or 0),
+                "memory_locked": asked.get("realtime.memory_locked") == "true",
+            },
+        )
         got["refused"] = refused
         rec.event("realtime", node=node, **got)
         if refused:
