@@ -130,6 +130,51 @@ def wait_simulated(env: dict[str, str], seconds: float, timeout: float = 300.0) 
     return stamps[-1]
 
 
+def wait_recorded_past(
+    env: dict[str, str],
+    first: Callable[[dict[str, float]], bool],
+    topic_name: str = "auv/fault_truth",
+    extra: int = 50,
+    timeout: float = 300.0,
+) -> None:
+    """Until the recorder of the graph on ``env``'s domain has recorded ``extra`` samples of a
+    labelled per-sample topic past the first the graph published with ``first(values)`` (the
+    recorder may lag the lock-step graph by seconds under load, and a run stopped with Ctrl-C
+    before it caught up has a bag without them: a wait on simulated time alone is a race).
+    """
+    from diagnostic_msgs.msg import DiagnosticArray
+    from rclpy.serialization import deserialize_message
+    from std_msgs.msg import Float64MultiArray
+
+    from auv_msgs_py import contract as c
+    from auv_msgs_py.convert import labelled_values
+    from auv_msgs_py.node_tools import subscription
+
+    seen: dict[str, int] = {"first": -1, "recorded": 0}
+    topic = next(t for t in c.PER_SAMPLE if t.name == topic_name)
+    truth = c.resolve(topic.name)
+
+    def on_truth(data: bytes) -> None:
+        values = labelled_values(deserialize_message(data, Float64MultiArray))
+        if seen["first"] < 0 and first(values):
+            seen["first"] = round(values["stamp_s"] / 0.01)
+
+    def on_diag(data: bytes) -> None:
+        for st in deserialize_message(data, DiagnosticArray).status:
+            counts = {kv.key: kv.value for kv in st.values}
+            if st.name.endswith(c.RECORDER) and counts.get(truth, "").isdigit():
+                seen["recorded"] = int(counts[truth])
+
+    with on_domain(env, "record_waiter") as watcher:
+        subscription(watcher.node, topic, on_truth)
+        subscription(watcher.node, c.DIAGNOSTICS, on_diag)
+        watcher.spin_until(
+            lambda: seen["first"] >= 0 and seen["recorded"] > seen["first"] + extra,
+            timeout,
+            lambda: f"the recorder did not record the samples: {seen}",
+        )
+
+
 def graph_node_names(
     env: dict[str, str], expect: Sequence[str], timeout: float = 60.0
 ) -> list[str]:

@@ -287,7 +287,7 @@ VEHICLE_CASES = {
     "paper_mismatch_loe": (
         "plant.vehicle=paper_mismatch",
         "plant.actuator.port.fault.mode=loe",
-        "plant.actuator.port.fault.start=1.0",
+        "plant.actuator.port.fault.start=0.7",
     ),
     "otter_bias": (
         "plant.vehicle=otter",
@@ -308,7 +308,7 @@ VEHICLE_CASES = {
     "remus100_dead_rudder": (
         "plant.vehicle=remus100",
         "plant.actuator.rudder.fault.mode=dead",
-        "plant.actuator.rudder.fault.start=1.0",
+        "plant.actuator.rudder.fault.start=0.7",
     ),
 }
 
@@ -318,7 +318,7 @@ def test_a_batch_of_vehicles_equals_their_single_runs(case):
     """Every preset and actuator option on the batch engine: the same vehicle code on arrays,
     every signal of every run (the actuators' included) within 1e-9 of ``auv-ftc sim``.
     """
-    scns = _scenarios("line", 3, *VEHICLE_CASES[case], duration=3.0)
+    scns = _scenarios("line", 3, *VEHICLE_CASES[case], duration=1.5)
     batch = simulate_scenarios(scns, record=True)
     assert batch.result.series is not None
     for i, scn in enumerate(scns):

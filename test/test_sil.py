@@ -15,7 +15,13 @@ from auv_ftc_ros.builders.recording.bag import read_bag
 from auv_ftc_ros.builders.scenario import Scenario
 from auv_msgs_py import contract
 from auv_msgs_py.cdr import unpack_wrench
-from conftest import fresh_domain, graph_node_names, long_sil_run, wait_simulated
+from conftest import (
+    fresh_domain,
+    graph_node_names,
+    long_sil_run,
+    wait_recorded_past,
+    wait_simulated,
+)
 
 
 def env_for(domain: int) -> dict[str, str]:
@@ -106,7 +112,8 @@ def test_fault_injected_live_with_param_set(tmp_path):
         assert typo.returncode == 2, err
         assert "unknown parameter `fault.u.lo` on /actuator_channel" in err
         assert "did you mean fault.u.loe" in err
-        wait_simulated(env, 1.0)  # samples with the fault
+        # samples with the fault, in the recorder (which may lag the graph) before the Ctrl-C
+        wait_recorded_past(env, lambda values: values["gamma_u"] < 1.0)
         assert proc.poll() is None, f"the run ended before the fault was set: {proc.communicate()}"
         proc.send_signal(signal.SIGINT)
         _, err = proc.communicate(timeout=180)

@@ -34,7 +34,7 @@ from auv_plant_sim.vehicle import (
     rk4_vehicle_period,
 )
 from auv_plant_sim.vehicle_file import VEHICLE_DIR, list_vehicles, load_vehicle
-from conftest import fresh_domain, long_sil_run, wait_simulated
+from conftest import fresh_domain, long_sil_run, wait_recorded_past, wait_simulated
 
 ROOT = Path(__file__).resolve().parents[1]
 TS = 0.01
@@ -59,6 +59,10 @@ def test_the_packaged_vehicles_load_and_are_checked():
         assert v.name == name and v.actuators and not v.is_paper_model()
 
 
+# long enough to settle to 1e-6: surge decays in M_11 / (d drag / du), 1-6 s for these hulls
+SETTLE_S = {"otter": 30.0, "paper_mismatch": 30.0, "remus100": 150.0}
+
+
 @pytest.mark.parametrize("name", ["otter", "paper_mismatch", "remus100"])
 def test_top_speed_is_the_root_of_thrust_equals_drag(name):
     """Full thrust ahead, straight: the steady surge speed solves ``T_max = -X_u u - X_uu u^2``
@@ -66,20 +70,15 @@ def test_top_speed_is_the_root_of_thrust_equals_drag(name):
     """
     v = load_vehicle(name)
     plant = _plant(name)
-    _hold(plant, (1e5, 0.0), 150.0)
+    _hold(plant, (1e5, 0.0), SETTLE_S[name])
     thrust = sum(t.k_forward * t.n_max**2 for t in v.thrusters)
     a, b = -v.hydro.X_uu, -v.hydro.X_u  # a u^2 + b u = thrust
     u = (-b + math.sqrt(b * b + 4 * a * thrust)) / (2 * a) if a else thrust / b
     _, y, _, u_sim, v_sim, r_sim = plant.state
     assert u_sim == pytest.approx(u, rel=1e-6)
     assert v_sim == 0.0 and r_sim == 0.0 and y == 0.0
-
-
-def test_the_otters_top_speed_is_its_published_one():
-    """MSS otter.m: U_max about 3 m/s (its X_u is -24.4 g / U_max with U_max = 6 kn)."""
-    plant = _plant("otter")
-    _hold(plant, (1e5, 0.0), 60.0)
-    assert 2.9 < plant.state[3] < 3.2
+    if name == "otter":  # MSS otter.m: U_max about 3 m/s (its X_u is -24.4 g / U_max, 6 kn)
+        assert 2.9 < u_sim < 3.2
 
 
 def test_a_shaft_follows_its_lag_exactly():
@@ -293,7 +292,8 @@ def test_a_vehicle_over_the_graph_equals_sim_and_takes_a_thruster_fault_live(tmp
             env=env, capture_output=True, text=True, timeout=90,
         )  # fmt: skip
         assert set_.returncode == 0 and "Set parameter successful" in set_.stdout, set_.stderr
-        wait_simulated(env, 1.0)
+        # the dead thruster's samples in the recorder (which may lag) before the Ctrl-C
+        wait_recorded_past(env, lambda v: v["act_port_output"] == 0.0, "auv/vehicle/actuators")
         assert proc.poll() is None, proc.communicate()
         proc.send_signal(signal.SIGINT)
         _, err = proc.communicate(timeout=180)

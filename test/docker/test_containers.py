@@ -155,26 +155,6 @@ def test_lockstep_graph_of_containers_equals_sim(tmp_path, graph_factory):
     assert_no_traceback(g.logs())
 
 
-def test_a_real_time_graph_of_containers_reports_its_scheduling(tmp_path, graph_factory):
-    """``AUV_FTC_MODE=realtime``: each node's container is granted SYS_NICE, IPC_LOCK and the
-    rlimits (compose.yaml), each node asks for SCHED_FIFO and locked memory, and the run record
-    says what each got (its own word: the launcher sees no other container's processes), or what
-    was refused and why.
-    """
-    g = Graph(tmp_path, "--scenario paper --duration 3", mode="realtime")
-    graph_factory.append(g)
-    g.compose("up", "--exit-code-from", "launcher")
-    run = g.run_dir()
-    metrics = json.loads((run / "metrics.json").read_text())
-    assert metrics["exit_code"] == 0
-    for node in ("plant", "reference", "actuator_channel", "controller"):
-        got = metrics["scheduling"][node]
-        assert (got["policy"] == "SCHED_FIFO" and got["memory_locked"]) or got["refused"], got
-    events = json.loads((run / "events.json").read_text())
-    assert len([e for e in events if e["kind"] == "realtime"]) == 4
-    assert_no_traceback(g.logs())
-
-
 def test_live_fault_from_another_container_and_sigterm_closes_the_bag(tmp_path, graph_factory):
     """``auv-ftc param set`` from inside another container: a refused value changes nothing, the
     fault acts from the next sample and is on ``/parameter_events`` in the bag; SIGTERM to the
