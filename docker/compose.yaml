@@ -24,11 +24,9 @@ x-graph: &graph
     FASTDDS_BUILTIN_TRANSPORTS: UDPv4  # shared memory does not cross containers
   init: true  # signals reach the node; no zombie is left behind
   # what a node of --mode realtime asks for (SCHED_FIFO, mlockall: docs/performance.md); a
-  # lock-step node asks for nothing, so the grants change nothing there
+  # lock-step node asks for nothing, so the grants change nothing there. The capabilities, not
+  # raised rlimits: an engine that may not raise RLIMIT_RTPRIO cannot start such a container
   cap_add: [SYS_NICE, IPC_LOCK]
-  ulimits:
-    rtprio: {soft: 98, hard: 98}
-    memlock: {soft: -1, hard: -1}
 
 services:
   plant:
