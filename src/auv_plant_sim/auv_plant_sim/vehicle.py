@@ -37,7 +37,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field, fields, replace
 from typing import Any
 
 import numpy as np
@@ -152,13 +152,7 @@ class Vehicle:
         for group, factor in scales.items():
             for name in SCALE_GROUPS[group]:
                 changes[name] = getattr(self.hydro, name) * factor
-        return self if not changes else _replace(self, hydro=_replace(self.hydro, **changes))
-
-
-def _replace(obj: Any, **changes: Any) -> Any:
-    values = {f.name: getattr(obj, f.name) for f in fields(obj) if f.init}
-    values.update(changes)
-    return type(obj)(**values)
+        return self if not changes else replace(self, hydro=replace(self.hydro, **changes))
 
 
 FAULT_MODES = ("none", "loe", "bias", "stuck", "dead")
@@ -291,12 +285,12 @@ class VehicleModel:
         for t, a in zip(thrust, self.thrusters, strict=True):
             t = t * scale
             k = _where(t >= 0.0, a["k_forward"], a["k_reverse"])
-            n = _copysign(_sqrt(_abs(t) / k), t)
+            n = _copysign(_sqrt(abs(t) / k), t)
             setpoints.append(_clip(n, a["n_min"], a["n_max"]))
         if self.fins:
             yaw_left = tau_r if not self._alloc.yaw else 0.0 * tau_r
             authority = sum(f["lift_n"] for f in self.fins) * u * u
-            delta = _where(_abs(authority) > 1e-9, yaw_left / _nz(authority), 0.0)
+            delta = _where(abs(authority) > 1e-9, yaw_left / _nz(authority), 0.0)
             for f in self.fins:
                 setpoints.append(_clip(delta, -f["angle_max"], f["angle_max"]))
         self.setpoint = setpoints
@@ -458,10 +452,6 @@ def _clip(x: Any, lo: Any, hi: Any) -> Any:
     if isinstance(x, np.ndarray) or isinstance(lo, np.ndarray) or isinstance(hi, np.ndarray):
         return np.minimum(np.maximum(x, lo), hi)
     return min(max(x, lo), hi)
-
-
-def _abs(x: Any) -> Any:
-    return abs(x)
 
 
 def _sqrt(x: Any) -> Any:
