@@ -12,6 +12,7 @@ import dataclasses
 import itertools
 import os
 import random
+import shutil
 import subprocess
 import sys
 import textwrap
@@ -286,3 +287,100 @@ def installed_dist(
     info.mkdir()
     (info / "METADATA").write_text(f"Metadata-Version: 2.1\nName: {module}\nVersion: 0.1\n")
     (info / "entry_points.txt").write_text(f"[{group}]\n{name} = {module}:PLUGIN\n")
+
+
+EXAMPLE_PLUGIN = Path(__file__).resolve().parents[1] / "examples" / "auv_ftc_example_controller"
+
+
+@pytest.fixture(scope="session")
+def plugin_env(tmp_path_factory) -> dict[str, str]:
+    """The environment of a user who ``pip install``-ed the example plug-in (into a target
+    directory on ``PYTHONPATH``, so the project's own venv is left as it is), plus a plug-in
+    that fails to import, one whose law branches on a value (the scalar engine only) and one
+    whose law diverges when it starts more than 20 m from the reference.
+    """
+    target = tmp_path_factory.mktemp("site")
+    source = tmp_path_factory.mktemp("build") / EXAMPLE_PLUGIN.name  # setuptools builds in the tree
+    shutil.copytree(EXAMPLE_PLUGIN, source, ignore=shutil.ignore_patterns("build", "*.egg-info"))
+    res = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "pip",
+            "install",
+            "--quiet",
+            "--no-deps",
+            "--no-build-isolation",
+            "--target",
+            str(target),
+            str(source),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert res.returncode == 0, res.stderr
+    installed_dist(
+        target, "broken_law", "broken_law", "raise ImportError('no module named scipy_fancy')\n"
+    )
+    installed_dist(
+        target,
+        "branching_law",
+        "branching_law",
+        """
+        from dataclasses import dataclass
+        from auv_ftc_ros.api import ControlOutput, ControllerPlugin, gain
+
+        @dataclass(frozen=True)
+        class Gains:
+            k: float = gain(100.0, "gain", unit="N/m", lo=0.0)
+
+        class Law:
+            def __init__(self, gains, context, ops):
+                self.gains = gains
+
+            def reset(self):
+                pass
+
+            def retune(self, gains):
+                self.gains = gains
+
+            def compute(self, t, state, ref):
+                push = self.gains.k if state.x < ref.pos[0] else -self.gains.k  # a branch
+                return ControlOutput((push, 0.0), {})
+
+        PLUGIN = ControllerPlugin("branching_law", Gains, Law)
+        """,
+    )
+    installed_dist(
+        target,
+        "diverging_law",
+        "diverging_law",
+        """
+        from dataclasses import dataclass
+        from auv_ftc_ros.api import ControlOutput, ControllerPlugin, gain
+
+        @dataclass(frozen=True)
+        class Gains:
+            push: float = gain(100.0, "surge force", unit="N", lo=0.0)
+
+        class Law:
+            def __init__(self, gains, context, ops):
+                self.gains, self.ops = gains, ops
+
+            def reset(self):
+                pass
+
+            def retune(self, gains):
+                self.gains = gains
+
+            def compute(self, t, state, ref):
+                far = self.ops.hypot(state.x - ref.pos[0], state.y - ref.pos[1]) > 20.0
+                push = self.ops.where(far & (t < 1.0), float("nan"), self.gains.push)
+                return ControlOutput((push, 0.0 * push), {})
+
+        PLUGIN = ControllerPlugin("diverging_law", Gains, Law)
+        """,
+    )
+    path = os.pathsep.join(p for p in (str(target), os.environ.get("PYTHONPATH", "")) if p)
+    return dict(os.environ, PYTHONPATH=path, ROS_DOMAIN_ID=str(fresh_domain()))

@@ -9,7 +9,6 @@ from __future__ import annotations
 import csv
 import json
 import os
-import shutil
 import subprocess
 import sys
 import textwrap
@@ -18,74 +17,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from conftest import fresh_domain, installed_dist
+from conftest import fresh_domain
 
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLE = ROOT / "examples" / "auv_ftc_example_controller"
 EXTERNAL = ROOT / "examples" / "external_controller" / "hand_pd_node.py"
-
-
-@pytest.fixture(scope="session")
-def plugin_env(tmp_path_factory) -> dict[str, str]:
-    """The environment of a user who ``pip install``-ed the example plug-in (into a target
-    directory on ``PYTHONPATH``, so the project's own venv is left as it is), plus a plug-in
-    that fails to import and one whose law branches on a value.
-    """
-    target = tmp_path_factory.mktemp("site")
-    source = tmp_path_factory.mktemp("build") / EXAMPLE.name  # setuptools builds in the tree
-    shutil.copytree(EXAMPLE, source, ignore=shutil.ignore_patterns("build", "*.egg-info"))
-    res = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "pip",
-            "install",
-            "--quiet",
-            "--no-deps",
-            "--no-build-isolation",
-            "--target",
-            str(target),
-            str(source),
-        ],
-        capture_output=True,
-        text=True,
-        timeout=300,
-    )
-    assert res.returncode == 0, res.stderr
-    installed_dist(
-        target, "broken_law", "broken_law", "raise ImportError('no module named scipy_fancy')\n"
-    )
-    installed_dist(
-        target,
-        "branching_law",
-        "branching_law",
-        """
-        from dataclasses import dataclass
-        from auv_ftc_ros.api import ControlOutput, ControllerPlugin, gain
-
-        @dataclass(frozen=True)
-        class Gains:
-            k: float = gain(100.0, "gain", unit="N/m", lo=0.0)
-
-        class Law:
-            def __init__(self, gains, context, ops):
-                self.gains = gains
-
-            def reset(self):
-                pass
-
-            def retune(self, gains):
-                self.gains = gains
-
-            def compute(self, t, state, ref):
-                push = self.gains.k if state.x < ref.pos[0] else -self.gains.k  # a branch
-                return ControlOutput((push, 0.0), {})
-
-        PLUGIN = ControllerPlugin("branching_law", Gains, Law)
-        """,
-    )
-    path = os.pathsep.join(p for p in (str(target), os.environ.get("PYTHONPATH", "")) if p)
-    return dict(os.environ, PYTHONPATH=path, ROS_DOMAIN_ID=str(fresh_domain()))
 
 
 def cli(env: dict[str, str], *args: str, timeout: float = 300) -> subprocess.CompletedProcess[str]:
@@ -122,7 +58,10 @@ def test_the_plug_in_is_found_by_name_in_params_and_sim(plugin_env, hand_pd_sim)
     res = cli(plugin_env, "params", "controller")
     assert res.returncode == 0, res.stderr
     assert "hand_pd.kp" in res.stdout and "position gain (1/s^2)" in res.stdout
-    assert "fxtnn | baseline | los_pid | open_loop | branching_law | hand_pd" in res.stdout
+    assert (
+        "fxtnn | baseline | los_pid | open_loop | branching_law | diverging_law | hand_pd"
+        in res.stdout
+    )
     m = json.loads((hand_pd_sim / "metrics.json").read_text())
     assert m["controller"] == "hand_pd" and m["diverged_at_s"] is None
     s = np.load(hand_pd_sim / "timeseries.npz")

@@ -16,6 +16,7 @@ setup(
         ("share/" + package_name + "/config", glob("config/*.yaml")),
         ("share/" + package_name + "/launch", glob("launch/*.py")),
         ("share/" + package_name + "/campaigns", glob("campaigns/*.yaml")),
+        ("share/" + package_name + "/scorecards", glob("scorecards/*.yaml")),
         ("share/" + package_name + "/foxglove", glob("foxglove/*.json")),
     ],
     install_requires=["setuptools", "numpy", "pyyaml", "matplotlib"],

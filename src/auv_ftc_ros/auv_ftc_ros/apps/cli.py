@@ -364,7 +364,7 @@ def build_parser() -> argparse.ArgumentParser:
         epilog="Each command has its own --help. Docs: README.md and docs/ in the repository.",
     )
     sub = parser.add_subparsers(dest="command", required=True)
-    for add in (_add_sim, _add_analyze, _add_sil, _add_node, _add_campaign):
+    for add in (_add_sim, _add_analyze, _add_sil, _add_node, _add_campaign, _add_scorecard):
         add(sub)
     from auv_ftc_ros.apps.param_cli import add_parser as add_param_parser
     from auv_ftc_ros.apps.params_doc import add_parser as add_params_doc_parser
@@ -463,6 +463,90 @@ def _add_node(sub: Any) -> None:
     node.set_defaults(func=_cmd_node)
 
 
+def _add_execution(p: argparse.ArgumentParser, what: str) -> None:
+    """``--workers``, ``--scheduler``, ``--resume`` and ``--engine``, the same in ``campaign``
+    and ``scorecard``.
+    """
+    p.add_argument(
+        "--workers",
+        type=int,
+        default=os.cpu_count() or 1,
+        help="local worker processes (default: the cores)",
+    )
+    p.add_argument(
+        "--scheduler",
+        metavar="tcp://HOST:PORT",
+        help="compute the chunks on this Dask cluster instead",
+    )
+    p.add_argument("--resume", action="store_true", help=f"continue an interrupted {what}")
+    p.add_argument(
+        "--engine",
+        choices=("auto", "batch", "scalar"),
+        default="auto",
+        help="batch: a chunk's runs at once (numpy); scalar: sim's loop",
+    )
+
+
+def _cmd_scorecard(args: argparse.Namespace) -> int:
+    import shlex
+
+    from auv_ftc_ros.apps.campaign.runner import Execution
+    from auv_ftc_ros.apps.scorecard.battery import Battery
+    from auv_ftc_ros.apps.scorecard.report import write_reports
+    from auv_ftc_ros.apps.scorecard.run import run_scorecard
+
+    if args.workers < 1:
+        raise ScenarioError("--workers must be >= 1")
+    find_plugin(args.controller)
+    laws = [args.controller]
+    for name in _compare_list(args.compare):
+        if name not in laws:
+            laws.append(name)
+    battery = Battery.load(args.battery)
+    cells = [c.strip() for c in args.cells.split(",") if c.strip()] if args.cells else None
+    tier = "quick" if args.quick else "full"
+    suffix = "-quick" if args.quick else ""
+    out = Path(args.out or f"results/scorecard/{args.controller}-{battery.name}{suffix}")
+    command = shlex.join(["auv-ftc", "scorecard", *args.argv])
+    card = run_scorecard(
+        battery,
+        laws,
+        out,
+        Execution(args.workers, args.scheduler, args.engine),
+        tier=tier,
+        cells=cells,
+        extra_set=args.overrides,
+        resume=args.resume,
+        command=command,
+    )
+    write_reports(card, out)
+    for law, t in card["totals"].items():
+        print(
+            f"scorecard {battery.name}{suffix} {law}: {t['pass']} pass, {t['fail']} fail, "
+            f"{t['not run']} not run of {len(card['cells'])} cells"
+        )
+    print(f"scorecard: {out / 'report.html'} ({card['run']['wall_time_s']:.0f} s)")
+    return 0
+
+
+def _add_scorecard(sub: Any) -> None:
+    """``auv-ftc scorecard``."""
+    sc = sub.add_parser(
+        "scorecard", help="judge a controller over a fixed, versioned battery (docs/scorecard.md)"
+    )
+    sc.add_argument("--controller", required=True, help="the law judged (an installed controller)")
+    _add_compare(sc, "judge these laws beside it on the same draws (default: baseline)")
+    sc.add_argument("--battery", default="v1", help="a packaged battery (v1) or a battery file")
+    sc.add_argument("--quick", action="store_true", help="the quick tier: fewer, shorter runs")
+    sc.add_argument("--cells", metavar="CELL[,CELL...]", help="only these cells (a partial card)")
+    sc.add_argument(
+        "--out", help="output directory (default: results/scorecard/CONTROLLER-BATTERY[-quick])"
+    )
+    _add_set(sc, "for the judged law's runs only (repeatable), e.g. its gains")
+    _add_execution(sc, "scorecard")
+    sc.set_defaults(func=_cmd_scorecard)
+
+
 def _add_campaign(sub: Any) -> None:
     """``auv-ftc campaign``."""
     camp = sub.add_parser("campaign", help="many runs: drawn starts, parameters, faults")
@@ -474,25 +558,8 @@ def _add_campaign(sub: Any) -> None:
     camp.add_argument(
         "--runs", type=int, help="only the first N runs (a quick look; the same draws as the full)"
     )
-    camp.add_argument(
-        "--workers",
-        type=int,
-        default=os.cpu_count() or 1,
-        help="local worker processes (default: the cores)",
-    )
-    camp.add_argument(
-        "--scheduler",
-        metavar="tcp://HOST:PORT",
-        help="compute the chunks on this Dask cluster instead",
-    )
-    camp.add_argument("--resume", action="store_true", help="continue an interrupted campaign")
+    _add_execution(camp, "campaign")
     _add_compare(camp, "the same draws for these controllers too (default: baseline)")
-    camp.add_argument(
-        "--engine",
-        choices=("auto", "batch", "scalar"),
-        default="auto",
-        help="batch: a chunk's runs at once (numpy); scalar: sim's loop",
-    )
     camp.add_argument("--chunk-size", type=int, help="runs per chunk (default: the spec's, 128)")
     camp.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     camp.set_defaults(func=_cmd_campaign)
@@ -500,7 +567,9 @@ def _add_campaign(sub: Any) -> None:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point; returns the process exit code (2 for a refused scenario or argument)."""
+    argv = list(sys.argv[1:] if argv is None else argv)
     args = build_parser().parse_args(argv)
+    args.argv = argv[1:]  # after the command's name: what the scorecard records
     try:
         return int(args.func(args))
     except ScenarioError as exc:

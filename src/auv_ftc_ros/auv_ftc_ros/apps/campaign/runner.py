@@ -23,7 +23,7 @@ import signal
 import sys
 import threading
 import time
-from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
+from collections.abc import Callable, Hashable, Iterable, Iterator, Mapping, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass
@@ -59,6 +59,23 @@ QUANTILE_KEYS = (
 POOL_RETRIES = 3  # fresh pools after a worker died, before the campaign gives up
 POLL_S = 0.2  # how often the waits for chunks look for Ctrl-C (_interruptible)
 DEAD_WORKER_S = 10.0  # a dead worker the pool has not noticed by then breaks it (_run_local)
+
+
+@dataclass(frozen=True)
+class ChunkTask:
+    """One chunk to compute: its campaign's spec document (with ``chunk_size``), its index and
+    run ids, and the engine (``auto``, ``batch``, ``scalar``).
+    """
+
+    doc: Mapping[str, Any]
+    chunk: int
+    runs: list[int]
+    engine: str
+
+
+# a finished chunk's rows, and a chunk whose computation raised (None: the error propagates)
+OnDone = Callable[[Hashable, list[dict[str, Any]]], None]
+OnError = Callable[[Hashable, BaseException], None] | None
 
 
 @dataclass
@@ -196,7 +213,8 @@ def _errors_path(out: Path, chunk: int) -> Path:
     return out / "chunks" / f"chunk_{chunk:05d}.errors.npz"
 
 
-def _save(out: Path, chunk: int, rows: list[dict[str, Any]], engine: str) -> None:
+def save_chunk(out: Path, chunk: int, rows: list[dict[str, Any]], engine: str) -> None:
+    """Write a finished chunk (its worst runs' error series first), and log it."""
     kept = {r["run"]: r.pop(ERROR_SERIES) for r in rows if ERROR_SERIES in r}
     if kept:  # before the chunk's rows: a chunk on disk has its series
         arrays = {f"{q}_{run}": a for run, (t, e) in kept.items() for q, a in (("t", t), ("e", e))}
@@ -219,18 +237,50 @@ def _save(out: Path, chunk: int, rows: list[dict[str, Any]], engine: str) -> Non
         )
 
 
-def _run_local(
-    doc: Mapping[str, Any],
-    todo: dict[int, list[int]],
+def run_tasks(
+    tasks: Mapping[Hashable, ChunkTask],
     execution: Execution,
-    on_done: Callable[[int, list[dict[str, Any]]], None],
+    on_done: OnDone,
+    on_error: OnError = None,
+) -> None:
+    """Compute ``tasks`` (any keys) on the local pool or the Dask cluster of ``execution``, in
+    the order given, calling ``on_done(key, rows)`` as each finishes; SIGINT or SIGTERM stops
+    them (``KeyboardInterrupt``, what finished is kept by ``on_done``). With ``on_error``, a
+    chunk whose computation raised (a plug-in's exception) is reported to it and the others go
+    on; without, the error ends the call.
+    """
+    if not tasks:
+        return
+    run = _run_dask if execution.scheduler else _run_local
+    with _interruptible() as check_stop:
+        run(dict(tasks), execution, on_done, on_error, check_stop)
+
+
+def _result(key: Hashable, fut: Any, on_done: OnDone, on_error: OnError) -> None:
+    try:
+        rows = fut.result()
+    except BrokenProcessPool:
+        raise
+    except Exception as exc:
+        if on_error is None:
+            raise
+        on_error(key, exc)
+        return
+    on_done(key, rows)
+
+
+def _run_local(
+    todo: dict[Hashable, ChunkTask],
+    execution: Execution,
+    on_done: OnDone,
+    on_error: OnError,
     check_stop: Callable[[], None],
 ) -> None:
     retries = 0
     while todo:
         pool = ProcessPoolExecutor(max_workers=execution.workers, initializer=ignore_sigint)
-        futures: dict[Future[list[dict[str, Any]]], int] = {
-            pool.submit(run_chunk, doc, c, runs, execution.engine): c for c, runs in todo.items()
+        futures: dict[Future[list[dict[str, Any]]], Hashable] = {
+            pool.submit(run_chunk, t.doc, t.chunk, t.runs, t.engine): key for key, t in todo.items()
         }
         workers = _workers(pool)
         dead_since: float | None = None
@@ -245,9 +295,9 @@ def _run_local(
                     if time.monotonic() - dead_since > DEAD_WORKER_S:
                         raise BrokenProcessPool("a worker died and the pool did not notice")
                 for fut in done:
-                    c = futures.pop(fut)
-                    on_done(c, fut.result())
-                    del todo[c]
+                    key = futures.pop(fut)
+                    _result(key, fut, on_done, on_error)
+                    del todo[key]
         except BrokenProcessPool:
             _abandon(pool)
             retries += 1
@@ -285,10 +335,10 @@ def _abandon(pool: ProcessPoolExecutor) -> None:
 
 
 def _run_dask(
-    doc: Mapping[str, Any],
-    todo: dict[int, list[int]],
+    todo: dict[Hashable, ChunkTask],
     execution: Execution,
-    on_done: Callable[[int, list[dict[str, Any]]], None],
+    on_done: OnDone,
+    on_error: OnError,
     check_stop: Callable[[], None],
 ) -> None:
     try:
@@ -300,8 +350,8 @@ def _run_dask(
     client = Client(execution.scheduler, timeout="20s")
     try:
         futures = {
-            client.submit(run_chunk, doc, c, runs, execution.engine, pure=False, retries=2): c
-            for c, runs in todo.items()
+            client.submit(run_chunk, t.doc, t.chunk, t.runs, t.engine, pure=False, retries=2): key
+            for key, t in todo.items()
         }
         finished = as_completed(list(futures))
         while not finished.is_empty():
@@ -310,7 +360,7 @@ def _run_dask(
                 time.sleep(POLL_S)
                 continue
             for fut in finished.next_batch(block=False):
-                on_done(futures[fut], fut.result())
+                _result(futures[fut], fut, on_done, on_error)
     except BaseException:
         client.cancel(list(futures) if "futures" in locals() else [])
         raise
@@ -339,21 +389,23 @@ def run_campaign(
     chunks = chunks_of(spec)
     have = finished_chunks(out, len(chunks))
     done_rows = [r for c in sorted(have) for r in load_chunk(out, c)]
-    todo = {c: runs for c, runs in enumerate(chunks) if c not in have}
-    computed = sum(len(runs) for runs in todo.values())
     doc = spec.source | {"chunk_size": spec.chunk_size}
+    todo = {
+        c: ChunkTask(doc, c, runs, execution.engine)
+        for c, runs in enumerate(chunks)
+        if c not in have
+    }
+    computed = sum(len(t.runs) for t in todo.values())
     progress = RunTally(spec.runs, len(done_rows), sum(bool(r["converged"]) for r in done_rows))
     t0 = time.monotonic()
 
-    def on_done(c: int, rows: list[dict[str, Any]]) -> None:
-        _save(out, c, rows, execution.engine)
+    def on_done(c: Hashable, rows: list[dict[str, Any]]) -> None:
+        assert isinstance(c, int)
+        save_chunk(out, c, rows, execution.engine)
         progress.add(rows)
 
     try:
-        if todo:
-            run = _run_dask if execution.scheduler else _run_local
-            with _interruptible() as check_stop:
-                run(doc, todo, execution, on_done, check_stop)
+        run_tasks(todo, execution, on_done)
     finally:
         progress.close()
     wall = time.monotonic() - t0
