@@ -296,8 +296,8 @@ EXAMPLE_PLUGIN = Path(__file__).resolve().parents[1] / "examples" / "auv_ftc_exa
 def plugin_env(tmp_path_factory) -> dict[str, str]:
     """The environment of a user who ``pip install``-ed the example plug-in (into a target
     directory on ``PYTHONPATH``, so the project's own venv is left as it is), plus a plug-in
-    that fails to import, one whose law branches on a value (the scalar engine only) and one
-    whose law diverges when it starts more than 20 m from the reference.
+    that fails to import, one whose law branches on a value (the scalar engine only), one
+    whose law diverges when it starts more than 20 m from the reference and one that raises.
     """
     target = tmp_path_factory.mktemp("site")
     source = tmp_path_factory.mktemp("build") / EXAMPLE_PLUGIN.name  # setuptools builds in the tree
@@ -380,6 +380,36 @@ def plugin_env(tmp_path_factory) -> dict[str, str]:
                 return ControlOutput((push, 0.0 * push), {})
 
         PLUGIN = ControllerPlugin("diverging_law", Gains, Law)
+        """,
+    )
+    installed_dist(
+        target,
+        "raising_law",
+        "raising_law",
+        """
+        from dataclasses import dataclass
+        from auv_ftc_ros.api import ControlOutput, ControllerPlugin, gain
+
+        @dataclass(frozen=True)
+        class Gains:
+            push: float = gain(100.0, "surge force", unit="N", lo=0.0)
+
+        class Law:
+            def __init__(self, gains, context, ops):
+                self.gains = gains
+
+            def reset(self):
+                pass
+
+            def retune(self, gains):
+                self.gains = gains
+
+            def compute(self, t, state, ref):
+                if t > 1.0:  # a bug of the law's own, one second in
+                    raise ZeroDivisionError("the law's own bug")
+                return ControlOutput((self.gains.push, 0.0), {})
+
+        PLUGIN = ControllerPlugin("raising_law", Gains, Law)
         """,
     )
     path = os.pathsep.join(p for p in (str(target), os.environ.get("PYTHONPATH", "")) if p)

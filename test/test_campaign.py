@@ -295,6 +295,21 @@ def test_a_dask_cluster_gives_the_same_runs(reference, tmp_path, dask_cluster):
     assert json.loads((tmp_path / "d" / "summary.json").read_text())["execution"] == "dask"
 
 
+def test_a_scorecard_on_the_dask_cluster_gives_the_local_numbers(tmp_path, dask_cluster):
+    """The scorecard's cells go through the same chunk tasks (runner.run_tasks) on Dask."""
+    mini = Path(__file__).with_name("scorecard_mini.yaml")
+    args = ["scorecard", "--controller", "fxtnn", "--compare", "baseline", "--battery", str(mini)]
+    res = cli(*args, "--out", str(tmp_path / "local"), "--workers", "2")
+    assert res.returncode == 0, res.stderr
+    res = cli(*args, "--out", str(tmp_path / "dask"), "--scheduler", dask_cluster[0])
+    assert res.returncode == 0, res.stderr
+    local, dask = (
+        json.loads((tmp_path / d / "scorecard.json").read_text()) for d in ("local", "dask")
+    )
+    assert dask["run"]["execution"] == "dask" and local["run"]["execution"] == "local"
+    assert dask["cells"] == local["cells"] and dask["totals"] == local["totals"]
+
+
 def _wait_for_chunks(out: Path, proc: subprocess.Popen[str], n: int) -> None:
     log = out / "chunks" / "done.jsonl"
     deadline = time.monotonic() + 120

@@ -58,10 +58,8 @@ def test_the_plug_in_is_found_by_name_in_params_and_sim(plugin_env, hand_pd_sim)
     res = cli(plugin_env, "params", "controller")
     assert res.returncode == 0, res.stderr
     assert "hand_pd.kp" in res.stdout and "position gain (1/s^2)" in res.stdout
-    assert (
-        "fxtnn | baseline | los_pid | open_loop | branching_law | diverging_law | hand_pd"
-        in res.stdout
-    )
+    listed = "fxtnn | baseline | los_pid | open_loop | branching_law | diverging_law | hand_pd"
+    assert listed + " | raising_law" in res.stdout
     m = json.loads((hand_pd_sim / "metrics.json").read_text())
     assert m["controller"] == "hand_pd" and m["diverged_at_s"] is None
     s = np.load(hand_pd_sim / "timeseries.npz")

@@ -12,8 +12,10 @@ import csv
 import json
 import os
 import shutil
+import signal
 import subprocess
 import sys
+import time
 from pathlib import Path
 from typing import Any
 
@@ -23,6 +25,7 @@ from auv_ftc_ros.apps.campaign.spec import CampaignSpec
 from auv_ftc_ros.apps.scorecard.battery import STAT_KEYS, Battery
 from auv_msgs_py.params import ScenarioError
 
+ROOT = Path(__file__).resolve().parents[1]
 MINI = Path(__file__).with_name("scorecard_mini.yaml")
 LAWS = ["hand_pd", "fxtnn", "diverging_law", "branching_law"]
 CHROMIUM = os.environ.get("AUV_FTC_CHROMIUM", "/usr/bin/chromium")
@@ -198,6 +201,32 @@ def test_a_second_run_gives_the_same_numbers_and_resume_computes_only_what_is_mi
     assert res.returncode == 2 and "holds a different scorecard" in res.stderr
 
 
+def test_ctrl_c_keeps_the_finished_cells_and_resume_computes_the_rest(mini, plugin_env, tmp_path):
+    # one worker: six cells in turn, so work is left when the first is written
+    out = tmp_path / "c"
+    args = ["--controller", "fxtnn", "--compare", "baseline,los_pid", "--battery", str(MINI)]
+    cmd = [sys.executable, "-m", "auv_ftc_ros.apps.cli", "scorecard", *args, "--out", str(out)]
+    proc = subprocess.Popen(
+        [*cmd, "--workers", "1"], env=plugin_env, stdout=subprocess.PIPE, stderr=subprocess.PIPE
+    )
+    deadline = time.monotonic() + 120
+    while not list(out.glob("cells/*/*/chunks/chunk_*.json")):
+        assert proc.poll() is None and time.monotonic() < deadline, proc.communicate()
+        time.sleep(0.05)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=120)
+    kept = len(list(out.glob("cells/*/*/chunks/chunk_*.json")))
+    assert proc.returncode == 130, err
+    assert 1 <= kept < 6 and not (out / "scorecard.json").exists()
+    res = cli(plugin_env, *args, "--out", str(out), "--resume")
+    assert res.returncode == 0, res.stderr
+    card = load(out)
+    assert card["run"]["runs_computed"] == 4 * (6 - kept)  # each cell once
+    # fxtnn's entries are the runs of the first card (the same cells, seeds and law)
+    first = {c["name"]: c["results"]["fxtnn"] for c in load(mini[0])["cells"]}
+    assert {c["name"]: c["results"]["fxtnn"] for c in card["cells"]} == first
+
+
 def test_a_cell_a_law_cannot_run_is_marked_and_the_others_go_on(plugin_env, tmp_path):
     out = tmp_path / "batch"
     res = cli(
@@ -205,7 +234,7 @@ def test_a_cell_a_law_cannot_run_is_marked_and_the_others_go_on(plugin_env, tmp_
         "--controller",
         "hand_pd",
         "--compare",
-        "branching_law,fxtnn",
+        "branching_law,raising_law,fxtnn",
         "--battery",
         str(MINI),
         "--cells",
@@ -224,6 +253,11 @@ def test_a_cell_a_law_cannot_run_is_marked_and_the_others_go_on(plugin_env, tmp_
     assert "hand_pd.kp" in pd["reason"] and "500" in pd["reason"]
     assert branching["verdict"] == "not run"
     assert branching["reason"].startswith("the batch engine cannot run it: controller:")
+    raising = cell["results"]["raising_law"]
+    assert (
+        raising["verdict"] == "not run"
+        and "ZeroDivisionError: the law's own bug" in (raising["reason"])
+    )
     assert fxtnn["verdict"] in ("pass", "fail") and fxtnn["runs"] == 4
     assert cell["better"] == []  # one law ran: nothing to compare
     assert "not run" in (out / "scorecard.md").read_text()
@@ -297,3 +331,17 @@ def test_the_report_in_a_real_browser(mini):
         finally:
             browser.close()
     assert problems == [] and outside == [], (problems, outside)
+
+
+def test_the_page_holds_the_battery_s_own_table():
+    doc = (ROOT / "docs" / "scorecard.md").read_text()
+    table = subprocess.run(
+        [sys.executable, str(ROOT / "docs" / "scorecard_cells.py")],
+        capture_output=True,
+        text=True,
+        check=True,
+    ).stdout
+    begin, end = "<!-- scorecard-cells:begin -->\n", "<!-- scorecard-cells:end -->"
+    assert doc[doc.index(begin) + len(begin) : doc.index(end)] == table, (
+        "docs/scorecard.md: regenerate the cells' table with docs/scorecard_cells.py"
+    )

@@ -28,7 +28,7 @@ from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wai
 from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
 import numpy as np
 import yaml
@@ -73,9 +73,7 @@ class ChunkTask:
     engine: str
 
 
-# a finished chunk's rows, and a chunk whose computation raised (None: the error propagates)
-OnDone = Callable[[Hashable, list[dict[str, Any]]], None]
-OnError = Callable[[Hashable, BaseException], None] | None
+K = TypeVar("K", bound=Hashable)  # a task's key: the chunk (a campaign), (job, chunk) (a scorecard)
 
 
 @dataclass
@@ -238,10 +236,10 @@ def save_chunk(out: Path, chunk: int, rows: list[dict[str, Any]], engine: str) -
 
 
 def run_tasks(
-    tasks: Mapping[Hashable, ChunkTask],
+    tasks: Mapping[K, ChunkTask],
     execution: Execution,
-    on_done: OnDone,
-    on_error: OnError = None,
+    on_done: Callable[[K, list[dict[str, Any]]], None],
+    on_error: Callable[[K, BaseException], None] | None = None,
 ) -> None:
     """Compute ``tasks`` (any keys) on the local pool or the Dask cluster of ``execution``, in
     the order given, calling ``on_done(key, rows)`` as each finishes; SIGINT or SIGTERM stops
@@ -256,7 +254,7 @@ def run_tasks(
         run(dict(tasks), execution, on_done, on_error, check_stop)
 
 
-def _result(key: Hashable, fut: Any, on_done: OnDone, on_error: OnError) -> None:
+def _result(key: Any, fut: Any, on_done: Callable[..., None], on_error: Any) -> None:
     try:
         rows = fut.result()
     except BrokenProcessPool:
@@ -270,16 +268,16 @@ def _result(key: Hashable, fut: Any, on_done: OnDone, on_error: OnError) -> None
 
 
 def _run_local(
-    todo: dict[Hashable, ChunkTask],
+    todo: dict[Any, ChunkTask],
     execution: Execution,
-    on_done: OnDone,
-    on_error: OnError,
+    on_done: Callable[..., None],
+    on_error: Any,
     check_stop: Callable[[], None],
 ) -> None:
     retries = 0
     while todo:
         pool = ProcessPoolExecutor(max_workers=execution.workers, initializer=ignore_sigint)
-        futures: dict[Future[list[dict[str, Any]]], Hashable] = {
+        futures: dict[Future[list[dict[str, Any]]], Any] = {
             pool.submit(run_chunk, t.doc, t.chunk, t.runs, t.engine): key for key, t in todo.items()
         }
         workers = _workers(pool)
@@ -335,10 +333,10 @@ def _abandon(pool: ProcessPoolExecutor) -> None:
 
 
 def _run_dask(
-    todo: dict[Hashable, ChunkTask],
+    todo: dict[Any, ChunkTask],
     execution: Execution,
-    on_done: OnDone,
-    on_error: OnError,
+    on_done: Callable[..., None],
+    on_error: Any,
     check_stop: Callable[[], None],
 ) -> None:
     try:
@@ -399,8 +397,7 @@ def run_campaign(
     progress = RunTally(spec.runs, len(done_rows), sum(bool(r["converged"]) for r in done_rows))
     t0 = time.monotonic()
 
-    def on_done(c: Hashable, rows: list[dict[str, Any]]) -> None:
-        assert isinstance(c, int)
+    def on_done(c: int, rows: list[dict[str, Any]]) -> None:
         save_chunk(out, c, rows, execution.engine)
         progress.add(rows)
 

@@ -214,12 +214,12 @@ def packaged_batteries() -> list[str]:
     return sorted({f.stem for d in share_dirs("scorecards") for f in d.glob("*.yaml")})
 
 
-def _envelope(doc: Any, where: str) -> dict[str, Bound]:
+def _envelope(doc: Any, where: str) -> dict[str, Bound | None]:
     if not isinstance(doc, Mapping):
         raise ScenarioError(
             f"{where}: a mapping of numbers to bounds, e.g. converged_pct: {{min: 90}}"
         )
-    out = {}
+    out: dict[str, Bound | None] = {}
     for stat, body in doc.items():
         if stat not in STAT_KEYS:
             raise ScenarioError(f"{where}: unknown number {stat!r}; one of {STAT_KEYS}")
@@ -238,7 +238,7 @@ def _envelope(doc: Any, where: str) -> dict[str, Bound]:
         ):
             raise ScenarioError(f"{where}.{stat}.{op}: a finite number, got {value!r}")
         out[str(stat)] = Bound(str(stat), str(op), float(value))
-    return out  # type: ignore[return-value]
+    return out
 
 
 def _quick(doc: Any, where: str) -> dict[str, Any]:
@@ -251,7 +251,9 @@ def _quick(doc: Any, where: str) -> dict[str, Any]:
     return dict(doc)
 
 
-def _cell(doc: Any, where: str, default: Mapping[str, Bound], quick: Mapping[str, Any]) -> Cell:
+def _cell(
+    doc: Any, where: str, default: Mapping[str, Bound | None], quick: Mapping[str, Any]
+) -> Cell:
     if not isinstance(doc, Mapping):
         raise ScenarioError(f"{where}: a cell is a mapping ({', '.join(CELL_KEYS)})")
     unknown = sorted(set(doc) - set(CELL_KEYS))

@@ -10,7 +10,7 @@ import base64
 import html
 import io
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
@@ -268,7 +268,8 @@ def _law_cell(law: str, result: Mapping[str, Any], is_better: bool) -> str:
         parts.append("</table>")
         parts.append(
             f"<div>{result['runs']} runs: {result['converged']} converged, "
-            f"{result['diverged']} diverged, {result['refused']} refused; {result['engine']} engine</div>"
+            f"{result['diverged']} diverged, {result['refused']} refused; "
+            f"{result['engine']} engine</div>"
         )
     notes = result.get("notes", [])
     if notes:
@@ -307,7 +308,15 @@ def write_html(card: Mapping[str, Any], out: Path, path: Path) -> None:
         f"<figcaption>{html.escape(caption)}</figcaption></figure>"
         for caption, data in figures(card, out)
     )
-    prov = card["provenance"]
+    prov, bat, esc = card["provenance"], card["battery"], html.escape
+    provenance = [
+        f"battery {esc(bat['name'])} ({esc(bat['file'])}), "
+        f"sha256 <code>{esc(bat['sha256'])}</code>",
+        f"packages: {esc(str(prov['packages']))}; git {esc(str(prov['git']))}",
+        f"Python {esc(prov['python'])}, numpy {esc(prov['numpy'])}",
+        f"controllers: {esc(str(prov['controllers']))}",
+        "seeds: " + esc(", ".join(f"{c['name']} {c['seed']}" for c in card["cells"])),
+    ]
     quick = (
         "<p><b>Quick tier</b>: fewer starts and shorter runs, a first look; the battery's "
         "verdict is the full tier.</p>"
@@ -327,19 +336,14 @@ def write_html(card: Mapping[str, Any], out: Path, path: Path) -> None:
 <p>Each law's entry: its verdict against the cell's envelope (bounds in brackets beside their
 numbers, red when missed), its numbers over the cell's runs, and notes; ★ marks the better law
 of the row (passed, then more runs converged, then a smaller median RMS error).</p>
-<label><input type="checkbox" id="only-failed"> only the cells {html.escape(judged)} did not pass</label>
+<label><input type="checkbox" id="only-failed">
+only the cells {html.escape(judged)} did not pass</label>
 <table id="scorecard"><thead><tr><th>cell</th><th>condition</th>{head}</tr></thead>
 <tbody>{"".join(body)}</tbody></table>
 <h2>Figures</h2>
 {figs}
 <h2>Provenance</h2>
-<ul>
-<li>battery {html.escape(card["battery"]["name"])} ({html.escape(card["battery"]["file"])}), sha256 <code>{html.escape(card["battery"]["sha256"])}</code></li>
-<li>packages: {html.escape(str(prov["packages"]))}; git {html.escape(str(prov["git"]))}</li>
-<li>Python {html.escape(prov["python"])}, numpy {html.escape(prov["numpy"])}</li>
-<li>controllers: {html.escape(str(prov["controllers"]))}</li>
-<li>seeds: {html.escape(", ".join(f"{c['name']} {c['seed']}" for c in card["cells"]))}</li>
-</ul>
+<ul>{"".join(f"<li>{p}</li>" for p in provenance)}</ul>
 <script>{_SCRIPT}</script>
 </body></html>
 """

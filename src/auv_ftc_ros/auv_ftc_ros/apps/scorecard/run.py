@@ -16,7 +16,8 @@ import platform
 import subprocess
 import sys
 import time
-from collections.abc import Hashable, Mapping, Sequence
+from collections import Counter
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -45,6 +46,10 @@ FORMAT = 1  # of scorecard.json
 # sample whatever its size, so one run of the paper scenario (200 s) takes about 25 s as a batch
 # and 2 s through sim's loop (docs/scorecard.md, "Speed").
 SCALAR_BELOW = 4
+# What a job costs, for the order of the pool and the ETA only: a batch chunk about the same per
+# sample whatever its size, so its duration; a scalar run about a sixteenth of that (80 s of the
+# paper scenario: 0.8 s through sim's loop, 13 s as a batch of 1 to 64 runs; docs/scorecard.md)
+SCALAR_RUN_SHARE = 1.0 / 16.0
 
 
 @dataclass
@@ -63,11 +68,19 @@ class Job:
     extra: dict[str, Any] = field(default_factory=dict)
 
     @property
-    def run_seconds(self) -> float:
-        """Simulated seconds of the job (runs times duration): the unit of the ETA."""
+    def runs(self) -> int:
+        """How many runs the job has (none when refused)."""
+        return 0 if self.spec is None else self.spec.runs
+
+    @property
+    def cost(self) -> float:
+        """Its estimated cost (:data:`SCALAR_RUN_SHARE`): the unit of the order and the ETA."""
         if self.spec is None:
             return 0.0
-        return self.spec.runs * self.spec.base_scenario().duration
+        duration = self.spec.base_scenario().duration
+        if self.engine == "scalar":
+            return self.spec.runs * duration * SCALAR_RUN_SHARE
+        return duration * len(chunks_of(self.spec))
 
 
 def plan(
@@ -87,13 +100,16 @@ def plan(
         for i, law in enumerate(laws):
             job = Job(cell, law, out / "cells" / cell.name / law)
             doc = cell.doc(law, tier, extra_set if i == 0 else ())
+            jobs.append(job)
             try:
                 job.spec = CampaignSpec.from_dict(doc)
+                why = unsupported_spec(job.spec)
             except ScenarioError as exc:
                 job.result = not_run(f"refused: {exc}")
-                jobs.append(job)
                 continue
-            why = unsupported_spec(job.spec)
+            except Exception as exc:  # a plug-in's own error while it is built: its cells only
+                job.result = not_run(f"the law raised {type(exc).__name__}: {exc}")
+                continue
             if engine == "batch" and why is not None:
                 job.result = not_run(f"the batch engine cannot run it: {why}")
             elif engine == "auto" and why is not None:
@@ -102,7 +118,6 @@ def plan(
                 job.engine = "scalar"
             else:
                 job.engine = "batch" if engine == "auto" else engine
-            jobs.append(job)
     return jobs
 
 
@@ -129,27 +144,27 @@ def check_out(out: Path, request: dict[str, Any], resume: bool) -> None:
 
 
 class Tally:
-    """``scorecard: 12/76 cells, 1034/2400 runs (43 %), ETA 3 min`` on stderr; the ETA from the
-    simulated seconds done per wall second.
+    """``scorecard: 12/76 cells, 1034/2400 runs (43 %), ETA 3 min`` on stderr; the share and the
+    ETA in the jobs' estimated cost (:attr:`Job.cost`).
     """
 
     def __init__(self, jobs: Sequence[Job], done: set[int]) -> None:
-        self.jobs = jobs
-        self.total_cells = sum(j.spec is not None and j.result is None for j in jobs)
-        self.total_runs = sum(j.spec.runs for j in jobs if j.spec is not None and j.result is None)
-        self.total_s = sum(j.run_seconds for j in jobs if j.result is None)
-        self.done_s = sum(jobs[i].run_seconds for i in done)
+        to_run = [j for j in jobs if j.result is None]
+        self.total_cells = len(to_run)
+        self.total_runs = sum(j.runs for j in to_run)
+        self.total_s = sum(j.cost for j in to_run)
+        self.done_s = sum(jobs[i].cost for i in done)
         self.start_s = self.done_s
         self.cells = len(done)
-        self.runs = sum(jobs[i].spec.runs for i in done)  # type: ignore[union-attr]
+        self.runs = sum(jobs[i].runs for i in done)
         self.view = Progress("scorecard", self.total_s, after_s=0.0, every_s=5.0)
         self.t0 = time.monotonic()
 
     def add(self, job: Job) -> None:
         """Count a finished job and show the line."""
         self.cells += 1
-        self.runs += job.spec.runs if job.spec is not None else 0
-        self.done_s += job.run_seconds
+        self.runs += job.runs
+        self.done_s += job.cost
         rate = (self.done_s - self.start_s) / max(time.monotonic() - self.t0, 1e-9)
         eta = (self.total_s - self.done_s) / rate if rate > 0 else math.inf
         pct = 100 * self.done_s / self.total_s if self.total_s else 100.0
@@ -196,7 +211,7 @@ def run_scorecard(
     }
     check_out(out, request, resume)
     jobs = plan(chosen, laws, tier, out, execution.engine, extra_set)
-    tasks: dict[Hashable, ChunkTask] = {}
+    tasks: dict[tuple[int, int], ChunkTask] = {}  # (job, chunk)
     done: set[int] = set()
     for i, job in enumerate(jobs):
         if job.result is not None or job.spec is None:
@@ -211,23 +226,27 @@ def run_scorecard(
         for c in missing:
             tasks[(i, c)] = ChunkTask(doc, c, chunks[c], job.engine)
     # the longest first, so the pool's last minutes are not one long cell alone
-    order = sorted(tasks, key=lambda k: -jobs[k[0]].run_seconds)  # type: ignore[index]
-    remaining = {i: sum(1 for k in tasks if k[0] == i) for i in range(len(jobs))}  # type: ignore[index]
+    order = sorted(tasks, key=lambda k: -jobs[k[0]].cost)
+    remaining = Counter(i for i, _ in tasks)  # chunks left per job
     tally = Tally(jobs, done)
     t0 = time.monotonic()
 
-    def on_done(key: Hashable, rows: list[dict[str, Any]]) -> None:
-        i, c = key  # type: ignore[misc]
+    def on_done(key: tuple[int, int], rows: list[dict[str, Any]]) -> None:
+        i, c = key
         job = jobs[i]
+        if job.result is not None:  # another chunk of it raised: the job is marked already
+            return
         save_chunk(job.out, c, rows, job.engine)
         job.computed += len(rows)
         remaining[i] -= 1
         if remaining[i] == 0:
             tally.add(job)
 
-    def on_error(key: Hashable, exc: BaseException) -> None:
-        i, _ = key  # type: ignore[misc]
+    def on_error(key: tuple[int, int], exc: BaseException) -> None:
+        i, _ = key
         job = jobs[i]
+        if job.result is not None:
+            return
         job.result = not_run(f"the law raised {type(exc).__name__}: {exc}")
         print(f"scorecard: {job.cell.name} {job.law}: {job.result['reason']}", file=sys.stderr)
         remaining[i] = -1
@@ -363,13 +382,13 @@ def provenance(laws: Sequence[str]) -> dict[str, Any]:
 
     from auv_ftc_ros.builders.plugins import ENTRY_POINT_GROUP
 
-    packages = {}
+    packages: dict[str, str | None] = {}
     for name in ("auv_ftc_ros", "auv_plant_sim", "auv_msgs_py"):
         try:
             packages[name] = version(name)
         except PackageNotFoundError:
             packages[name] = None
-    controllers = {}
+    controllers: dict[str, str] = {}
     for ep in entry_points(group=ENTRY_POINT_GROUP):
         if ep.name in laws:
             dist = ep.dist

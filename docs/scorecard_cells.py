@@ -1,0 +1,39 @@
+"""The table of a battery's cells in docs/scorecard.md, from the battery file itself (the one
+place its facts live); ``test/test_scorecard.py`` checks that the page holds it.
+
+    .venv/bin/python docs/scorecard_cells.py [v1]
+"""
+
+from __future__ import annotations
+
+import sys
+
+from auv_ftc_ros.apps.scorecard.battery import STATS, Battery
+
+LABELS = {s.key: s.label for s in STATS}
+
+
+def cells_table(which: str = "v1") -> str:
+    """One row per cell: name, what it tests, scenario, runs, duration, the convergence test,
+    the envelope and what ``--quick`` changes.
+    """
+    battery = Battery.load(which)
+    lines = [
+        "| cell | condition | scenario | runs | s | converged = within | envelope | --quick |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for c in battery.cells:
+        s = c.spec
+        bounds = ", ".join(f"{LABELS[b.stat]} {b.text}" for b in c.envelope)
+        quick = ", ".join(f"{k} {' '.join(v) if k == 'set' else v}" for k, v in c.quick.items())
+        window = s.get("converge_window", "last 20 s")
+        lines.append(
+            f"| `{c.name}` | {c.why} | {s.get('scenario', 'paper')} | {s.get('runs', 100)} "
+            f"| {s.get('duration', '')} | {s.get('converge_tol', 0.2)} m over {window} s "
+            f"| {bounds} | {quick} |"
+        )
+    return "\n".join(lines) + "\n"
+
+
+if __name__ == "__main__":
+    sys.stdout.write(cells_table(*sys.argv[1:]))
