@@ -323,94 +323,58 @@ def plugin_env(tmp_path_factory) -> dict[str, str]:
     installed_dist(
         target, "broken_law", "broken_law", "raise ImportError('no module named scipy_fancy')\n"
     )
-    installed_dist(
-        target,
-        "branching_law",
-        "branching_law",
-        """
-        from dataclasses import dataclass
-        from auv_ftc_ros.api import ControlOutput, ControllerPlugin, gain
-
-        @dataclass(frozen=True)
-        class Gains:
-            k: float = gain(100.0, "gain", unit="N/m", lo=0.0)
-
-        class Law:
-            def __init__(self, gains, context, ops):
-                self.gains = gains
-
-            def reset(self):
-                pass
-
-            def retune(self, gains):
-                self.gains = gains
-
-            def compute(self, t, state, ref):
-                push = self.gains.k if state.x < ref.pos[0] else -self.gains.k  # a branch
-                return ControlOutput((push, 0.0), {})
-
-        PLUGIN = ControllerPlugin("branching_law", Gains, Law)
-        """,
-    )
-    installed_dist(
-        target,
-        "diverging_law",
-        "diverging_law",
-        """
-        from dataclasses import dataclass
-        from auv_ftc_ros.api import ControlOutput, ControllerPlugin, gain
-
-        @dataclass(frozen=True)
-        class Gains:
-            push: float = gain(100.0, "surge force", unit="N", lo=0.0)
-
-        class Law:
-            def __init__(self, gains, context, ops):
-                self.gains, self.ops = gains, ops
-
-            def reset(self):
-                pass
-
-            def retune(self, gains):
-                self.gains = gains
-
-            def compute(self, t, state, ref):
-                far = self.ops.hypot(state.x - ref.pos[0], state.y - ref.pos[1]) > 20.0
-                push = self.ops.where(far & (t < 1.0), float("nan"), self.gains.push)
-                return ControlOutput((push, 0.0 * push), {})
-
-        PLUGIN = ControllerPlugin("diverging_law", Gains, Law)
-        """,
-    )
-    installed_dist(
-        target,
-        "raising_law",
-        "raising_law",
-        """
-        from dataclasses import dataclass
-        from auv_ftc_ros.api import ControlOutput, ControllerPlugin, gain
-
-        @dataclass(frozen=True)
-        class Gains:
-            push: float = gain(100.0, "surge force", unit="N", lo=0.0)
-
-        class Law:
-            def __init__(self, gains, context, ops):
-                self.gains = gains
-
-            def reset(self):
-                pass
-
-            def retune(self, gains):
-                self.gains = gains
-
-            def compute(self, t, state, ref):
-                if t > 1.0:  # a bug of the law's own, one second in
-                    raise ZeroDivisionError("the law's own bug")
-                return ControlOutput((self.gains.push, 0.0), {})
-
-        PLUGIN = ControllerPlugin("raising_law", Gains, Law)
-        """,
-    )
+    laws = {
+        # a branch on a value: the batch engine cannot run it
+        "branching_law": "push = self.gains.push if state.x < ref.pos[0] else -self.gains.push",
+        # non-finite at once when it starts more than 20 m from the reference
+        "diverging_law": """
+            far = self.ops.hypot(state.x - ref.pos[0], state.y - ref.pos[1]) > 20.0
+            push = self.ops.where(far & (t < 1.0), float("nan"), self.gains.push)""",
+        # a bug of the law's own, one second in
+        "raising_law": """
+            if t > 1.0:
+                raise ZeroDivisionError("the law's own bug")
+            push = self.gains.push""",
+    }
+    for name, compute in laws.items():
+        installed_dist(target, name, name, _law_module(name, compute))
     path = os.pathsep.join(p for p in (str(target), os.environ.get("PYTHONPATH", "")) if p)
     return dict(os.environ, PYTHONPATH=path, ROS_DOMAIN_ID=str(fresh_domain()))
+
+
+def _law_module(name: str, compute: str) -> str:
+    """A plug-in module: one gain ``push`` (N), a stateless law whose ``compute`` is the given
+    lines ending with ``push`` set, commanding ``(push, 0)``.
+    """
+    body = textwrap.indent(textwrap.dedent(compute).strip("\n"), " " * 8)
+    return (
+        textwrap.dedent(
+            """
+            from dataclasses import dataclass
+            from auv_ftc_ros.api import ControlOutput, ControllerPlugin, gain
+
+            @dataclass(frozen=True)
+            class Gains:
+                push: float = gain(100.0, "surge force", unit="N", lo=0.0)
+
+            class Law:
+                def __init__(self, gains, context, ops):
+                    self.gains, self.ops = gains, ops
+
+                def reset(self):
+                    pass
+
+                def retune(self, gains):
+                    self.gains = gains
+
+                def compute(self, t, state, ref):
+            """
+        )
+        + body
+        + f"""
+        return ControlOutput((push, 0.0 * push), {{}})
+
+
+PLUGIN = ControllerPlugin("{name}", Gains, Law)
+"""
+    )

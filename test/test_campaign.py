@@ -299,6 +299,7 @@ def test_a_scorecard_on_the_dask_cluster_gives_the_local_numbers(tmp_path, dask_
     """The scorecard's cells go through the same chunk tasks (runner.run_tasks) on Dask."""
     mini = Path(__file__).with_name("scorecard_mini.yaml")
     args = ["scorecard", "--controller", "fxtnn", "--compare", "baseline", "--battery", str(mini)]
+    args += ["--cells", "near"]
     res = cli(*args, "--out", str(tmp_path / "local"), "--workers", "2")
     assert res.returncode == 0, res.stderr
     res = cli(*args, "--out", str(tmp_path / "dask"), "--scheduler", dask_cluster[0])

@@ -103,7 +103,7 @@ def test_v1_covers_every_condition_and_builds_for_every_builtin_law():
 def test_the_quick_tier_and_a_judged_law_s_set_change_only_what_they_say():
     cell = Battery.load(MINI).select(["near"])[0]
     full, quick = cell.doc("fxtnn", "full"), cell.doc("fxtnn", "quick", ["plant.dt=0.002"])
-    assert full["runs"] == 4 and quick["runs"] == 2
+    assert full["runs"] == 16 and quick["runs"] == 2
     assert (full["duration"], quick["duration"]) == (6.0, 4.0)
     assert quick["converge_window"] == [2.0, 4.0]
     assert quick["set"] == [*full["set"], "plant.dt=0.002"]
@@ -152,9 +152,9 @@ def test_the_outputs_mark_each_cell_with_its_verdict_or_its_reason(mini):
             # the numbers are the cell's runs: its runs.csv says the same
             with (out / "cells" / cell["name"] / law / "runs.csv").open() as f:
                 rows = list(csv.DictReader(f))
-            assert len(rows) == r["runs"] == 4
+            assert len(rows) == r["runs"] == 16
             assert sum(row["converged"] == "true" for row in rows) == r["converged"]
-            assert r["stats"]["converged_pct"] == pytest.approx(100 * r["converged"] / 4)
+            assert r["stats"]["converged_pct"] == pytest.approx(100 * r["converged"] / 16)
         assert cell["better"] and set(cell["better"]) <= set(LAWS)
     # the law that branches on a value: the scalar engine, and the cell says why
     for cell in cells.values():
@@ -163,9 +163,9 @@ def test_the_outputs_mark_each_cell_with_its_verdict_or_its_reason(mini):
         assert cell["results"]["hand_pd"]["engine"] == "batch"
     # the law that diverges far from the path: those runs and why, the other cell clean
     far, near = cells["far"]["results"]["diverging_law"], cells["near"]["results"]["diverging_law"]
-    assert far["verdict"] == "fail" and far["diverged"] == 4
+    assert far["verdict"] == "fail" and far["diverged"] == 16
     assert far["stats"]["rms_m_p50"] == "inf" and far["stats"]["converged_pct"] == 0.0
-    assert any(n.startswith("diverged in 4/4 runs (run 0 at ") for n in far["notes"]), far
+    assert any(n.startswith("diverged in 16/16 runs (run 0 at ") for n in far["notes"]), far
     assert near["diverged"] == 0 and not any("diverged" in n for n in near["notes"])
     # the threshold beside its number
     near_pd = cells["near"]["results"]["hand_pd"]
@@ -175,7 +175,7 @@ def test_the_outputs_mark_each_cell_with_its_verdict_or_its_reason(mini):
     md = (out / "scorecard.md").read_text()
     assert "| cell | hand_pd | fxtnn | diverging_law | branching_law |" in md
     assert md.count("\n| near |") == 1 and md.count("\n| far |") == 1
-    assert "diverging_law: diverged in 4/4 runs" in md
+    assert "diverging_law: diverged in 16/16 runs" in md
     assert "scorecard mini hand_pd:" in res.stdout and "ETA" in res.stderr
 
 
@@ -188,12 +188,12 @@ def test_a_second_run_gives_the_same_numbers_and_resume_computes_only_what_is_mi
     res = cli(plugin_env, *args, "--out", str(two))
     assert res.returncode == 0, res.stderr
     assert numbers(load(two)) == numbers(first)
-    assert first["run"]["runs_computed"] == load(two)["run"]["runs_computed"] == 32
+    assert first["run"]["runs_computed"] == load(two)["run"]["runs_computed"] == 128
     # a lost cell: --resume computes it alone, and the card is the same
     (two / "cells" / "far" / "fxtnn" / "chunks" / "chunk_00000.json").unlink()
     res = cli(plugin_env, *args, "--out", str(two), "--resume")
     assert res.returncode == 0, res.stderr
-    assert load(two)["run"]["runs_computed"] == 4
+    assert load(two)["run"]["runs_computed"] == 16
     assert numbers(load(two)) == numbers(first)
     res = cli(plugin_env, *args, "--out", str(two))
     assert res.returncode == 2 and "holds a scorecard already; --resume" in res.stderr
@@ -221,7 +221,7 @@ def test_ctrl_c_keeps_the_finished_cells_and_resume_computes_the_rest(mini, plug
     res = cli(plugin_env, *args, "--out", str(out), "--resume")
     assert res.returncode == 0, res.stderr
     card = load(out)
-    assert card["run"]["runs_computed"] == 4 * (6 - kept)  # each cell once
+    assert card["run"]["runs_computed"] == 16 * (6 - kept)  # each cell once
     # fxtnn's entries are the runs of the first card (the same cells, seeds and law)
     first = {c["name"]: c["results"]["fxtnn"] for c in load(mini[0])["cells"]}
     assert {c["name"]: c["results"]["fxtnn"] for c in card["cells"]} == first
@@ -258,7 +258,7 @@ def test_a_cell_a_law_cannot_run_is_marked_and_the_others_go_on(plugin_env, tmp_
         raising["verdict"] == "not run"
         and "ZeroDivisionError: the law's own bug" in (raising["reason"])
     )
-    assert fxtnn["verdict"] in ("pass", "fail") and fxtnn["runs"] == 4
+    assert fxtnn["verdict"] in ("pass", "fail") and fxtnn["runs"] == 16
     assert cell["better"] == []  # one law ran: nothing to compare
     assert "not run" in (out / "scorecard.md").read_text()
     res = cli(plugin_env, "--controller", "hand_pd", "--battery", str(MINI), "--cells", "nope")
@@ -316,7 +316,7 @@ def test_the_report_in_a_real_browser(mini):
                 assert rows.nth(i).locator(":scope > td.better").count() >= 1
             far = page.locator('#scorecard > tbody > tr[data-cell="far"]')
             assert (
-                "diverged in 4/4 runs" in far.locator('td[data-law="diverging_law"]').inner_text()
+                "diverged in 16/16 runs" in far.locator('td[data-law="diverging_law"]').inner_text()
             )
             images = page.evaluate(
                 "Array.from(document.images).map(i => [i.complete, i.naturalWidth,"

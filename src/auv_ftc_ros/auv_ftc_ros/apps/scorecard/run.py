@@ -42,13 +42,11 @@ from auv_ftc_ros.apps.scorecard.judge import NOT_RUN, better, judge, not_run
 from auv_msgs_py.params import ScenarioError
 
 FORMAT = 1  # of scorecard.json
-# A cell of fewer runs goes to the scalar engine under "auto": a batch costs about the same per
-# sample whatever its size, so one run of the paper scenario (200 s) takes about 25 s as a batch
-# and 2 s through sim's loop (docs/scorecard.md, "Speed").
-SCALAR_BELOW = 4
-# What a job costs, for the order of the pool and the ETA only: a batch chunk about the same per
-# sample whatever its size, so its duration; a scalar run about a sixteenth of that (80 s of the
-# paper scenario: 0.8 s through sim's loop, 13 s as a batch of 1 to 64 runs; docs/scorecard.md)
+# What a job costs, for the engine "auto" picks, the order of the pool and the ETA: a batch
+# chunk costs about the same per sample whatever its size (numpy's cost per call), a run through
+# sim's loop about a sixteenth of that. One run of the paper scenario (200 s) took 6.8 s through
+# sim's loop and 100 s as a batch of one; a quick cell of 8 runs, 54-61 s against 109-114 s
+# (docs/scorecard.md, "Speed"). So a cell of fewer than 16 runs goes to the scalar engine.
 SCALAR_RUN_SHARE = 1.0 / 16.0
 
 
@@ -74,7 +72,7 @@ class Job:
 
     @property
     def cost(self) -> float:
-        """Its estimated cost (:data:`SCALAR_RUN_SHARE`): the unit of the order and the ETA."""
+        """Its estimated cost (:data:`SCALAR_RUN_SHARE`), in seconds of a batch chunk."""
         if self.spec is None:
             return 0.0
         duration = self.spec.base_scenario().duration
@@ -114,8 +112,8 @@ def plan(
                 job.result = not_run(f"the batch engine cannot run it: {why}")
             elif engine == "auto" and why is not None:
                 job.engine, job.engine_note = "scalar", f"scalar engine: {why}"
-            elif engine == "auto" and job.spec.runs < SCALAR_BELOW:
-                job.engine = "scalar"
+            elif engine == "auto" and job.spec.runs * SCALAR_RUN_SHARE < 1.0:
+                job.engine = "scalar"  # faster for a few runs (SCALAR_RUN_SHARE)
             else:
                 job.engine = "batch" if engine == "auto" else engine
     return jobs
