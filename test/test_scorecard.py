@@ -173,6 +173,7 @@ def test_the_outputs_mark_each_cell_with_its_verdict_or_its_reason(mini):
     assert settle["threshold"] == 5.0 and settle["pass"] == (settle["value"] <= 5.0)
     assert card["totals"]["diverging_law"]["fail"] >= 1
     md = (out / "scorecard.md").read_text()
+    assert md.splitlines()[0] == "# auv-ftc scorecard mini: hand_pd"  # whole, full tier
     assert "| cell | hand_pd | fxtnn | diverging_law | branching_law |" in md
     assert md.count("\n| near |") == 1 and md.count("\n| far |") == 1
     assert "diverging_law: diverged in 16/16 runs" in md
@@ -260,7 +261,8 @@ def test_a_cell_a_law_cannot_run_is_marked_and_the_others_go_on(plugin_env, tmp_
     )
     assert fxtnn["verdict"] in ("pass", "fail") and fxtnn["runs"] == 16
     assert cell["better"] == []  # one law ran: nothing to compare
-    assert "not run" in (out / "scorecard.md").read_text()
+    md = (out / "scorecard.md").read_text()
+    assert "not run" in md and "(partial card: 1 of the battery's 2 cells)" in md.splitlines()[0]
     res = cli(plugin_env, "--controller", "hand_pd", "--battery", str(MINI), "--cells", "nope")
     assert res.returncode == 2 and "--cells: ['nope'] not in battery mini" in res.stderr
 

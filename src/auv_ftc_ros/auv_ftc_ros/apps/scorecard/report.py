@@ -43,6 +43,22 @@ def number(stat: str, value: Any) -> str:
     return f"{text} {unit}"
 
 
+def caveats(card: Mapping[str, Any]) -> list[str]:
+    """What the card is not: the quick tier, a partial card."""
+    out = []
+    if card["tier"] == "quick":
+        out.append("quick tier: fewer starts and shorter runs, a first look, not the verdict")
+    if len(card["cells"]) < card["battery_cells"]:
+        out.append(
+            f"partial card: {len(card['cells'])} of the battery's {card['battery_cells']} cells"
+        )
+    return out
+
+
+def _runs(n: int | None) -> str:
+    return "no runs" if n is None else f"{n} run" + ("" if n == 1 else "s")
+
+
 def _bound_text(check: Mapping[str, Any]) -> str:
     return f"{'≥' if check['bound'] == 'min' else '≤'} {check['threshold']:g}"
 
@@ -68,7 +84,7 @@ def write_markdown(card: Mapping[str, Any], path: Path) -> None:
     laws = card["controllers"]
     lines = [
         f"# auv-ftc scorecard {card['battery']['name']}: {card['controller']}"
-        + (" (quick tier: a first look, not the verdict)" if card["tier"] == "quick" else ""),
+        + "".join(f" ({c})" for c in caveats(card)),
         "",
         f"`{card['command']}`",
         "",
@@ -94,7 +110,7 @@ def write_markdown(card: Mapping[str, Any], path: Path) -> None:
             for b in cell["envelope"]
         )
         lines.append(
-            f"- **{cell['name']}**: {cell['why']} {cell['runs']} runs, seed {cell['seed']}, "
+            f"- **{cell['name']}**: {cell['why']} {_runs(cell['runs'])}, seed {cell['seed']}, "
             f"{cell['duration_s']} s, converged = within {cell['converge_tol_m']} m over "
             f"{cell['converge_window_s']} s. Envelope: {bounds or 'none'}."
         )
@@ -267,7 +283,7 @@ def _law_cell(law: str, result: Mapping[str, Any], is_better: bool) -> str:
             )
         parts.append("</table>")
         parts.append(
-            f"<div>{result['runs']} runs: {result['converged']} converged, "
+            f"<div>{_runs(result['runs'])}: {result['converged']} converged, "
             f"{result['diverged']} diverged, {result['refused']} refused; "
             f"{result['engine']} engine</div>"
         )
@@ -290,8 +306,8 @@ def write_html(card: Mapping[str, Any], out: Path, path: Path) -> None:
     for cell in card["cells"]:
         defn = (
             f"{html.escape(cell['why'])}<br><small>scenario {html.escape(str(cell['scenario']))}, "
-            f"{cell['runs']} runs, seed {cell['seed']}, {cell['duration_s']} s; converged = within "
-            f"{cell['converge_tol_m']} m over {cell['converge_window_s']} s</small>"
+            f"{_runs(cell['runs'])}, seed {cell['seed']}, {cell['duration_s']} s; converged = "
+            f"within {cell['converge_tol_m']} m over {cell['converge_window_s']} s</small>"
         )
         tds = "".join(_law_cell(law, cell["results"][law], law in cell["better"]) for law in laws)
         body.append(
@@ -317,12 +333,7 @@ def write_html(card: Mapping[str, Any], out: Path, path: Path) -> None:
         f"controllers: {esc(str(prov['controllers']))}",
         "seeds: " + esc(", ".join(f"{c['name']} {c['seed']}" for c in card["cells"])),
     ]
-    quick = (
-        "<p><b>Quick tier</b>: fewer starts and shorter runs, a first look; the battery's "
-        "verdict is the full tier.</p>"
-        if card["tier"] == "quick"
-        else ""
-    )
+    quick = "".join(f"<p><b>{html.escape(c)}</b></p>" for c in caveats(card))
     page = f"""<!doctype html>
 <html lang="en"><head><meta charset="utf-8">
 <title>{html.escape(title)}</title>

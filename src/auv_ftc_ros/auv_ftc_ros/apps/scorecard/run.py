@@ -338,6 +338,7 @@ def assemble(
             "description": battery.description,
         },
         "tier": tier,
+        "battery_cells": len(battery.cells),  # more than the card's: a partial card (--cells)
         "controller": laws[0],
         "controllers": list(laws),
         "set": list(extra_set),
