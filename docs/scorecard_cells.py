@@ -25,7 +25,11 @@ def cells_table(which: str = "v1") -> str:
     for c in battery.cells:
         s = c.spec
         bounds = ", ".join(f"{LABELS[b.stat]} {b.text}" for b in c.envelope)
-        quick = ", ".join(f"{k} {' '.join(v) if k == 'set' else v}" for k, v in c.quick.items())
+        q = c.doc("fxtnn", "quick")  # what --quick runs (the law only names the runs)
+        added = q.get("set", [])[len(s.get("set", [])) :]
+        runs = f"{q['runs']} run" + ("s" if q["runs"] != 1 else "")
+        quick = f"{runs}, {q.get('duration', '')} s, over {q.get('converge_window')} s"
+        quick += f", {' '.join(added)}" if added else ""
         window = s.get("converge_window", "last 20 s")
         lines.append(
             f"| `{c.name}` | {c.why} | {s.get('scenario', 'paper')} | {s.get('runs', 100)} "

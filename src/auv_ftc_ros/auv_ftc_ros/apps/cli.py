@@ -1,8 +1,8 @@
 """``auv-ftc``: command-line entry point, one function per command adding its parser
 (``_add_sim``, ...) and one running it (``_cmd_sim``, ...): ``sim`` (offline closed loop),
 ``analyze`` (bags), ``sil`` (the node graph), ``node`` (one node of it, for a graph spread over
-containers), ``campaign``, ``param`` / ``params`` (live parameters, the parameter table) and
-``bench``.
+containers), ``campaign``, ``scorecard`` (a law judged over a versioned battery), ``param`` /
+``params`` (live parameters, the parameter table) and ``bench``.
 """
 
 from __future__ import annotations
@@ -359,7 +359,8 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="auv-ftc",
         description="SIL testbed for fault-tolerant quantized AUV control: run the paper's "
-        "scenarios offline (sim) or over the ROS 2 node graph (sil), analyse bags, run campaigns, "
+        "scenarios offline (sim) or over the ROS 2 node graph (sil), analyse bags, run campaigns "
+        "and scorecards, "
         "set parameters of a running graph, list every parameter, benchmark.",
         epilog="Each command has its own --help. Docs: README.md and docs/ in the repository.",
     )
@@ -488,8 +489,6 @@ def _add_execution(p: argparse.ArgumentParser, what: str) -> None:
 
 
 def _cmd_scorecard(args: argparse.Namespace) -> int:
-    import shlex
-
     from auv_ftc_ros.apps.campaign.runner import Execution
     from auv_ftc_ros.apps.scorecard.battery import Battery
     from auv_ftc_ros.apps.scorecard.report import write_reports
