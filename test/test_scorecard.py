@@ -21,8 +21,8 @@ from typing import Any
 
 import pytest
 
-from auv_ftc_ros.apps.campaign.spec import CampaignSpec
 from auv_ftc_ros.apps.scorecard.battery import STAT_KEYS, Battery
+from auv_ftc_ros.apps.scorecard.run import plan
 from auv_msgs_py.params import ScenarioError
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -73,7 +73,7 @@ def mini(plugin_env, tmp_path_factory) -> tuple[Path, subprocess.CompletedProces
     return out, res
 
 
-def test_v1_covers_every_condition_and_builds_for_every_builtin_law():
+def test_v1_covers_every_condition_and_builds_for_every_builtin_law(tmp_path):
     battery = Battery.load("v1")
     assert battery.name == "v1" and len(battery.sha256) == 64
     specs = {c.name: c.spec for c in battery.cells}
@@ -92,12 +92,13 @@ def test_v1_covers_every_condition_and_builds_for_every_builtin_law():
         assert any(f"navigation.preset={preset}" in text for text in sets.values()), preset
     for cell in battery.cells:
         assert any(b.stat == "converged_pct" for b in cell.envelope), cell.name
-        for law in ("fxtnn", "baseline", "los_pid"):
-            for tier in ("full", "quick"):
-                spec = CampaignSpec.from_dict(cell.doc(law, tier))  # refused: raises
-                assert spec.chunk_size == spec.runs
-                if tier == "quick":
-                    assert spec.runs <= 8
+    laws = ("fxtnn", "baseline", "los_pid")
+    for tier in ("full", "quick"):
+        for job in plan(battery.cells, laws, tier, tmp_path, "auto"):
+            assert job.result is None, (job.cell.name, job.law, job.result)  # none refused
+            assert job.spec is not None and job.spec.chunk_size == job.spec.runs
+            assert job.spec.runs <= 8 if tier == "quick" else job.spec.runs >= 1
+            assert job.engine == ("scalar" if job.spec.runs < 16 else "batch")
 
 
 def test_the_quick_tier_and_a_judged_law_s_set_change_only_what_they_say():

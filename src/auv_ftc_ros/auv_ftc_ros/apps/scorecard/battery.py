@@ -21,7 +21,7 @@ from typing import Any
 
 import yaml
 
-from auv_ftc_ros.apps.campaign.spec import SPEC_KEYS
+from auv_ftc_ros.apps.campaign.spec import SPEC_FIELDS, SPEC_KEYS
 from auv_ftc_ros.builders.scenario import share_dirs
 from auv_msgs_py.params import ScenarioError
 
@@ -110,13 +110,12 @@ class Cell:
             for key, value in self.quick.items():
                 if key == "set":
                     doc["set"] = [*doc.get("set", []), *value]
-                elif key == "runs":
-                    doc["runs"] = min(int(doc.get("runs", 100)), int(value))
+                elif key == "runs":  # the first runs of the full tier's draws
+                    doc["runs"] = min(int(doc.get("runs", SPEC_FIELDS["runs"].default)), value)
                 else:
                     doc[key] = value
         if extra_set:
             doc["set"] = [*doc.get("set", []), *extra_set]
-        doc["chunk_size"] = int(doc.get("runs", 100))  # one chunk: a batch costs per sample
         return doc
 
 

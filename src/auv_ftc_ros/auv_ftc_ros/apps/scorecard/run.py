@@ -101,6 +101,7 @@ def plan(
             jobs.append(job)
             try:
                 job.spec = CampaignSpec.from_dict(doc)
+                job.spec.chunk_size = job.spec.runs  # one chunk: a batch costs per sample
                 why = unsupported_spec(job.spec)
             except ScenarioError as exc:
                 job.result = not_run(f"refused: {exc}")
