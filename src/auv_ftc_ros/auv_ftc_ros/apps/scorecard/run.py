@@ -18,7 +18,7 @@ import sys
 import time
 from collections import Counter
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -61,9 +61,7 @@ class Job:
     engine: str = "auto"
     engine_note: str | None = None
     result: dict[str, Any] | None = None  # set early when the law cannot run the cell
-    computed: int = 0
-    wall_s: float = 0.0
-    extra: dict[str, Any] = field(default_factory=dict)
+    computed: int = 0  # runs this invocation computed (not the ones resumed from disk)
 
     @property
     def runs(self) -> int:
