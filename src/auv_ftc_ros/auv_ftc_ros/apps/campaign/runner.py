@@ -123,18 +123,34 @@ def prepare_out(spec: CampaignSpec, out: Path, resume: bool) -> None:
         ScenarioError: ``out`` holds something else, or a campaign without ``--resume``.
 
     """
-    stored = out / "spec.yaml"
     text = yaml.safe_dump(spec.source | {"chunk_size": spec.chunk_size}, sort_keys=False)
+    claim_out(out, "spec.yaml", text, yaml.safe_load, "campaign", resume)
+    (out / "chunks").mkdir(exist_ok=True)
+
+
+def claim_out(
+    out: Path, name: str, text: str, parse: Callable[[str], Any], what: str, resume: bool
+) -> None:
+    """Make ``out`` the directory of one ``what`` (a campaign, a scorecard) described by the file
+    ``name`` with ``text``: new or empty, it is created and the file written; holding the same
+    description (as ``parse`` reads it), it is taken only with ``resume``.
+
+    Raises:
+        ScenarioError: ``out`` holds another description, one without ``resume``, or files
+            that are not a ``what``'s.
+
+    """
+    stored = out / name
     if stored.exists():
         if not resume:
-            raise ScenarioError(f"{out} holds a campaign already; --resume to continue it")
-        if yaml.safe_load(stored.read_text()) != yaml.safe_load(text):
-            raise ScenarioError(f"{out} holds a different campaign (spec.yaml differs); new --out")
-    elif out.exists() and any(out.iterdir()):
-        raise ScenarioError(f"{out} exists and is not a campaign directory; choose a new --out")
-    (out / "chunks").mkdir(parents=True, exist_ok=True)
-    if not stored.exists():
-        _write_atomic(stored, text)
+            raise ScenarioError(f"{out} holds a {what} already; --resume to continue it")
+        if parse(stored.read_text()) != parse(text):
+            raise ScenarioError(f"{out} holds a different {what} ({name} differs); new --out")
+        return
+    if out.exists() and any(out.iterdir()):
+        raise ScenarioError(f"{out} exists and is not a {what} directory; choose a new --out")
+    out.mkdir(parents=True, exist_ok=True)
+    _write_atomic(stored, text)
 
 
 def finished_chunks(out: Path, n: int) -> set[int]:
@@ -405,13 +421,22 @@ def run_campaign(
         run_tasks(todo, execution, on_done)
     finally:
         progress.close()
-    wall = time.monotonic() - t0
-    rows = [r for c in range(len(chunks)) for r in load_chunk(out, c)]
+    _, summary = write_results(spec, out, time.monotonic() - t0, execution, computed, engine)
+    return summary
+
+
+def write_results(
+    spec: CampaignSpec, out: Path, wall: float, execution: Execution, computed: int, engine: str
+) -> tuple[list[dict[str, Any]], dict[str, Any]]:
+    """``runs.csv`` and ``summary.json`` of a campaign whose chunks are all on disk (``wall``,
+    ``computed`` and ``engine``: this invocation's); returns its rows, by run id, and summary.
+    """
+    rows = [r for c in range(len(chunks_of(spec))) for r in load_chunk(out, c)]
     rows.sort(key=lambda r: r["run"])
     write_runs_csv(out / "runs.csv", spec, rows)
     summary = summarize(spec, rows, wall, execution, computed, engine)
     _write_atomic(out / "summary.json", json.dumps(summary, indent=2) + "\n")
-    return summary
+    return rows, summary
 
 
 def load_chunk(out: Path, chunk: int) -> list[dict[str, Any]]:

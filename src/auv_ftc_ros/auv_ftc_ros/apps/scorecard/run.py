@@ -27,13 +27,12 @@ from auv_ftc_ros.apps.campaign.runner import (
     ChunkTask,
     Execution,
     chunks_of,
+    claim_out,
     finished_chunks,
     prepare_out,
-    read_rows,
     run_tasks,
     save_chunk,
-    summarize,
-    write_runs_csv,
+    write_results,
 )
 from auv_ftc_ros.apps.campaign.spec import CampaignSpec
 from auv_ftc_ros.apps.progress import Progress
@@ -118,28 +117,6 @@ def plan(
     return jobs
 
 
-def check_out(out: Path, request: dict[str, Any], resume: bool) -> None:
-    """``out`` is new (or empty), or holds this very request (``resume``).
-
-    Raises:
-        ScenarioError: a scorecard there without ``--resume``, or a different one.
-
-    """
-    stored = out / "request.json"
-    if stored.exists():
-        if not resume:
-            raise ScenarioError(f"{out} holds a scorecard already; --resume to continue it")
-        if json.loads(stored.read_text()) != request:
-            raise ScenarioError(
-                f"{out} holds a different scorecard (request.json differs); new --out"
-            )
-        return
-    if out.exists() and any(out.iterdir()):
-        raise ScenarioError(f"{out} exists and is not a scorecard directory; choose a new --out")
-    out.mkdir(parents=True, exist_ok=True)
-    stored.write_text(json.dumps(request, indent=2) + "\n")
-
-
 class Tally:
     """``scorecard: 12/76 cells, 1034/2400 runs (43 %), ETA 3 min`` on stderr; the share and the
     ETA in the jobs' estimated cost (:attr:`Job.cost`).
@@ -206,7 +183,9 @@ def run_scorecard(
         "set": list(extra_set),
         "engine": execution.engine,
     }
-    check_out(out, request, resume)
+    claim_out(
+        out, "request.json", json.dumps(request, indent=2) + "\n", json.loads, "scorecard", resume
+    )
     jobs = plan(chosen, laws, tier, out, execution.engine, extra_set)
     tasks: dict[tuple[int, int], ChunkTask] = {}  # (job, chunk)
     done: set[int] = set()
@@ -264,10 +243,7 @@ def _finish(job: Job, execution: Execution) -> dict[str, Any]:
     if job.result is not None:
         return job.result
     assert job.spec is not None
-    rows = read_rows(job.out)
-    write_runs_csv(job.out / "runs.csv", job.spec, rows)
-    summary = summarize(job.spec, rows, 0.0, execution, job.computed, job.engine)
-    (job.out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    rows, summary = write_results(job.spec, job.out, 0.0, execution, job.computed, job.engine)
     result = judge(job.cell, rows)
     result["engine"] = job.engine
     if job.engine_note:
