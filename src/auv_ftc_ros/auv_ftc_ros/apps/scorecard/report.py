@@ -16,7 +16,7 @@ from typing import Any
 
 from auv_ftc_ros.apps.campaign.runner import kept_errors
 from auv_ftc_ros.apps.scorecard.battery import STATS
-from auv_ftc_ros.apps.scorecard.judge import FAIL, NOT_RUN, PASS
+from auv_ftc_ros.apps.scorecard.judge import FAIL, NOT_RUN, PASS, rank_key
 
 WORST_CELLS = 3  # cells whose error figure the report shows
 _UNITS = {s.key: s.unit for s in STATS}
@@ -138,22 +138,13 @@ def _png(fig: Any) -> str:
 
 
 def worst_cells(card: Mapping[str, Any]) -> list[Mapping[str, Any]]:
-    """The judged law's worst cells: failed first, then by the share converged and the median
-    RMS error (at most :data:`WORST_CELLS`; cells it did not run are left out).
+    """The judged law's worst cells, by the ranking of the better law (:func:`judge.rank_key`)
+    from its low end: failed first, then fewer converged, then a larger median RMS error (at
+    most :data:`WORST_CELLS`; cells it did not run are left out).
     """
     law = card["controller"]
     ran = [c for c in card["cells"] if c["results"][law]["verdict"] != NOT_RUN]
-
-    def key(c: Mapping[str, Any]) -> tuple[float, float, float]:
-        r = c["results"][law]
-        rms = r["stats"]["rms_m_p50"]
-        return (
-            0.0 if r["verdict"] == FAIL else 1.0,
-            r["stats"]["converged_pct"],
-            -(math.inf if rms is None else rms),
-        )
-
-    return sorted(ran, key=key)[:WORST_CELLS]
+    return sorted(ran, key=lambda c: rank_key(c["results"][law]))[:WORST_CELLS]
 
 
 def figures(card: Mapping[str, Any], out: Path) -> list[tuple[str, str]]:
