@@ -24,18 +24,26 @@ HERE = Path(__file__).parent
 def _run_intruder_until_dropped(env: dict[str, str], readers: set[str]) -> None:
     """Start the intruder, wait until each of ``readers`` counts foreign samples it dropped
     (``foreign_samples`` in its diagnostics, published again whenever its counts change: a
-    level, not the one-off report, which a watcher can miss), then a simulated half second more
-    of forged samples; the intruder is killed on the way out.
+    level, not the one-off report, which a watcher can miss) and the recorder has put forged
+    samples of each command topic into the bag (its per-topic counts, every 0.25 s), then a
+    simulated half second more of forged samples; the intruder is killed on the way out.
     """
     from auv_msgs_py import contract as c
     from auv_msgs_py.node_tools import subscription
 
     dropping: set[str] = set()
+    # the recorder discovers a stranger on its own, and niced it may be seconds after the
+    # channel and the plant (CI saw a run stopped with both dropping and none in the bag)
+    evidence = {c.resolve(t.name) + c.FOREIGN for t in c.COMMAND_TOPICS}
+    readers = readers | {c.resolve(c.RECORDER)}
 
     def on_diag(msg) -> None:
         for st in msg.status:
-            dropped = {kv.key: kv.value for kv in st.values}.get("foreign_samples", "0")
-            if dropped.isdigit() and int(dropped) > 0:
+            values = {kv.key: kv.value for kv in st.values}
+            dropped = values.get("foreign_samples", "0")
+            if dropped.isdigit() and int(dropped) > 0 and st.name != c.resolve(c.RECORDER):
+                dropping.add(st.name)
+            if all(values.get(t, "0").isdigit() and int(values.get(t, "0")) > 0 for t in evidence):
                 dropping.add(st.name)
 
     stray = subprocess.Popen(
