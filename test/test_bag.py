@@ -355,6 +355,7 @@ def test_sigkill_leaves_a_readable_truncated_bag(tmp_path):
     assert "bag truncated" in res.stderr and "last complete chunk" in res.stderr
     m = json.loads((tmp_path / "ana" / "metrics.json").read_text())
     assert m["bag_truncated"] is True and m["simulated_s"] > 1.0
+    assert "samples_published" not in m  # the plant's last word is not in it: no final count
     series = np.load(tmp_path / "ana" / "timeseries.npz")
     assert np.all(np.diff(series["t"]) > 0) and np.all(np.isfinite(series["x"]))
 

@@ -89,7 +89,13 @@ def test_a_stray_commander_changes_nothing_and_is_named(tmp_path):
     for k in ("x", "y", "psi", "u", "v", "r", "mu_u", "mu_r", "tau_u", "tau_r"):
         assert np.array_equal(sil[k], off[k][idx]), k  # bit for bit, forged ones nowhere
     m = json.loads((out / "metrics.json").read_text())
-    assert m["samples_recorded_complete"] == len(idx) <= m["samples_published"]
+    assert m["samples_recorded_complete"] == len(idx)
+    # the plant's last word ("stopped", its final count) can be lost with its writer while the
+    # flooded recorder lags (CI saw it); the bag then says its count is a lower bound
+    if "samples_published" in m:
+        assert len(idx) <= m["samples_published"]
+    else:
+        assert m["samples_published_at_least"] <= len(idx)
     assert m["foreign_commands"] > 0
     assert m["foreign_samples"]["/auv/control/mu"] > 0
     assert m["foreign_samples"]["/auv/actuator/tau"] > 0

@@ -192,11 +192,17 @@ def record_counts(
     namespace: str,
     plant_report: dict[str, str],
     security: dict[str, dict[str, str]],
+    final: bool = True,
 ) -> dict[str, Any]:
     """What a bag says about its run whether or not it has a complete sample: messages per
     topic, samples the plant published, foreign samples, what the pinned readers held, and the
     samples the actuator channel answered with its fail-safe although no command of the
     controller had that stamp (``failsafe_without_command``).
+
+    ``final``: ``plant_report`` is the plant's last word ("finished", or "stopped" after
+    Ctrl-C). When it is not (the bag has only a 1 Hz report: a last word published as the node
+    goes can be lost with its writer, seen beside a lagging recorder), the count is the one of
+    that report, ``samples_published_at_least``, not ``samples_published``.
     """
     out: dict[str, Any] = {"bag_truncated": contents.truncated}
     # samples of publishers the graph's pinned readers dropped, kept by the recorder
@@ -211,7 +217,8 @@ def record_counts(
     }
     out["recorded_messages"] = {t: len(v) for t, v in contents.raw.items() if v}
     if "samples" in plant_report:
-        out["samples_published"] = int(plant_report["samples"])
+        key = "samples_published" if final else "samples_published_at_least"
+        out[key] = int(plant_report["samples"])
     out["held_samples"] = sum(int(v.get("held_samples", 0)) for v in security.values())
     out["longest_hold_s"] = max(
         (float(v.get("longest_hold_s", 0.0)) for v in security.values()), default=0.0
@@ -253,6 +260,7 @@ def analyze_bag(path: Path | str) -> BagRun:
     end: dict[str, Any] = {}
     diverged: tuple[float, str] | None = None
     last_report: dict[str, str] = {}
+    last_is_final = False
     security: dict[str, dict[str, str]] = {}  # node -> its pinned readers' last statistics
     recorder = contract.resolve(contract.RECORDER, namespace)
     for ns, st in _statuses(contents, topic):
@@ -270,9 +278,11 @@ def analyze_bag(path: Path | str) -> BagRun:
             end.setdefault("plant", vals)
         elif st.name == plant and st.message in ("running", "stopped"):
             last_report = vals  # a run stopped early (Ctrl-C) has no "finished": its "stopped"
+            last_is_final = st.message == "stopped"
     series = series_from_raw(contents.raw, float(info["l"]), namespace)
     plant_report = end.get("plant", last_report)
-    counts = record_counts(contents, namespace, plant_report, security)
+    final = "plant" in end or last_is_final
+    counts = record_counts(contents, namespace, plant_report, security, final)
     metrics = None
     if series is not None:
         metrics = assemble_metrics(
@@ -302,7 +312,7 @@ def analyze_bag(path: Path | str) -> BagRun:
             if key in plant_report:
                 metrics[key] = float(plant_report[key])
         metrics.update(counts)
-        if "samples_published" in counts:
+        if {"samples_published", "samples_published_at_least"} & counts.keys():
             metrics["samples_recorded_complete"] = len(series["t"])
     return BagRun(
         Path(path),
