@@ -22,6 +22,11 @@ x-graph: &graph
     # plant, reference, actuator_channel, controller, launcher
     ROS_STATIC_PEERS: ${AUV_FTC_NET:-10.231.7}.10;${AUV_FTC_NET:-10.231.7}.11;${AUV_FTC_NET:-10.231.7}.12;${AUV_FTC_NET:-10.231.7}.13;${AUV_FTC_NET:-10.231.7}.14
     FASTDDS_BUILTIN_TRANSPORTS: UDPv4  # shared memory does not cross containers
+    # OpenBLAS's choice of kernels, as on the host where it is set (a host may force one): its
+    # dot products differ in the last bits between kernels, and a graph of containers equals
+    # `auv-ftc sim` on the host bit for bit only with the same ones. Unset here if unset there
+    OPENBLAS_CORETYPE:
+    OPENBLAS_NUM_THREADS:
   init: true  # signals reach the node; no zombie is left behind
   # what a node of --mode realtime asks for (SCHED_FIFO, mlockall: docs/performance.md); a
   # lock-step node asks for nothing, so the grants change nothing there. The capabilities, not

@@ -156,8 +156,9 @@ def _why(exc: OSError) -> str:
 
 
 def apply_realtime(priority: int, lock_memory: bool, cpus: str) -> RealtimeStatus:
-    """Ask for ``SCHED_FIFO`` at ``priority`` (every thread), locked memory and ``cpus``; what
-    is refused is in the status, with the reason. Installs the ``RLIMIT_RTTIME`` bound.
+    """Ask for ``cpus``, locked memory and ``SCHED_FIFO`` at ``priority`` (every thread), in
+    that order; what is refused is in the status, with the reason, and so is a demotion by
+    ``SIGXCPU`` already (:data:`DEMOTED`). Installs the ``RLIMIT_RTTIME`` bound.
     """
     refused: list[str] = []
     if cpus.strip():
@@ -168,6 +169,19 @@ def apply_realtime(priority: int, lock_memory: bool, cpus: str) -> RealtimeStatu
         except (ValueError, OSError) as exc:
             why = _why(exc) if isinstance(exc, OSError) else str(exc)
             refused.append(f"CPUs {cpus!r}: {why}")
+    # memory first, at normal priority: locking a process of some 100 MB faults in every page
+    # without blocking, which at SCHED_FIFO counts against RLIMIT_RTTIME (a container on a
+    # loaded host got SIGXCPU, demoted, before its first sample) and holds the CPU meanwhile
+    if lock_memory:
+        libc = ctypes.CDLL(None, use_errno=True)
+        if libc.mlockall(MCL_CURRENT | MCL_FUTURE) != 0:
+            code = ctypes.get_errno()
+            soft, _ = resource.getrlimit(resource.RLIMIT_MEMLOCK)
+            limit = "unlimited" if soft == resource.RLIM_INFINITY else f"{soft // 1024} KiB"
+            refused.append(
+                f"mlockall: {errno.errorcode.get(code, str(code))} (no CAP_IPC_LOCK, and "
+                f"RLIMIT_MEMLOCK {limit} is below the process's size)"
+            )
     try:
         us = int(RTTIME_SOFT_S * 1e6), int(RTTIME_HARD_S * 1e6)
         resource.setrlimit(resource.RLIMIT_RTTIME, us)
@@ -189,17 +203,7 @@ def apply_realtime(priority: int, lock_memory: bool, cpus: str) -> RealtimeStatu
         refused.append(f"SCHED_FIFO priority {priority}: {_why(exc)} ({why})")
         for tid in _threads():  # all or none: a thread left behind would be the slow one
             _other(tid)
-    if lock_memory:
-        libc = ctypes.CDLL(None, use_errno=True)
-        if libc.mlockall(MCL_CURRENT | MCL_FUTURE) != 0:
-            code = ctypes.get_errno()
-            soft, _ = resource.getrlimit(resource.RLIMIT_MEMLOCK)
-            limit = "unlimited" if soft == resource.RLIM_INFINITY else f"{soft // 1024} KiB"
-            refused.append(
-                f"mlockall: {errno.errorcode.get(code, str(code))} (no CAP_IPC_LOCK, and "
-                f"RLIMIT_MEMLOCK {limit} is below the process's size)"
-            )
-    return status(refused)
+    return status(refused + DEMOTED)
 
 
 def _other(tid: int) -> None:
