@@ -170,8 +170,9 @@ def apply_realtime(priority: int, lock_memory: bool, cpus: str) -> RealtimeStatu
             why = _why(exc) if isinstance(exc, OSError) else str(exc)
             refused.append(f"CPUs {cpus!r}: {why}")
     # memory first, at normal priority: locking a process of some 100 MB faults in every page
-    # without blocking, which at SCHED_FIFO counts against RLIMIT_RTTIME (a container on a
-    # loaded host got SIGXCPU, demoted, before its first sample) and holds the CPU meanwhile
+    # without blocking, which at SCHED_FIFO counts against RLIMIT_RTTIME and holds the CPU
+    # meanwhile (the likeliest cause of a container node of CI's found at SCHED_OTHER with
+    # nothing refused: a SIGXCPU demotion before its status; not reproduced)
     if lock_memory:
         libc = ctypes.CDLL(None, use_errno=True)
         if libc.mlockall(MCL_CURRENT | MCL_FUTURE) != 0:
