@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import sys
 
+from auv_ftc_ros.apps.campaign.spec import SPEC_FIELDS
 from auv_ftc_ros.apps.scorecard.battery import STATS, Battery
 
 LABELS = {s.key: s.label for s in STATS}
@@ -23,17 +24,17 @@ def cells_table(which: str = "v1") -> str:
         "|---|---|---|---|---|---|---|---|",
     ]
     for c in battery.cells:
-        s = c.spec
+        s = {k: f.default for k, f in SPEC_FIELDS.items()} | dict(c.spec)  # with the defaults
         bounds = ", ".join(f"{LABELS[b.stat]} {b.text}" for b in c.envelope)
         q = c.doc("fxtnn", "quick")  # what --quick runs (the law only names the runs)
-        added = q.get("set", [])[len(s.get("set", [])) :]
+        added = q.get("set", [])[len(c.spec.get("set", [])) :]
         runs = f"{q['runs']} run" + ("s" if q["runs"] != 1 else "")
         quick = f"{runs}, {q.get('duration', '')} s, over {q.get('converge_window')} s"
         quick += f", {' '.join(added)}" if added else ""
-        window = s.get("converge_window", "last 20 s")
+        window = c.spec.get("converge_window", "last 20 s")
         lines.append(
-            f"| `{c.name}` | {c.why} | {s.get('scenario', 'paper')} | {s.get('runs', 100)} "
-            f"| {s.get('duration', '')} | {s.get('converge_tol', 0.2)} m over {window} s "
+            f"| `{c.name}` | {c.why} | {s['scenario']} | {s['runs']} "
+            f"| {c.spec.get('duration', '')} | {s['converge_tol']} m over {window} s "
             f"| {bounds} | {quick} |"
         )
     return "\n".join(lines) + "\n"

@@ -20,7 +20,6 @@ import pytest
 from conftest import fresh_domain
 
 ROOT = Path(__file__).resolve().parents[1]
-EXAMPLE = ROOT / "examples" / "auv_ftc_example_controller"
 EXTERNAL = ROOT / "examples" / "external_controller" / "hand_pd_node.py"
 
 

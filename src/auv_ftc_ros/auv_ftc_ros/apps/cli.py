@@ -14,7 +14,7 @@ import sys
 import tempfile
 from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from auv_ftc_ros.apps.progress import Progress
 from auv_ftc_ros.bench.cli import add_bench_parser
@@ -23,6 +23,9 @@ from auv_ftc_ros.builders.scenario import Scenario, envelope_note, list_scenario
 from auv_ftc_ros.core.controllers.fxtnn import VARIANTS
 from auv_msgs_py import contract
 from auv_msgs_py.params import ScenarioError
+
+if TYPE_CHECKING:  # for the annotations only: the commands import the runner when they run
+    from auv_ftc_ros.apps.campaign.runner import Execution
 
 
 def _add_run_options(p: argparse.ArgumentParser) -> None:
@@ -309,7 +312,6 @@ def _compare_list(value: str | None) -> list[str]:
 
 def _cmd_campaign(args: argparse.Namespace) -> int:
     from auv_ftc_ros.apps.campaign.runner import (
-        Execution,
         compare_spec,
         run_campaign,
         side_by_side,
@@ -322,8 +324,7 @@ def _cmd_campaign(args: argparse.Namespace) -> int:
         if args.chunk_size < 1:
             raise ScenarioError("--chunk-size must be >= 1")
         spec.chunk_size = args.chunk_size
-    if args.workers < 1:
-        raise ScenarioError("--workers must be >= 1")
+    execution = _execution(args)
     if args.runs is not None and args.runs < 1:
         raise ScenarioError("--runs must be >= 1")
     controllers = _compare_list(args.compare)
@@ -334,7 +335,6 @@ def _cmd_campaign(args: argparse.Namespace) -> int:
         if args.runs is not None:
             s.runs = min(s.runs, args.runs)  # runs 0..N-1: the same draws as in the full campaign
     out = Path(args.out)
-    execution = Execution(args.workers, args.scheduler, args.engine)
     outs = {}
     for i, (label, s) in enumerate(specs.items()):
         where = out if i == 0 else out / "compare" / label
@@ -488,14 +488,27 @@ def _add_execution(p: argparse.ArgumentParser, what: str) -> None:
     )
 
 
-def _cmd_scorecard(args: argparse.Namespace) -> int:
+def _execution(args: argparse.Namespace) -> Execution:
+    """The :class:`~auv_ftc_ros.apps.campaign.runner.Execution` of :func:`_add_execution`'s
+    options.
+
+    Raises:
+        ScenarioError: ``--workers`` below 1.
+
+    """
     from auv_ftc_ros.apps.campaign.runner import Execution
+
+    if args.workers < 1:
+        raise ScenarioError("--workers must be >= 1")
+    return Execution(args.workers, args.scheduler, args.engine)
+
+
+def _cmd_scorecard(args: argparse.Namespace) -> int:
     from auv_ftc_ros.apps.scorecard.battery import Battery
     from auv_ftc_ros.apps.scorecard.report import write_reports
     from auv_ftc_ros.apps.scorecard.run import run_scorecard
 
-    if args.workers < 1:
-        raise ScenarioError("--workers must be >= 1")
+    execution = _execution(args)
     find_plugin(args.controller)
     laws = [args.controller]
     for name in _compare_list(args.compare):
@@ -511,7 +524,7 @@ def _cmd_scorecard(args: argparse.Namespace) -> int:
         battery,
         laws,
         out,
-        Execution(args.workers, args.scheduler, args.engine),
+        execution,
         tier=tier,
         cells=cells,
         extra_set=args.overrides,

@@ -99,7 +99,7 @@ def rerun_errors(
     ``set``, with ``auv-ftc sim``'s loop, on up to ``workers`` processes. (A batch of ten runs
     is no faster than ten single runs: numpy's cost per call, not the arithmetic, bounds it.)
     """
-    doc = spec.source | {"chunk_size": spec.chunk_size}
+    doc = spec.document
     if workers <= 1 or len(sets) <= 1:
         return [_rerun_error(doc, s) for s in sets]
     from concurrent.futures import ProcessPoolExecutor

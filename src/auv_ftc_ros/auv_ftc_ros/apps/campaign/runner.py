@@ -123,7 +123,7 @@ def prepare_out(spec: CampaignSpec, out: Path, resume: bool) -> None:
         ScenarioError: ``out`` holds something else, or a campaign without ``--resume``.
 
     """
-    text = yaml.safe_dump(spec.source | {"chunk_size": spec.chunk_size}, sort_keys=False)
+    text = yaml.safe_dump(spec.document, sort_keys=False)
     claim_out(out, "spec.yaml", text, yaml.safe_load, "campaign", resume)
     (out / "chunks").mkdir(exist_ok=True)
 
@@ -151,6 +151,19 @@ def claim_out(
         raise ScenarioError(f"{out} exists and is not a {what} directory; choose a new --out")
     out.mkdir(parents=True, exist_ok=True)
     _write_atomic(stored, text)
+
+
+def pending_tasks(
+    spec: CampaignSpec, out: Path, engine: str
+) -> tuple[set[int], dict[int, ChunkTask]]:
+    """The chunks of the campaign in ``out`` already on disk, and a task for each of the others
+    (on ``engine``), by chunk index.
+    """
+    chunks = chunks_of(spec)
+    have = finished_chunks(out, len(chunks))
+    doc = spec.document
+    todo = {c: ChunkTask(doc, c, runs, engine) for c, runs in enumerate(chunks) if c not in have}
+    return have, todo
 
 
 def finished_chunks(out: Path, n: int) -> set[int]:
@@ -400,15 +413,8 @@ def run_campaign(
             f"campaign {label}: scalar engine (the batch engine cannot run it: {why})",
             file=sys.stderr,
         )
-    chunks = chunks_of(spec)
-    have = finished_chunks(out, len(chunks))
+    have, todo = pending_tasks(spec, out, execution.engine)
     done_rows = [r for c in sorted(have) for r in load_chunk(out, c)]
-    doc = spec.source | {"chunk_size": spec.chunk_size}
-    todo = {
-        c: ChunkTask(doc, c, runs, execution.engine)
-        for c, runs in enumerate(chunks)
-        if c not in have
-    }
     computed = sum(len(t.runs) for t in todo.values())
     progress = RunTally(spec.runs, len(done_rows), sum(bool(r["converged"]) for r in done_rows))
     t0 = time.monotonic()
@@ -530,7 +536,7 @@ def summarize(
     ]
     n = len(rows)
     return {
-        "spec": spec.source | {"chunk_size": spec.chunk_size},
+        "spec": spec.document,
         "runs": n,
         "converged": len(ok),
         "converged_fraction": len(ok) / n if n else 0.0,
@@ -552,7 +558,7 @@ def summarize(
 
 def compare_spec(spec: CampaignSpec, controller: str) -> CampaignSpec:
     """The same campaign (the same draws, so the same physical starts) for ``controller``."""
-    doc = dict(spec.source) | {"controller": controller, "chunk_size": spec.chunk_size}
+    doc = spec.document | {"controller": controller}
     doc.pop("variant", None) if controller != "fxtnn" else None
     return CampaignSpec.from_dict(doc)
 

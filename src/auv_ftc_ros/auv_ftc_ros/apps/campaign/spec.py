@@ -323,6 +323,13 @@ class CampaignSpec:
     # --- what each run is ----------------------------------------------------------------
 
     @property
+    def document(self) -> dict[str, Any]:
+        """The spec as ``spec.yaml`` stores it and a worker rebuilds it: its source with its
+        chunk size (``--chunk-size`` wins over the file's).
+        """
+        return self.source | {"chunk_size": self.chunk_size}
+
+    @property
     def window(self) -> tuple[float, float]:
         """The convergence window (s): the spec's, else the last 20 s of the runs."""
         if self.converge_window is not None:

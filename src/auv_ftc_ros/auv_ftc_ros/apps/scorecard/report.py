@@ -59,8 +59,9 @@ def _runs(n: int | None) -> str:
     return "no runs" if n is None else f"{n} run" + ("" if n == 1 else "s")
 
 
-def _bound_text(check: Mapping[str, Any]) -> str:
-    return f"{'≥' if check['bound'] == 'min' else '≤'} {check['threshold']:g}"
+def _bound_text(bound: Mapping[str, Any]) -> str:
+    """``≥ 90`` of a bound of ``scorecard.json`` (an envelope's or a check's)."""
+    return f"{'≥' if bound['bound'] == 'min' else '≤'} {bound['threshold']:g}"
 
 
 def _summary(result: Mapping[str, Any]) -> str:
@@ -105,10 +106,7 @@ def write_markdown(card: Mapping[str, Any], path: Path) -> None:
         lines.append(f"| {law} | {t[PASS]} | {t[FAIL]} | {t[NOT_RUN]} |")
     lines += ["", "## Cells", ""]
     for cell in card["cells"]:
-        bounds = ", ".join(
-            f"{_LABELS[b['stat']]} {'≥' if b['bound'] == 'min' else '≤'} {b['threshold']:g}"
-            for b in cell["envelope"]
-        )
+        bounds = ", ".join(f"{_LABELS[b['stat']]} {_bound_text(b)}" for b in cell["envelope"])
         lines.append(
             f"- **{cell['name']}**: {cell['why']} {_runs(cell['runs'])}, seed {cell['seed']}, "
             f"{cell['duration_s']} s, converged = within {cell['converge_tol_m']} m over "

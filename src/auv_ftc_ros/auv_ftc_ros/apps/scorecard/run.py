@@ -28,13 +28,13 @@ from auv_ftc_ros.apps.campaign.runner import (
     Execution,
     chunks_of,
     claim_out,
-    finished_chunks,
+    pending_tasks,
     prepare_out,
     run_tasks,
     save_chunk,
     write_results,
 )
-from auv_ftc_ros.apps.campaign.spec import CampaignSpec
+from auv_ftc_ros.apps.campaign.spec import SPEC_FIELDS, CampaignSpec
 from auv_ftc_ros.apps.progress import Progress
 from auv_ftc_ros.apps.scorecard.battery import Battery, Cell
 from auv_ftc_ros.apps.scorecard.judge import NOT_RUN, better, judge, not_run
@@ -193,14 +193,10 @@ def run_scorecard(
         if job.result is not None or job.spec is None:
             continue
         prepare_out(job.spec, job.out, resume)
-        chunks = chunks_of(job.spec)
-        have = finished_chunks(job.out, len(chunks))
-        doc = job.spec.source | {"chunk_size": job.spec.chunk_size}
-        missing = [c for c in range(len(chunks)) if c not in have]
+        _, missing = pending_tasks(job.spec, job.out, job.engine)
         if not missing:
             done.add(i)
-        for c in missing:
-            tasks[(i, c)] = ChunkTask(doc, c, chunks[c], job.engine)
+        tasks.update(((i, c), task) for c, task in missing.items())
     # the longest first, so the pool's last minutes are not one long cell alone
     order = sorted(tasks, key=lambda k: -jobs[k[0]].cost)
     remaining = Counter(i for i, _ in tasks)  # chunks left per job
@@ -282,7 +278,7 @@ def assemble(
             {
                 "name": cell.name,
                 "why": cell.why,
-                "scenario": cell.spec.get("scenario", "paper"),
+                "scenario": cell.spec.get("scenario", SPEC_FIELDS["scenario"].default),
                 "runs": spec.runs if spec else None,
                 "seed": cell.spec.get("seed"),
                 "duration_s": spec.base_scenario().duration if spec else None,
