@@ -31,6 +31,77 @@ FloatArray = NDArray[np.float64]
 
 
 DEFAULT_DT = 0.001  # s, the RK4 step of Section IV's runs
+# |lambda| dt where RK4's stability region meets the negative real axis (the root of
+# x^3 - 4 x^2 + 12 x - 24 = 0): a decay faster than RK4_STABILITY / dt grows instead
+RK4_STABILITY = 2.785
+
+
+def rk4_max_step(rate: complex) -> float:
+    """The largest step (s) at which RK4 integrates ``x' = -rate x`` without growth:
+    ``2.785 / rate`` for a real rate, down to ``2.61 / |rate|`` for a complex one; ``inf`` for
+    none. ``rate`` is a decay (its real part >= 0; rounding below 0 counts as 0).
+    """
+    rate = complex(max(rate.real, 0.0), rate.imag)
+    if abs(rate) < 1e-12:
+        return math.inf
+
+    def grows(h: float) -> bool:
+        z = -rate * h
+        return abs(1.0 + z * (1.0 + z * (0.5 + z * (1.0 / 6.0 + z / 24.0)))) > 1.0
+
+    lo, hi = 0.0, 2.83 / abs(rate)  # no ray of the left half-plane leaves the region later
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (lo, mid) if grows(mid) else (mid, hi)
+    return lo
+
+
+@dataclass(frozen=True)
+class PlantRate:
+    """A rate of the plant's dynamics and where it comes from, in a file's terms.
+
+    Attributes:
+        value: the rate (1/s; an eigenvalue of ``M^-1 D``).
+        dof: ``surge``, ``sway`` or ``yaw``.
+        inertia: the inertia it is over, its keys and value (``hydro.inertia_z -
+            hydro.N_rdot = 1e-12 kg m^2``).
+        damping: the damping, its key and value (``hydro.N_r = -50 kg m^2/s``).
+        larger: the keys whose increase slows it (the inertia's).
+        smaller: the keys whose decrease slows it (the damping's).
+
+    """
+
+    value: complex
+    dof: str
+    inertia: str
+    damping: str
+    larger: str
+    smaller: str
+
+
+def check_rates(rates: Iterable[PlantRate], dt: float, where: str) -> None:
+    """Refuse a plant whose fastest rate RK4 at ``dt`` cannot integrate (it would grow where the
+    physics decays: the run diverges within steps), once, before anything runs.
+
+    Raises:
+        ValueError: ``where``, the rate, its cause, RK4's limit at ``dt`` and what to change.
+
+    """
+    steps = [(rk4_max_step(r.value), r) for r in rates]
+    if not steps:
+        return
+    step, r = min(steps, key=lambda s: s[0])
+    if dt <= step:
+        return
+    bound = abs(r.value) * step  # |lambda| dt at the edge: RK4_STABILITY for a real rate
+    raise ValueError(
+        f"{where}: RK4 at plant.dt = {dt:g} s cannot integrate it: its fastest rate, in "
+        f"{r.dof} (the linear damping {r.damping} over the inertia {r.inertia}: the largest "
+        f"|eigenvalue| of M^-1 D), is {abs(r.value):.4g} s^-1, and RK4 at that dt is stable up "
+        f"to {bound / dt:.4g} s^-1 (|lambda| dt < {bound:.4g}); give a larger "
+        f"inertia ({r.larger}), a smaller damping ({r.smaller}) or a plant.dt of at most "
+        f"{step:.3g} s"
+    )
 
 
 @dataclass(frozen=True)

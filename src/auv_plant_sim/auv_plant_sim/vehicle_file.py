@@ -38,9 +38,17 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import yaml
 
-from auv_plant_sim.vehicle import Fin, Hydrodynamics, Thruster, Vehicle
+from auv_msgs_py.yaml_io import dump_text, load_file
+from auv_plant_sim.simulator import PlantRate, check_rates
+from auv_plant_sim.vehicle import (
+    Fin,
+    Hydrodynamics,
+    Thruster,
+    Vehicle,
+    linear_rates,
+    mass_matrix,
+)
 
 VEHICLE_DIR = Path(__file__).resolve().parent / "vehicles"
 PAPER = "paper"  # the paper's vehicle: the hull of the plant's mass and damping, ideal actuators
@@ -88,8 +96,8 @@ def load_vehicle(name_or_path: str) -> Vehicle:
 def _load(path: str, _mtime: int) -> Vehicle:
     where = f"vehicle {Path(path).name}"
     try:
-        data = yaml.safe_load(Path(path).read_text())
-    except (OSError, yaml.YAMLError) as exc:
+        data = load_file(path)  # not valid YAML, a key twice: refused naming the file and line
+    except OSError as exc:
         raise ValueError(f"{where}: cannot read it: {exc}") from None
     vehicle = vehicle_from_mapping(data, where)
     check_vehicle(vehicle, where)
@@ -210,14 +218,7 @@ def check_vehicle(v: Vehicle, where: str) -> None:
                 "notation is <= 0, a positive one takes inertia away and can make the model "
                 "unstable"
             )
-    m = np.array(
-        [
-            [h.mass - h.X_udot, 0.0, 0.0],
-            [0.0, h.mass - h.Y_vdot, h.mass * h.x_g - h.Y_rdot],
-            [0.0, h.mass * h.x_g - h.N_vdot, h.inertia_z - h.N_rdot],
-        ]
-    )
-    eig = np.linalg.eigvalsh(m)
+    eig = np.linalg.eigvalsh(mass_matrix(h))
     if eig.min() <= 0.0:
         raise ValueError(
             f"{where}: M is not positive definite (eigenvalues {np.round(eig, 4).tolist()}): "
@@ -271,6 +272,41 @@ def check_vehicle(v: Vehicle, where: str) -> None:
             )
 
 
+# per degree of freedom: its inertia's keys, its linear damping's key (docs/vehicles.md)
+DOF_KEYS = (
+    ("surge", ("hydro.mass", "hydro.X_udot"), "hydro.X_u"),
+    ("sway", ("hydro.mass", "hydro.Y_vdot"), "hydro.Y_v"),
+    ("yaw", ("hydro.inertia_z", "hydro.N_rdot"), "hydro.N_r"),
+)
+DOF_UNITS = (("kg", "kg/s"), ("kg", "kg/s"), ("kg m^2", "kg m^2/s"))
+
+
+def check_step(v: Vehicle, dt: float, where: str) -> None:
+    """Refuse a vehicle whose fastest rate RK4 cannot integrate at the plant's ``dt``, in the
+    file's keys (its actuators' lags are exact at any ``dt``: only the hull is integrated).
+
+    Raises:
+        ValueError: the rate, the keys it comes from, RK4's limit and what to change.
+
+    """
+    m = mass_matrix(v.hydro)
+    rates = []
+    for value, dof in linear_rates(v.hydro):
+        name, (rigid, added), damping = DOF_KEYS[dof]
+        inertia_unit, damping_unit = DOF_UNITS[dof]
+        rates.append(
+            PlantRate(
+                value,
+                name,
+                f"{rigid} - {added} = {m[dof, dof]:g} {inertia_unit}",
+                f"{damping} = {getattr(v.hydro, damping.removeprefix('hydro.')):g} {damping_unit}",
+                f"{rigid}, or more added mass: a more negative {added}",
+                f"{damping} closer to 0",
+            )
+        )
+    check_rates(rates, dt, where)
+
+
 def _check_dynamics(time_constant: float, rate_limit: float, at: str) -> None:
     if time_constant < 0.0:
         raise ValueError(f"{at}: time_constant must be >= 0, got {time_constant}")
@@ -291,4 +327,4 @@ def vehicle_yaml(v: Vehicle) -> str:
         "thrusters": [numbers(t) for t in v.thrusters],
         "fins": [numbers(f) for f in v.fins],
     }
-    return yaml.safe_dump(data, sort_keys=False)
+    return dump_text(data)

@@ -12,12 +12,12 @@ import matplotlib
 matplotlib.use("Agg")  # files only, no display
 import matplotlib.pyplot as plt
 import numpy as np
-import yaml
 
 from auv_ftc_ros.apps.analysis.figures import color_for
 from auv_ftc_ros.apps.campaign.engine import rerun_errors
 from auv_ftc_ros.apps.campaign.spec import CampaignSpec
 from auv_ftc_ros.builders.scenario import build_trajectory
+from auv_msgs_py.yaml_io import load_value
 
 Row = Mapping[str, Any]
 OUTCOME_COLORS = {
@@ -41,7 +41,7 @@ def initial_state(row: Row) -> list[float] | None:
     """The run's ``plant.initial_state`` from its ``set`` list (``None`` if it has none)."""
     for item in row["set"]:
         if item.startswith("plant.initial_state="):
-            value: list[float] = yaml.safe_load(item.partition("=")[2])
+            value: list[float] = load_value(item.partition("=")[2])
             return value
     return None
 

@@ -31,7 +31,6 @@ from pathlib import Path
 from typing import Any, TypeVar
 
 import numpy as np
-import yaml
 
 from auv_ftc_ros.apps.campaign.batch_engine import unsupported_spec
 from auv_ftc_ros.apps.campaign.engine import ignore_sigint, run_chunk
@@ -39,6 +38,7 @@ from auv_ftc_ros.apps.campaign.rows import ERROR_SERIES, worst_indices
 from auv_ftc_ros.apps.campaign.spec import CampaignSpec
 from auv_ftc_ros.apps.progress import Progress
 from auv_msgs_py.params import ScenarioError
+from auv_msgs_py.yaml_io import dump_text, load_text
 
 QUANTILE_KEYS = (
     "settle_time_s",
@@ -123,8 +123,8 @@ def prepare_out(spec: CampaignSpec, out: Path, resume: bool) -> None:
         ScenarioError: ``out`` holds something else, or a campaign without ``--resume``.
 
     """
-    text = yaml.safe_dump(spec.document, sort_keys=False)
-    claim_out(out, "spec.yaml", text, yaml.safe_load, "campaign", resume)
+    text = dump_text(spec.document)
+    claim_out(out, "spec.yaml", text, load_text, "campaign", resume)
     (out / "chunks").mkdir(exist_ok=True)
 
 

@@ -24,7 +24,6 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import yaml
 
 from auv_ftc_ros.builders.offline import build_all, configure
 from auv_ftc_ros.builders.plugins import controller_names, find_plugin
@@ -33,6 +32,7 @@ from auv_ftc_ros.core.controllers.fxtnn import VARIANTS
 from auv_msgs_py.contract import NODES
 from auv_msgs_py.params import Params, ParamSpec, ScenarioError, check_value, spec_table
 from auv_msgs_py.state import hand_point
+from auv_msgs_py.yaml_io import load_file
 
 DISTRIBUTIONS = ("uniform", "loguniform", "normal", "choice", "integers", "grid")
 START_OFFSET = "start_offset"
@@ -197,10 +197,7 @@ class CampaignSpec:
         p = Path(path)
         if not p.is_file():
             raise ScenarioError(f"campaign spec {p} does not exist")
-        try:
-            doc = yaml.safe_load(p.read_text()) or {}
-        except yaml.YAMLError as exc:
-            raise ScenarioError(f"{p}: not valid YAML: {exc}") from None
+        doc = load_file(p) or {}
         if (extra_set or seed is not None) and isinstance(doc, Mapping):
             doc = dict(doc)
             if extra_set:

@@ -19,11 +19,10 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-import yaml
-
 from auv_ftc_ros.apps.campaign.spec import SPEC_FIELDS, SPEC_KEYS
 from auv_ftc_ros.builders.scenario import share_dirs
 from auv_msgs_py.params import ScenarioError
+from auv_msgs_py.yaml_io import load_text
 
 DEFAULT_BATTERY = "v1"
 TIERS = ("full", "quick")
@@ -140,10 +139,7 @@ class Battery:
         """
         path = battery_path(which)
         text = path.read_text()
-        try:
-            doc = yaml.safe_load(text)
-        except yaml.YAMLError as exc:
-            raise ScenarioError(f"{path}: not valid YAML: {exc}") from None
+        doc = load_text(text, str(path))
         return cls.from_dict(doc, path, hashlib.sha256(text.encode()).hexdigest())
 
     @classmethod
