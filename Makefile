@@ -44,8 +44,10 @@ browser:
 	    exit 1; \
 	  fi; }
 
+# PYTEST_ARGS: a part of the suite, e.g. make test PYTEST_ARGS=test/test_nodes.py
+PYTEST_ARGS ?=
 test: setup browser
-	AUV_FTC_CHROMIUM=$(CHROMIUM) $(PY) -m pytest
+	AUV_FTC_CHROMIUM=$(CHROMIUM) $(PY) -m pytest $(PYTEST_ARGS)
 
 docker-test: setup
 	docker/test.sh

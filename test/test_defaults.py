@@ -7,7 +7,6 @@ model: one test walks every node instead of one test per parameter.
 from __future__ import annotations
 
 import pytest
-import rclpy
 from rclpy.parameter import Parameter
 
 from auv_ftc_ros.builders.node_params import NODE_SPECS, controller_specs
@@ -33,14 +32,6 @@ NODE_CLASSES = {
     "actuator_channel": ActuatorChannelNode,
     "controller": ControllerNode,
 }
-
-
-@pytest.fixture
-def context():
-    ctx = rclpy.Context()
-    rclpy.init(context=ctx)
-    yield ctx
-    rclpy.try_shutdown(context=ctx)
 
 
 def describe(node: str, obj: object) -> object:

@@ -1,23 +1,21 @@
 """Nodes in-process (own rclpy Context): declared parameters, refused changes, live changes."""
 
 import math
+import os
+import re
+import subprocess
+import sys
 
 import pytest
-import rclpy
 from rclpy.parameter import Parameter
 
 from auv_ftc_ros.nodes.actuator_channel import ActuatorChannelNode
 from auv_ftc_ros.nodes.controller import ControllerNode
+from auv_ftc_ros.nodes.foxglove import FoxgloveNode
+from auv_ftc_ros.nodes.recorder import RecorderNode
 from auv_ftc_ros.nodes.reference import ReferenceNode
 from auv_plant_sim.plant_node import PlantNode
-
-
-@pytest.fixture
-def context():
-    ctx = rclpy.Context()
-    rclpy.init(context=ctx)
-    yield ctx
-    rclpy.try_shutdown(context=ctx)
+from conftest import fresh_domain, undestroyed
 
 
 def _snapshot(node):
@@ -109,19 +107,14 @@ def test_live_changes_take_effect(channel, controller):
     assert controller.set_parameters([Parameter("use_sim_time", value=True)])[0].successful
 
 
-def test_every_parameter_is_described(context, channel, controller):
-    plant = PlantNode(context=context)
-    ref = ReferenceNode(context=context)
-    try:
-        for node in (plant, ref, channel, controller):
-            for spec in node.specs:
-                d = node.describe_parameter(spec.name)
-                assert d.description, f"{node.get_name()}.{spec.name} has no description"
-        assert plant.describe_parameter("mass").read_only
-        assert channel.describe_parameter("fault.u.loe").floating_point_range[0].to_value == 1.0
-    finally:
-        plant.destroy_node()
-        ref.destroy_node()
+def test_every_parameter_is_described(ros, channel, controller):
+    plant, ref = ros.node(PlantNode), ros.node(ReferenceNode)
+    for node in (plant, ref, channel, controller):
+        for spec in node.specs:
+            d = node.describe_parameter(spec.name)
+            assert d.description, f"{node.get_name()}.{spec.name} has no description"
+    assert plant.describe_parameter("mass").read_only
+    assert channel.describe_parameter("fault.u.loe").floating_point_range[0].to_value == 1.0
 
 
 def test_bad_params_file_value_stops_the_node_with_a_reason(context):
@@ -131,6 +124,60 @@ def test_bad_params_file_value_stops_the_node_with_a_reason(context):
         )
     with pytest.raises(ValueError, match="ref_speed"):
         ControllerNode(context=context)
+
+
+@pytest.mark.parametrize(
+    ("cls", "name", "value", "match"),
+    [
+        (PlantNode, "realtime.enabled", True, "realtime.enabled in lock-step"),
+        (ReferenceNode, "trajectory.type", "spiral", "trajectory.type"),
+        (ActuatorChannelNode, "quantizer.type", "fancy", "quantizer.type"),
+        (ControllerNode, "ref_speed", -1.0, "ref_speed"),
+        (RecorderNode, "topics", ["auv/nothing"], "unknown topics"),
+        (FoxgloveNode, "relay.rate", 0.0, "relay.rate"),
+    ],
+)
+def test_a_node_whose_init_raises_is_destroyed_before_the_error_goes_on(
+    context, cls, name, value, match
+):
+    """No half-built node is left for the garbage collector (auv_msgs_py.lifecycle): every node
+    class's ``__init__`` destroys it before its error propagates.
+    """
+    before = undestroyed()
+    with pytest.raises(ValueError, match=match):  # rclpy's range check too: node_tools.declare
+        cls(context=context, parameter_overrides=[Parameter(name, value=value)])
+    assert undestroyed() == before
+
+
+def test_an_override_out_of_the_descriptor_range_is_a_value_error_naming_it(context):
+    """rclpy refuses an override outside a descriptor's range with its own exception, which
+    names neither the parameter nor the range; ``declare`` says both, as a ValueError.
+    """
+    with pytest.raises(
+        ValueError, match=r"fault\.u\.loe: out of range, must lie in \[0\.0, 1\.0\]"
+    ):
+        ActuatorChannelNode(
+            context=context, parameter_overrides=[Parameter("fault.u.loe", value=1.5)]
+        )
+
+
+def test_a_node_process_with_an_out_of_range_override_exits_1_with_its_reason(tmp_path):
+    """``ros2 run auv_ftc_ros actuator_channel --ros-args -p failsafe.timeout:=0.0``: one
+    ``[FATAL]`` line with the parameter and its range, exit 1, no traceback.
+    """
+    env = {**os.environ, "ROS_DOMAIN_ID": str(fresh_domain())}
+    cmd = [sys.executable, "-m", "auv_ftc_ros.nodes.actuator_channel"]
+    res = subprocess.run(
+        [*cmd, "--ros-args", "-p", "failsafe.timeout:=0.0"],
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    out = res.stdout + res.stderr
+    assert res.returncode == 1, out
+    assert re.search(r"^\[FATAL\] failsafe\.timeout: out of range, must lie in \[", out, re.M), out
+    assert "Traceback" not in out, out
 
 
 def test_nonfinite_or_stale_mu_never_reaches_the_plant(channel):
@@ -154,7 +201,7 @@ def test_nonfinite_or_stale_mu_never_reaches_the_plant(channel):
     assert sent[-1][0] == 40_000_000
 
 
-def test_a_resent_sample_changes_nothing(context, channel, controller):
+def test_a_resent_sample_changes_nothing(ros, channel, controller):
     """Lost first messages are recovered by resending the sample; every node computes a stamp
     once and answers a repeat with what it already sent (no double adaptive-law step)."""
     from auv_msgs_py.cdr import (
@@ -168,27 +215,23 @@ def test_a_resent_sample_changes_nothing(context, channel, controller):
     )
 
     # plant: resends the current sample when its tau does not come
-    plant = PlantNode(
-        context=context,
+    plant = ros.node(
+        PlantNode,
         parameter_overrides=[Parameter("initial_state", value=[1.0, 2.0, 0.3, 0.5, 0.0, 0.0])],
     )
-    ref = ReferenceNode(context=context)
-    try:
-        sent = []
-        plant.pub_odom.publish = lambda data: sent.append(unpack_odometry(data))
-        plant.start()
-        plant._sample_sent_at -= 2 * plant.RESEND_AFTER_NS
-        plant._resend_if_stalled()
-        assert len(sent) == 2 and sent[0] == sent[1] and plant.stats["resent"] == 1
-        # reference: a repeated clock resends both references
-        refs = []
-        ref.pub.publish = lambda data: refs.append(unpack_reference(data)[0])
-        ref._on_clock(pack_clock(0))
-        ref._on_clock(pack_clock(0))
-        assert refs == [0, 10_000_000, 0, 10_000_000]
-    finally:
-        plant.destroy_node()
-        ref.destroy_node()
+    ref = ros.node(ReferenceNode)
+    sent = []
+    plant.pub_odom.publish = lambda data: sent.append(unpack_odometry(data))
+    plant.start()
+    plant._sample_sent_at -= 2 * plant.RESEND_AFTER_NS
+    plant._resend_if_stalled()
+    assert len(sent) == 2 and sent[0] == sent[1] and plant.stats["resent"] == 1
+    # reference: a repeated clock resends both references
+    refs = []
+    ref.pub.publish = lambda data: refs.append(unpack_reference(data)[0])
+    ref._on_clock(pack_clock(0))
+    ref._on_clock(pack_clock(0))
+    assert refs == [0, 10_000_000, 0, 10_000_000]
     # controller: the second odometry of a stamp computes nothing
     mus = []
     controller.pub_mu.publish = lambda data: mus.append(unpack_wrench(data))
@@ -243,3 +286,33 @@ def test_the_plant_measures_a_sample_once_and_takes_a_navigation_fault_live(cont
         assert sent[2][1][0] != sent[0][1][0]  # the other quantities go on
     finally:
         plant.destroy_node()
+
+
+def _supervisor() -> object:
+    from auv_ftc_ros.apps.launcher.supervision import Recording, Supervisor
+
+    return Supervisor(Recording(), fresh_domain())
+
+
+def _param_client() -> object:
+    from auv_ftc_ros.apps.param_cli import _Client
+
+    return _Client("/plant", 1.0, fresh_domain())
+
+
+@pytest.mark.parametrize("make", [_supervisor, _param_client], ids=["supervisor", "param_cli"])
+def test_a_tool_whose_init_fails_leaves_no_node_or_context(monkeypatch, make):
+    """The launcher's supervisor and ``auv-ftc param``'s client make a context, a node and an
+    executor in their ``__init__``; one that raises after the node is made takes down what it
+    made before the error goes on (auv_msgs_py.lifecycle.close).
+    """
+    from rclpy.executors import Executor
+
+    def refuse(self, node):
+        raise RuntimeError("add_node refused")
+
+    before = undestroyed()
+    monkeypatch.setattr(Executor, "add_node", refuse)
+    with pytest.raises(RuntimeError, match="add_node refused"):
+        make()
+    assert undestroyed() == before

@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from conftest import fresh_domain
+from conftest import fresh_domain, ros_scope
 
 ROOT = Path(__file__).resolve().parents[1]
 EXTERNAL = ROOT / "examples" / "external_controller" / "hand_pd_node.py"
@@ -183,7 +183,6 @@ def test_the_plug_in_gains_are_live_parameters(plugin_env):
     (in-process, own Context): a change in range is applied to the running law, one out of
     range is refused with the reason and changes nothing.
     """
-    import rclpy
     from rclpy.parameter import Parameter
 
     from auv_ftc_ros.builders import plugins
@@ -192,25 +191,22 @@ def test_the_plug_in_gains_are_live_parameters(plugin_env):
     site = plugin_env["PYTHONPATH"].split(os.pathsep)[0]
     sys.path.insert(0, site)
     plugins.registry(refresh=True)
-    ctx = rclpy.Context()
-    rclpy.init(context=ctx, domain_id=fresh_domain())
     try:
-        node = ControllerNode(
-            context=ctx,
-            parameter_overrides=[
-                Parameter("type", value="hand_pd"),
-                Parameter("ref_speed", value=6.28),
-            ],
-        )
-        assert node.ctl.name == "hand_pd" and node.get_parameter("hand_pd.kp").value == 4.0
-        [ok] = node.set_parameters([Parameter("hand_pd.kp", value=6.0)])
-        assert ok.successful and node.ctl.law.gains.kp == 6.0
-        [bad] = node.set_parameters([Parameter("hand_pd.kp", value=500.0)])
-        assert not bad.successful and "hand_pd.kp" in bad.reason, bad.reason
-        assert node.ctl.law.gains.kp == 6.0 and node.get_parameter("hand_pd.kp").value == 6.0
-        node.destroy_node()
+        with ros_scope(fresh_domain()) as ros:
+            node = ros.node(
+                ControllerNode,
+                parameter_overrides=[
+                    Parameter("type", value="hand_pd"),
+                    Parameter("ref_speed", value=6.28),
+                ],
+            )
+            assert node.ctl.name == "hand_pd" and node.get_parameter("hand_pd.kp").value == 4.0
+            [ok] = node.set_parameters([Parameter("hand_pd.kp", value=6.0)])
+            assert ok.successful and node.ctl.law.gains.kp == 6.0
+            [bad] = node.set_parameters([Parameter("hand_pd.kp", value=500.0)])
+            assert not bad.successful and "hand_pd.kp" in bad.reason, bad.reason
+            assert node.ctl.law.gains.kp == 6.0 and node.get_parameter("hand_pd.kp").value == 6.0
     finally:
-        rclpy.try_shutdown(context=ctx)
         sys.path.remove(site)
         plugins.registry(refresh=True)  # the other tests see the project's own controllers
 

@@ -31,6 +31,8 @@ from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 
+import pytest
+
 from conftest import fresh_domain, long_sil_run
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -203,6 +205,8 @@ def test_lanes_keep_a_reader_after_its_writer():
     assert all(split), "a lane without work"
 
 
+# every command of the pages: 70-120 s on a loaded machine (docs/running.md, "Time limits")
+@pytest.mark.timeout(600)
 def test_every_readme_command_runs(tmp_path):
     """Every command, in two lanes at once (each with its own ``ROS_DOMAIN_ID``): the commands
     wait mostly on process start-up and graph bring-up, so two lanes take about half the time.

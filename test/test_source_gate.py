@@ -13,14 +13,12 @@ from types import SimpleNamespace
 
 import pytest
 import rclpy
-from rclpy.executors import SingleThreadedExecutor
 
 from auv_msgs_py import contract as c
 from auv_msgs_py.cdr import pack_wrench, unpack_wrench
 from auv_msgs_py.node_tools import (
     SourceGuard,
     diagnostics_publisher,
-    init_context,
     publisher,
     subscription,
 )
@@ -30,7 +28,7 @@ from auv_msgs_py.source_gate import (
     Endpoint,
     SourceGate,
 )
-from conftest import fresh_domain, on_domain
+from conftest import fresh_domain, on_domain, ros_scope
 
 FRIEND, STRANGER = b"f" * 16, b"s" * 16
 
@@ -127,11 +125,9 @@ def test_a_pinned_subscription_over_dds_survives_the_race(answer, delivered):
     lookups, then the publisher's real name (all 20 samples delivered, in order, none dropped)
     or another node's (all dropped, the publisher reported once).
     """
-    ctx = rclpy.Context()
-    init_context(ctx, fresh_domain())
-    try:
-        pub_node = rclpy.create_node("actuator_channel", context=ctx)
-        sub_node = rclpy.create_node("plant", context=ctx)
+    with ros_scope(fresh_domain()) as ros:
+        pub_node = ros.node(rclpy.create_node, "actuator_channel")
+        sub_node = ros.node(rclpy.create_node, "plant")
         real = sub_node.get_publishers_info_by_topic
         lookups = [0]
         publishing = [False]
@@ -155,7 +151,7 @@ def test_a_pinned_subscription_over_dds_survives_the_race(answer, delivered):
         guard._report = reported.append  # type: ignore[method-assign]
         guard.subscribe(c.TAU, lambda data: got.append(unpack_wrench(data)[0]))
         pub = publisher(pub_node, c.TAU)
-        ex = SingleThreadedExecutor(context=ctx)
+        ex = ros.executor()
         ex.add_node(pub_node)
         ex.add_node(sub_node)
         deadline = time.monotonic() + 20.0
@@ -172,12 +168,7 @@ def test_a_pinned_subscription_over_dds_survives_the_race(answer, delivered):
         else:
             assert got == [] and guard.dropped == 20
             assert [p.node for p in reported] == ["/impostor"]
-        ex.shutdown()
         guard.close()
-        sub_node.destroy_node()
-        pub_node.destroy_node()
-    finally:
-        rclpy.try_shutdown(context=ctx)
 
 
 def test_a_writer_is_ready_only_once_each_listed_reader_has_matched_it():
@@ -186,12 +177,9 @@ def test_a_writer_is_ready_only_once_each_listed_reader_has_matched_it():
     matched once that reader is there, and again, naming it, when the recorder's joins; after
     :meth:`SourceGuard.run_started` it stops announcing.
     """
-    ctx = rclpy.Context()
-    init_context(ctx, fresh_domain())
-    nodes, ex = [], SingleThreadedExecutor(context=ctx)
-    try:
-        node = rclpy.create_node("reference", context=ctx)
-        nodes.append(node)
+    with ros_scope(fresh_domain()) as ros:
+        ex = ros.executor()
+        node = ros.node(rclpy.create_node, "reference")
         pub = publisher(node, c.REFERENCE)
         announced: list[tuple[str, dict[str, str]]] = []
         guard = SourceGuard(node, diagnostics_publisher(node), writers=[(pub, c.REFERENCE)])
@@ -215,8 +203,7 @@ def test_a_writer_is_ready_only_once_each_listed_reader_has_matched_it():
         )
         assert not guard.resolved
         for name in ("controller", "recorder"):
-            reader = rclpy.create_node(name, context=ctx)
-            nodes.append(reader)
+            reader = ros.node(rclpy.create_node, name)
             subscription(reader, c.REFERENCE, lambda _data: None)
             ex.add_node(reader)
         ready = lambda: announced[-1][1].get(readers_key) == "controller recorder"  # noqa: E731
@@ -228,11 +215,6 @@ def test_a_writer_is_ready_only_once_each_listed_reader_has_matched_it():
         spin_until(lambda: False, timeout=1.5)  # past the 1 s repeat
         assert len(announced) <= n + 1  # at most its statistics, once
         assert all(readers_key not in v for _, v in announced[n:])
-    finally:
-        ex.shutdown()
-        for n in nodes:
-            n.destroy_node()
-        rclpy.try_shutdown(context=ctx)
 
 
 def test_the_launcher_starts_no_run_before_each_writer_has_matched_the_recorder():

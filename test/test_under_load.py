@@ -12,6 +12,7 @@ import sys
 from collections.abc import Iterator
 
 import numpy as np
+import pytest
 
 from auv_ftc_ros.builders.offline import configure, run_offline
 from auv_ftc_ros.builders.scenario import Scenario
@@ -33,6 +34,8 @@ def busy_cores(n: int = os.cpu_count() or 2) -> Iterator[None]:
             h.wait()
 
 
+# two graphs beside busy loops: 108 s seen on a loaded machine (docs/running.md, "Time limits")
+@pytest.mark.timeout(600)
 def test_the_graph_is_right_with_every_core_busy(tmp_path):
     off = run_offline(configure(Scenario.load("paper"), duration=DURATION_S)).result.series
     with busy_cores():

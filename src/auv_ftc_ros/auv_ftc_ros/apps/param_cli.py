@@ -1,8 +1,10 @@
 """``auv-ftc param list|get|set NODE [NAME] [VALUE]``: ``ros2 param`` for installs without it.
 
 Talks to the standard ``rcl_interfaces`` parameter services of the node, so it works on any
-ROS 2 node, and the real ``ros2 param`` works on ours. Values are parsed as YAML like
-``ros2 param set`` does (``0.5``, ``true``, ``[2.0, 2.0]``, ``step``); an integer given for a
+ROS 2 node, and the real ``ros2 param`` works on ours. Values are parsed as YAML
+(``0.5``, ``true``, ``[2.0, 2.0]``, ``step``) by the project's one reader
+(:mod:`auv_msgs_py.yaml_io`), so ``1e-2`` is a double, where ``ros2 param set`` (YAML 1.1) sends
+the string ``'1e-2'``; text that is not YAML is sent as the string it is. An integer given for a
 double parameter is sent as a double (``ros2 param`` would refuse it as a type change).
 """
 
@@ -14,7 +16,7 @@ import os
 import sys
 from typing import Any
 
-import yaml
+from auv_msgs_py.yaml_io import DuplicateKeyError, YamlError, load_text
 
 TYPE_NAMES = {
     1: "Boolean value is: {}",
@@ -39,41 +41,58 @@ def _value_of(pv: Any) -> Any:
     return parameter_value_to_python(pv)
 
 
+def parse_value(text: str) -> Any:
+    """A ``param set`` VALUE as YAML (``1e-2`` a float, ``40`` an int, ``[1.0, 2]`` a list);
+    text that is not YAML is the string as written.
+
+    Raises:
+        DuplicateKeyError: a mapping that gives a key twice (no parameter is a mapping, but
+            the key should not vanish silently).
+
+    """
+    try:
+        return load_text(text, f"value {text!r}")
+    except DuplicateKeyError:
+        raise
+    except YamlError:
+        return text
+
+
 def _to_parameter(name: str, text: str, current_type: int) -> Any:
     from rcl_interfaces.msg import Parameter as ParameterMsg
     from rclpy.parameter import Parameter
 
     from auv_msgs_py.node_tools import as_declared_type
 
-    try:
-        value = yaml.safe_load(text)
-    except yaml.YAMLError:
-        value = text
-    msg: ParameterMsg = Parameter(
-        name, value=as_declared_type(value, current_type)
-    ).to_parameter_msg()
+    value = as_declared_type(parse_value(text), current_type)
+    msg: ParameterMsg = Parameter(name, value=value).to_parameter_msg()
     return msg
 
 
 class _Client:
     def __init__(self, node_name: str, timeout: float, domain_id: int | None) -> None:
         import rclpy
+        from rclpy.executors import SingleThreadedExecutor
 
         from auv_msgs_py.node_tools import init_context
 
         self.rclpy = rclpy
+        self.target = _node_name(node_name)
+        self.timeout = timeout
+        self.node: Any = None
+        self.executor: Any = None
         self.context = rclpy.Context()
         # the graphs auv-ftc sil starts discover on this host only; the environment may say more
         init_context(
             self.context, domain_id, os.environ.get("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
         )
-        from rclpy.executors import SingleThreadedExecutor
-
-        self.node = rclpy.create_node(f"auv_ftc_param_{os.getpid()}", context=self.context)
-        self.executor = SingleThreadedExecutor(context=self.context)
-        self.executor.add_node(self.node)
-        self.target = _node_name(node_name)
-        self.timeout = timeout
+        try:
+            self.node = rclpy.create_node(f"auv_ftc_param_{os.getpid()}", context=self.context)
+            self.executor = SingleThreadedExecutor(context=self.context)
+            self.executor.add_node(self.node)
+        except BaseException:
+            self.close()  # nothing of it left for the garbage collector (auv_msgs_py.lifecycle)
+            raise
 
     def call(self, srv_type: Any, service: str, request: Any) -> Any:
         cli = self.node.create_client(srv_type, f"{self.target}/{service}")
@@ -88,9 +107,10 @@ class _Client:
         return fut.result()
 
     def close(self) -> None:
-        self.executor.shutdown()
-        self.node.destroy_node()
-        self.rclpy.try_shutdown(context=self.context)
+        """Shut the executor down, destroy the node, shut the context down: what was made."""
+        from auv_msgs_py import lifecycle
+
+        lifecycle.close(self.executor, self.node, self.context)
 
 
 def run(args: argparse.Namespace) -> int:

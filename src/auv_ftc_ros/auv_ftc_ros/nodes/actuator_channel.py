@@ -35,6 +35,7 @@ from auv_ftc_ros.builders.scenario import (
 from auv_ftc_ros.core.command_path import CommandPath, Delivered
 from auv_msgs_py import contract
 from auv_msgs_py.cdr import pack_labelled, pack_wrench, unpack_clock, unpack_wrench
+from auv_msgs_py.lifecycle import destroyed_on_failure
 from auv_msgs_py.node_tools import (
     LEVEL_ERROR,
     LEVEL_OK,
@@ -66,6 +67,7 @@ def _check(vals: dict[str, Any]) -> None:
 class ActuatorChannelNode(Node):
     """The actuator channel (see module docstring)."""
 
+    @destroyed_on_failure
     def __init__(self, **kwargs: Any) -> None:
         super().__init__("actuator_channel", **kwargs)
         self.specs = channel_specs()

@@ -19,6 +19,7 @@ from auv_ftc_ros.core.trajectories import RefSample
 from auv_msgs_py import contract
 from auv_msgs_py.cdr import pack_labelled, pack_wrench, unpack_odometry, unpack_reference
 from auv_msgs_py.errors import SimulationDiverged
+from auv_msgs_py.lifecycle import destroyed_on_failure
 from auv_msgs_py.node_tools import (
     LEVEL_ERROR,
     SourceGuard,
@@ -40,6 +41,7 @@ def _build(vals: dict[str, Any]) -> Controller:
 class ControllerNode(Node):
     """The controller (see module docstring)."""
 
+    @destroyed_on_failure
     def __init__(self, **kwargs: Any) -> None:
         super().__init__("controller", **kwargs)
         # the option defaults follow the variant: declare it first, then the rest

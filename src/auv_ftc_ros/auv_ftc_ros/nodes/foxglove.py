@@ -38,6 +38,7 @@ from auv_ftc_ros.builders.recording.scene import (
     ros2msg_schema,
 )
 from auv_msgs_py import contract
+from auv_msgs_py.lifecycle import destroyed_on_failure
 from auv_msgs_py.node_tools import (
     as_declared_type,
     declare,
@@ -171,6 +172,7 @@ class FoxgloveNode(Node):
     topics some client watches, ``relay.rate`` times per wall second (see module docstring).
     """
 
+    @destroyed_on_failure
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(contract.FOXGLOVE, **kwargs)
         vals = declare(self, foxglove_specs())

@@ -33,6 +33,7 @@ from auv_ftc_ros.builders.node_params import recorder_specs
 from auv_ftc_ros.builders.recording.bag import BagWriter
 from auv_ftc_ros.builders.recording.scene import SCENE_INPUTS, SceneTracker, write_scene
 from auv_msgs_py import contract
+from auv_msgs_py.lifecycle import destroyed_on_failure
 from auv_msgs_py.node_tools import (
     LEVEL_OK,
     OFF_PATH_NICENESS,
@@ -52,6 +53,7 @@ REPORT_PERIOD_S = 0.25
 class RecorderNode(Node):
     """Records raw messages into a rosbag2 directory (see module docstring)."""
 
+    @destroyed_on_failure
     def __init__(self, **kwargs: Any) -> None:
         super().__init__("recorder", **kwargs)
         self.specs = recorder_specs()

@@ -15,6 +15,7 @@ from auv_ftc_ros.builders.node_params import reference_specs
 from auv_ftc_ros.builders.scenario import build_trajectory, node_params
 from auv_msgs_py import contract
 from auv_msgs_py.cdr import pack_reference, unpack_clock
+from auv_msgs_py.lifecycle import destroyed_on_failure
 from auv_msgs_py.node_tools import (
     SourceGuard,
     declare,
@@ -29,6 +30,7 @@ from auv_msgs_py.timebase import period_ns, seconds
 class ReferenceNode(Node):
     """Publishes ``/auv/reference`` driven by ``/clock``."""
 
+    @destroyed_on_failure
     def __init__(self, **kwargs: Any) -> None:
         super().__init__("reference", **kwargs)
         self.specs = reference_specs()

@@ -70,12 +70,18 @@ class Supervisor:
         from rclpy.executors import SingleThreadedExecutor
         from rclpy.signals import SignalHandlerOptions
 
-        from auv_msgs_py.node_tools import init_context
+        from auv_msgs_py.node_tools import init_context, publisher, subscription
 
         self.domain_id = domain_id
 
         self.rclpy = rclpy
         self.namespace = contract.normalize_namespace(namespace)
+        self.rec = rec
+        self._name = {
+            n: contract.resolve(n, self.namespace) for n in (*contract.NODES, contract.RECORDER)
+        }
+        self.node: Any = None
+        self.executor: Any = None
         self.context = rclpy.Context()
         # the launcher handles SIGINT itself (a flag), so cleanup is never cut short
         init_context(
@@ -84,19 +90,17 @@ class Supervisor:
             discovery_range(external),
             signal_handler_options=SignalHandlerOptions.NO,
         )
-        self.node = rclpy.create_node(
-            contract.SUPERVISOR, namespace=self.namespace or "/", context=self.context
-        )
-        self.executor = SingleThreadedExecutor(context=self.context)
-        self.executor.add_node(self.node)
-        self.rec = rec
-        from auv_msgs_py.node_tools import publisher, subscription
-
-        subscription(self.node, contract.DIAGNOSTICS, self._on_diag, raw=False)
-        self.pub_diag = publisher(self.node, contract.DIAGNOSTICS)
-        self._name = {
-            n: contract.resolve(n, self.namespace) for n in (*contract.NODES, contract.RECORDER)
-        }
+        try:
+            self.node = rclpy.create_node(
+                contract.SUPERVISOR, namespace=self.namespace or "/", context=self.context
+            )
+            self.executor = SingleThreadedExecutor(context=self.context)
+            self.executor.add_node(self.node)
+            subscription(self.node, contract.DIAGNOSTICS, self._on_diag, raw=False)
+            self.pub_diag = publisher(self.node, contract.DIAGNOSTICS)
+        except BaseException:
+            self.close()  # nothing of it left for the garbage collector (auv_msgs_py.lifecycle)
+            raise
 
     def publish_run(self, message: str, values: dict[str, Any], last: bool = False) -> None:
         """Run facts on ``diagnostics``, for the bag (``run_info`` / ``run_end``). The recorder's
@@ -343,10 +347,12 @@ class Supervisor:
         return fut.result()
 
     def close(self) -> None:
-        """Destroy the node and shut the context down."""
-        self.executor.shutdown()
-        self.node.destroy_node()
-        self.rclpy.try_shutdown(context=self.context)
+        """Shut the executor down, destroy the node and shut the context down (what of them
+        was made: :meth:`__init__` closes a half-built supervisor too).
+        """
+        from auv_msgs_py import lifecycle
+
+        lifecycle.close(self.executor, self.node, self.context)
 
 
 def _failed_safe(rec: Recording) -> bool:
