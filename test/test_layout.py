@@ -27,9 +27,10 @@ BOTTOM = {
         "source_gate",
         "hull",
         "realtime",
+        "yaml_io",
     )
 }
-ADAPTERS = {"auv_msgs_py." + m for m in ("node_tools", "cdr", "convert", "pinned")}
+ADAPTERS = {"auv_msgs_py." + m for m in ("node_tools", "cdr", "convert", "pinned", "lifecycle")}
 # one folder per layer in auv_ftc_ros (its package docstring says so): a module is placed by the
 # folder it sits in; ``api`` (the public controller API) is a builder at the package's top
 FOLDERS = {

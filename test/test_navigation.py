@@ -23,6 +23,7 @@ from auv_plant_sim.navigation import (
     NavQuantity,
 )
 from conftest import fresh_domain, long_sil_run, param_set, wait_simulated
+from test_fault_time import assert_live_fault_measured
 
 TS = 0.01
 
@@ -161,3 +162,6 @@ def test_a_heading_stuck_set_live_in_a_real_time_run_acts_at_once_and_is_recorde
     timeline = json.loads((tmp_path / "fault_timeline.json").read_text())
     [ev] = [e for e in timeline if "navigation.psi.fault.mode=stuck" in e["what"]]
     assert abs(ev["t"] - float(s["t"][k])) <= 0.5, (ev, float(s["t"][k]))
+    # measured as a fault from sample k + 1, the first it acted on: a stuck heading is the
+    # last one delivered, sample k's
+    assert_live_fault_measured(tmp_path, float(s["t"][k + 1]))

@@ -110,3 +110,58 @@ def test_the_cgroups_real_time_budget_is_read_where_the_kernel_keeps_one(tmp_pat
     (tmp_path / "cpu" / "docker" / "abc" / "cpu.rt_runtime_us").write_text("0\n")
     assert rt_budget_us(str(proc), str(tmp_path / "cpu")) == 0
     assert rt_budget_us(str(proc), str(tmp_path / "nowhere")) is None  # cgroup v2: not kept
+
+
+@pytest.mark.skipif(not _fifo_permitted(), reason="the machine permits no SCHED_FIFO")
+def test_the_launch_files_real_time_nodes_run_at_fifo_with_memory_locked(tmp_path, monkeypatch):
+    # what `ros2 launch auv_ftc_ros sil.launch.py mode:=realtime` starts (launch_ros is not on
+    # PyPI: its actions are stand-ins here, the processes are real), read from the kernel
+    from importlib.metadata import entry_points
+
+    import yaml
+    from test_yaml_numbers import _launch_module
+
+    from auv_msgs_py.realtime import DEFAULT_PRIORITIES
+
+    launch = _launch_module(monkeypatch)
+    config = tmp_path / "paper.yaml"
+    shutil.copy(
+        os.path.join(os.path.dirname(__file__), "..", "src", "auv_ftc_ros", "config", "paper.yaml"),
+        config,
+    )
+    context = {"params_file": str(config), "mode": "realtime", "namespace": "", "local": "true"}
+    nodes = launch._nodes(context)
+    scripts = entry_points(group="console_scripts")
+    domain = str(fresh_domain())
+    procs = {}
+    try:
+        for n in nodes:
+            params = tmp_path / f"{n['name']}.yaml"
+            params.write_text(yaml.safe_dump({n["name"]: {"ros__parameters": n["parameters"][0]}}))
+            module = scripts[n["executable"]].value.split(":")[0]
+            env = dict(os.environ, ROS_DOMAIN_ID=domain, **n["additional_env"])
+            procs[n["name"]] = subprocess.Popen(
+                [sys.executable, "-m", module, "--ros-args", "--params-file", str(params)],
+                env=env,
+                stdout=subprocess.PIPE,
+                stderr=subprocess.STDOUT,
+                text=True,
+            )
+        got = {}
+        for name, proc in procs.items():
+            for _ in range(300):  # the node asks once it is built, before it spins
+                policy = os.sched_getscheduler(proc.pid)
+                status = open(f"/proc/{proc.pid}/status").read()
+                locked = int(status.split("VmLck:")[1].split()[0])
+                if (policy == os.SCHED_FIFO and locked > 0) or proc.poll() is not None:
+                    break
+                subprocess.run(["sleep", "0.1"])
+            got[name] = (policy, os.sched_getparam(proc.pid).sched_priority, locked)
+    finally:
+        for proc in procs.values():
+            proc.terminate()
+        logs = {name: proc.communicate(timeout=30)[0] for name, proc in procs.items()}
+    for name, (policy, priority, locked) in got.items():
+        assert policy == os.SCHED_FIFO, (name, got, logs[name][-2000:])
+        assert priority == DEFAULT_PRIORITIES[name], got
+        assert locked > 0, (name, got)  # kB of locked memory (mlockall)

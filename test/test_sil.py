@@ -22,6 +22,7 @@ from conftest import (
     wait_recorded_past,
     wait_simulated,
 )
+from test_fault_time import assert_live_fault_measured
 
 
 def env_for(domain: int) -> dict[str, str]:
@@ -126,6 +127,8 @@ def test_fault_injected_live_with_param_set(tmp_path):
     assert np.all(g[k:] == 0.5) and np.all(chi[k:] == 20.0)
     assert np.array_equal(tau, g * tf + chi)  # eq. (10), sample by sample, from the next step on
     assert s["gamma_r"].min() == 1.0  # the other channel is untouched
+    # measured as a fault from the sample the channel first applied it to (its truth's)
+    assert_live_fault_measured(tmp_path, float(s["t"][k]))
 
 
 def test_killing_the_controller_fails_safe_and_names_it(tmp_path):

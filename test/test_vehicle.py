@@ -39,9 +39,11 @@ from conftest import (
     installed_dist,
     long_sil_run,
     param_set,
+    vehicle_cli,
     wait_recorded_past,
     wait_simulated,
 )
+from test_fault_time import assert_live_fault_measured
 
 ROOT = Path(__file__).resolve().parents[1]
 TS = 0.01
@@ -257,12 +259,7 @@ def test_the_cli_refuses_a_bad_vehicle_before_anything_runs(tmp_path, command):
     path = tmp_path / "bad.yaml"
     path.write_text(yaml.safe_dump(_bad(hydro__Y_vdot=90.0)))
     out = tmp_path / "out"
-    res = subprocess.run(
-        [sys.executable, "-m", "auv_ftc_ros.apps.cli", command, "--vehicle", str(path),
-         "--out", str(out), "--duration", "1"],
-        capture_output=True, text=True, timeout=120,
-        env=dict(os.environ, ROS_DOMAIN_ID=str(fresh_domain())),
-    )  # fmt: skip
+    res = vehicle_cli(command, path, out)
     assert res.returncode == 2, res.stderr
     assert "Traceback" not in res.stderr and "hydro.Y_vdot = 90.0 is positive" in res.stderr
     assert not out.exists()  # nothing written, no process started
@@ -338,6 +335,9 @@ def test_a_vehicle_over_the_graph_equals_sim_and_takes_a_thruster_fault_live(tmp
     timeline = fault_timeline(read_bag(run / "bag"), None)
     changed = [e for e in timeline if "actuator.port.fault.mode=dead" in e["what"]]
     assert changed and changed[0]["t"] <= float(s["t"][k]) + 1e-9, timeline
+    # measured as a fault from sample k: the record at a stamp is the period it begins, the
+    # first the plant integrated with the thruster dead (and announced as its onset)
+    assert_live_fault_measured(run, float(s["t"][k]))
 
 
 def test_a_vehicle_plug_in_is_found_by_name_and_checked_as_a_file_is(tmp_path, monkeypatch):

@@ -269,6 +269,12 @@ SOURCES_RESOLVED, RESOLVING_SOURCES = "sources resolved", "resolving sources"
 READERS = "readers."
 START_SERVICE = "plant/start"  # std_srvs/Trigger, the plant's: start once the graph is connected
 START_WAITING = "waiting for readers"  # plant/start's answer while a hand-off lacks its reader
+# what the plant says on diagnostics when a live change of its faults (actuator.NAME.fault.*,
+# navigation.Q.fault.*) takes effect, stamped with the sample from which it acts: the keys are
+# that sample's time and the first time the plant's faults then act ("none": they do not), both
+# simulated (s). Its faults are in no per-sample topic, so this is the record of their onset.
+FAULTS_CHANGED = "faults changed"
+ACTS_FROM_KEY, ONSET_KEY = "acts_from_s", "onset_s"
 
 # labelled-vector layouts (Float64MultiArray, dim[0].label = comma-separated names)
 INTERNALS_PAIRS = ("s1", "s2", "alpha", "beta", "xi_hat", "h_hat", "w_norm")  # per channel _1, _2
@@ -305,6 +311,13 @@ class FaultTruth(NamedTuple):
     gamma: float
     chi: float
     locked: bool
+
+    @property
+    def acting(self) -> bool:
+        """Whether a fault acts on the channel: a loss, a bias or a lock (the healthy truth is
+        ``gamma = 1``, ``chi = 0``, unlocked).
+        """
+        return self.gamma != 1.0 or self.chi != 0.0 or self.locked
 
 
 def fault_truth_row(

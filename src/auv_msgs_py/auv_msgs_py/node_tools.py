@@ -22,7 +22,11 @@ from rcl_interfaces.msg import (
     ParameterType,
     SetParametersResult,
 )
-from rclpy.exceptions import InvalidParameterTypeException
+from rclpy.exceptions import (
+    InvalidParameterTypeException,
+    InvalidParameterValueException,
+    ParameterException,
+)
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
@@ -170,11 +174,23 @@ def declare(node: Node, specs: Sequence[ParamSpec]) -> dict[str, Any]:
                 f"{spec.name} must be {spec.type_name} (default {spec.default!r}): {exc}; "
                 "write doubles with a decimal point (40.0, [2.0, 2.0])"
             ) from None
+        except InvalidParameterValueException as exc:  # the descriptor's range refused it
+            raise ValueError(f"{spec.name}: {_range_reason(spec, exc)}") from None
     declared = values(node, specs)
     where = node.get_name()
     for spec in specs:
         check_value(spec, declared[spec.name], where)
     return declared
+
+
+def _range_reason(spec: ParamSpec, exc: InvalidParameterValueException) -> str:
+    """Why rclpy refused an override of ``spec``: the allowed range when the spec has one
+    (rclpy's message names neither the parameter nor the range), else rclpy's reason.
+    """
+    reason = str(exc).removesuffix(f": {spec.name}")
+    if spec.lo is not None and spec.hi is not None:
+        return f"out of range, must lie in [{spec.lo}, {spec.hi}] ({reason})"
+    return reason
 
 
 def values(
@@ -335,6 +351,7 @@ def run(factory: Callable[[], Node], args: Sequence[str] | None = None, niceness
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, lambda signum, _frame: stop.append(signum))
     node = None
+    executor: Any = None
     code = 0
     try:
         node = factory()
@@ -347,7 +364,9 @@ def run(factory: Callable[[], Node], args: Sequence[str] | None = None, niceness
         spin_while(executor, lambda: rclpy.ok() and not stop)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
-    except (ValueError, TypeError) as exc:
+    except (ValueError, TypeError, ParameterException) as exc:
+        # a ParameterException: one rclpy raised outside declare() (which turns its own into
+        # ValueErrors): still a reason, not a traceback
         print(f"[FATAL] {exc}", flush=True)
         code = 1
     finally:
@@ -357,12 +376,21 @@ def run(factory: Callable[[], Node], args: Sequence[str] | None = None, niceness
         # a teardown that hangs in DDS (rare, under load) leaves its stacks in the node's log
         # before the launcher's SIGKILL, so the record says where it hung
         faulthandler.dump_traceback_later(TEARDOWN_REPORT_S, exit=False)
-        if node is not None:
-            shutdown = getattr(node, "on_shutdown", None)  # a last word, on a valid context
-            if shutdown is not None:
-                shutdown()
-            node.destroy_node()
-        rclpy.try_shutdown()
+        try:
+            if node is not None:
+                shutdown = getattr(node, "on_shutdown", None)  # a last word, on a valid context
+                if shutdown is not None:
+                    shutdown()
+        finally:
+            try:
+                # the executor first (its wait set holds the node's entities), then the node,
+                # then the context: each by code, never left to the garbage collector
+                if executor is not None:
+                    executor.shutdown()
+            finally:
+                if node is not None:
+                    node.destroy_node()
+                rclpy.try_shutdown()
         faulthandler.cancel_dump_traceback_later()
     return code
 

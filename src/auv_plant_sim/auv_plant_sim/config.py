@@ -12,7 +12,7 @@ from dataclasses import fields, replace
 from typing import Any
 
 from auv_msgs_py.contract import DEFAULT_BODY_FRAME, DEFAULT_WORLD_FRAME
-from auv_msgs_py.hull import Hull, hull_from, hull_specs
+from auv_msgs_py.hull import DAMPING, INERTIA, Hull, hull_from, hull_specs
 from auv_msgs_py.params import (
     RESOLVE_TIMEOUT,
     SCENARIO_SPECS,
@@ -37,9 +37,21 @@ from auv_plant_sim.navigation import (
     NavigationSpec,
     spec_from_values,
 )
-from auv_plant_sim.simulator import DEFAULT_DT, DivergenceLimits, PlantSimulator
+from auv_plant_sim.simulator import (
+    DEFAULT_DT,
+    DivergenceLimits,
+    PlantRate,
+    PlantSimulator,
+    check_rates,
+)
 from auv_plant_sim.vehicle import SCALE_GROUPS, ActuatorFault, Fin, Hydrodynamics, Thruster, Vehicle
-from auv_plant_sim.vehicle_file import PAPER, check_vehicle, list_vehicles, load_vehicle
+from auv_plant_sim.vehicle_file import (
+    PAPER,
+    check_step,
+    check_vehicle,
+    list_vehicles,
+    load_vehicle,
+)
 
 MODES = ("lockstep", "realtime")
 
@@ -222,10 +234,14 @@ def plant_from_params(p: Params) -> PlantSimulator:
         vehicle = None
         if p.get("vehicle") == PAPER:
             hull = _scaled_paper_hull(hull, scales)
+            check_rates(_hull_rates(hull), p.get("dt"), "the paper's hull (plant.mass, .damping)")
         else:
             where = f"vehicle {p.get('vehicle')}"
             vehicle = vehicle_from_params(p)
-            check_vehicle(vehicle, f"{where} with vehicle.hydro.*, actuator.* and vehicle.scale.*")
+            if vehicle != load_vehicle(p.get("vehicle")):
+                where += " with vehicle.hydro.*, actuator.* and vehicle.scale.*"
+            check_vehicle(vehicle, where)
+            check_step(vehicle, p.get("dt"), where)  # where the vehicle meets the plant's dt
         plant = PlantSimulator(
             hull,
             p.get("initial_state"),
@@ -255,6 +271,37 @@ def actuator_faults(p: Params, vehicle: Vehicle | None) -> list[ActuatorFault]:
     return [
         dataclass_from(p, ActuatorFault, f"actuator.{a.name}.fault.") for a in vehicle.actuators
     ]
+
+
+def plant_fault_onset(
+    p: Params, vehicle: Vehicle | None, actuators_from: float, navigation_from: float
+) -> float | None:
+    """The first time at which a fault of the plant's acts (its actuators' and its navigation's,
+    ``navigation.Q.fault.*``; a navigation error is no fault), when its actuators take ``p``'s
+    faults from ``actuators_from`` on and its navigation from ``navigation_from`` on (s,
+    simulated; ``-inf``: as scheduled). ``None`` when none acts.
+    """
+    onsets = [f.onset_from(actuators_from) for f in actuator_faults(p, vehicle)]
+    onsets += [f.onset_from(navigation_from) for f in navigation_from_params(p).faults]
+    return min((t for t in onsets if t is not None), default=None)
+
+
+def _hull_rates(hull: Hull) -> list[PlantRate]:
+    """The paper hull's rates, ``d_ii / m_ii`` (eqs. (2)-(3): diagonal), in its parameters."""
+    rates = []
+    for i, (dof, unit) in enumerate((("surge", "kg"), ("sway", "kg"), ("yaw", "kg m^2"))):
+        m, d = getattr(hull, INERTIA[i]), getattr(hull, DAMPING[i])
+        rates.append(
+            PlantRate(
+                d / m,
+                dof,
+                f"{INERTIA[i]} = {m:g} {unit}",
+                f"{DAMPING[i]} = {d:g} {unit}/s",
+                f"{INERTIA[i]} in plant.mass, or vehicle.scale.inertia",
+                f"{DAMPING[i]} in plant.damping, or vehicle.scale.damping",
+            )
+        )
+    return rates
 
 
 def _scaled_paper_hull(hull: Hull, scales: dict[str, float]) -> Hull:

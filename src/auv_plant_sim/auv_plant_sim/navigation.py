@@ -86,6 +86,13 @@ class NavFault:
         end = math.inf if self.duration == 0.0 else self.start + self.duration
         return self.mode != "none" and self.start <= t < end
 
+    def onset_from(self, t: float) -> float | None:
+        """The first time at or after ``t`` at which this fault acts (``None``: it never does,
+        or its window has passed).
+        """
+        first = max(t, self.start)
+        return first if self.active(first) else None
+
 
 @dataclass(frozen=True)
 class NavigationSpec:

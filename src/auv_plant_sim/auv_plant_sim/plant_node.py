@@ -33,6 +33,7 @@ from std_srvs.srv import Trigger
 from auv_msgs_py import contract
 from auv_msgs_py.cdr import pack_clock, pack_labelled, pack_odometry, pack_wrench, unpack_wrench
 from auv_msgs_py.errors import SimulationDiverged
+from auv_msgs_py.lifecycle import destroyed_on_failure
 from auv_msgs_py.node_tools import (
     LEVEL_ERROR,
     LEVEL_OK,
@@ -55,6 +56,7 @@ from auv_plant_sim.config import (
     VEHICLE,
     actuator_faults,
     navigation_from_params,
+    plant_fault_onset,
     plant_from_params,
     plant_specs,
 )
@@ -63,6 +65,7 @@ from auv_plant_sim.config import (
 class PlantNode(Node):
     """The plant (see module docstring)."""
 
+    @destroyed_on_failure
     def __init__(self, **kwargs: Any) -> None:
         super().__init__("plant", **kwargs)
         # the vehicle and the navigation preset first: they name and fill the rest of the table
@@ -154,6 +157,24 @@ class PlantNode(Node):
             self.plant.set_navigation(navigation_from_params(given), self._measured + 1)
         changed = ", ".join(sorted(p.name for p in params))
         self.get_logger().info(f"parameters changed: {changed}")
+        if any(".fault." in p.name for p in params):
+            self._announce_faults(given, changed)
+
+    def _announce_faults(self, given: Params, changed: str) -> None:
+        """Say on diagnostics from which sample the plant's faults as now set act, and when
+        they first act (contract.FAULTS_CHANGED): the run's fault time reads it from the bag.
+        """
+        acts_ns = self.plant.t_ns  # the actuators': the next step is this sample's
+        measured_ns = acts_ns + (self._measured + 1 - self.k) * self.ts_ns  # the navigation's
+        onset = plant_fault_onset(given, self.plant.vehicle, seconds(acts_ns), seconds(measured_ns))
+        entries = {
+            contract.ACTS_FROM_KEY: seconds(acts_ns),
+            contract.ONSET_KEY: "none" if onset is None else onset,
+            "changed": changed,
+        }
+        self.pub_diag.publish(
+            diagnostic(self, LEVEL_OK, contract.FAULTS_CHANGED, entries, stamp_ns=acts_ns)
+        )
 
     # --- run control ------------------------------------------------------------------
     def _try_autostart(self) -> None:

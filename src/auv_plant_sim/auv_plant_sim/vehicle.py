@@ -168,6 +168,27 @@ class Vehicle:
         return self if not changes else replace(self, hydro=replace(self.hydro, **changes))
 
 
+def mass_matrix(h: Hydrodynamics) -> Any:
+    """``M = M_RB + M_A`` (3 x 3: surge, sway, yaw), ``M_23 = m x_g - Y_rdot``."""
+    return np.array(
+        [
+            [h.mass - h.X_udot, 0.0, 0.0],
+            [0.0, h.mass - h.Y_vdot, h.mass * h.x_g - h.Y_rdot],
+            [0.0, h.mass * h.x_g - h.N_vdot, h.inertia_z - h.N_rdot],
+        ]
+    )
+
+
+def linear_rates(h: Hydrodynamics) -> list[tuple[complex, int]]:
+    """The hull's rates at rest (1/s), the eigenvalues of ``M^-1 D_L`` (``D_L`` the linear
+    damping), each with the degree of freedom it is mostly in (0 surge, 1 sway, 2 yaw). The
+    quadratic and lift terms add rates that grow with the speed.
+    """
+    damping = -np.array([[h.X_u, 0.0, 0.0], [0.0, h.Y_v, h.Y_r], [0.0, h.N_v, h.N_r]])
+    eig, vec = np.linalg.eig(np.linalg.solve(mass_matrix(h), damping))
+    return [(complex(eig[k]), int(np.argmax(np.abs(vec[:, k])))) for k in range(len(eig))]
+
+
 FAULT_MODES = ("none", "loe", "bias", "stuck", "dead")
 
 
@@ -186,6 +207,10 @@ class ActuatorFault:
     bias: float = param(0.0, "added to the output (mode bias): N, or rad for a fin")
     stuck_hold: bool = param(True, "stuck where it was (else at stuck_value)")
     stuck_value: float = param(0.0, "the stuck state: rad/s, or rad for a fin")
+
+    def onset_from(self, t: float) -> float | None:
+        """The first time at or after ``t`` at which this fault acts (``None``: it never does)."""
+        return None if self.mode == "none" else max(t, self.start)
 
 
 HEALTHY_ACTUATOR = ActuatorFault()

@@ -19,8 +19,6 @@ from dataclasses import dataclass, fields
 from pathlib import Path
 from typing import Any
 
-import yaml
-
 from auv_ftc_ros.builders.node_params import NODE_SPECS, controller_specs
 from auv_ftc_ros.builders.plugins import build_plugin, on_refresh
 from auv_ftc_ros.core.actuator_chain import ActuatorAxis, ActuatorChain
@@ -47,8 +45,9 @@ from auv_msgs_py.params import (
     refusing,
     spec_table,
 )
+from auv_msgs_py.yaml_io import dump_text, load_text, load_value
 from auv_plant_sim.config import (
-    actuator_faults,
+    plant_fault_onset,
     plant_from_params,
     plant_specs,
     vehicle_from_params,
@@ -139,10 +138,7 @@ class Scenario:
     @classmethod
     def from_yaml(cls, text: str, source: str = "<string>") -> Scenario:
         """Parse params-file YAML."""
-        try:
-            doc = yaml.safe_load(text) or {}
-        except yaml.YAMLError as exc:
-            raise ScenarioError(f"{source}: not valid YAML: {exc}") from None
+        doc = load_text(text, source) or {}
         if not isinstance(doc, Mapping):
             raise ScenarioError(f"{source}: expected a mapping of node names")
         sections: dict[str, dict[str, Any]] = {}
@@ -166,17 +162,15 @@ class Scenario:
     def with_overrides(self, assignments: Iterable[str]) -> Scenario:
         """A copy with ``node.name=value`` assignments applied (``scenario.*`` goes to ``/**``).
 
-        Values are parsed as YAML (``0.5``, ``[2, 2]``, ``true``, ``step``).
+        Values are parsed as YAML (``0.5``, ``1e-3``, ``[2, 2]``, ``true``, ``step``:
+        :func:`auv_msgs_py.yaml_io.load_value`).
         """
         out = copy.deepcopy(self)
         for item in assignments:
             key, sep, raw = item.partition("=")
             if not sep or "." not in key:
                 raise ScenarioError(f"--set expects node.name=value, got {item!r}")
-            try:
-                value = yaml.safe_load(raw) if raw.strip() else ""
-            except yaml.YAMLError as exc:
-                raise ScenarioError(f"--set {item!r}: value is not valid YAML: {exc}") from None
+            value = load_value(raw, f"--set {item!r}")
             node, _, name = key.partition(".")
             if node == "scenario":
                 node, name = SHARED, key
@@ -211,7 +205,7 @@ class Scenario:
             }
             for node, values in self.sections.items()
         }
-        return yaml.safe_dump(doc, sort_keys=False)
+        return dump_text(doc)
 
     def shared(self, name: str) -> Any:
         """A ``scenario.*`` parameter (checked, its default when the file does not give it)."""
@@ -375,13 +369,16 @@ def build_command_path(p: Params, control_period: float, model_ideal_link: bool)
 
 
 def fault_time(scenario: Scenario) -> float | None:
-    """Earliest start of an enabled fault (the metrics' fault time), ``None`` if healthy: the
-    actuator channel's (eq. (10)) or a vehicle actuator's (``plant.actuator.NAME.fault.*``).
+    """Earliest start of a scheduled fault, ``None`` if healthy: the actuator channel's (eq.
+    (10)), a vehicle actuator's (``plant.actuator.NAME.fault.*``) or the navigation's
+    (``plant.navigation.Q.fault.*``). A run's ``fault_time_s`` is the earlier of this and the
+    first sample a live fault acted on (:func:`auv_ftc_ros.core.metrics.fault_onset`).
     """
     ap, pp = scenario.params("actuator_channel"), scenario.params("plant")
     starts = [spec.start for spec in (fault_spec(ap, ch) for ch in CHANNELS) if spec.enabled]
     vehicle = None if pp.get("vehicle") == "paper" else load_vehicle(str(pp.get("vehicle")))
-    starts += [f.start for f in actuator_faults(pp, vehicle) if f.mode != "none"]
+    plant = plant_fault_onset(pp, vehicle, -math.inf, -math.inf)
+    starts += [] if plant is None else [plant]
     return min(starts) if starts else None
 
 

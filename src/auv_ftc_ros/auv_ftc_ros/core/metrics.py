@@ -9,7 +9,7 @@ time series, and :func:`compute_metrics` feeds it one run's whole series in one 
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from typing import Any
 
 import numpy as np
@@ -319,6 +319,41 @@ class MetricsAccumulator:
                 else None
             ),
         }
+
+
+def acted_changes(changes: Sequence[tuple[float, float | None]], end: float) -> list[int]:
+    """Which announced changes of a run's faults acted: the indices of ``changes``, each
+    ``(acts_from, onset)`` in the order they took effect (the time from which the faults in
+    force after it apply, and the first time one of them acts, ``None`` for none), whose onset
+    comes before the next change takes effect and no later than ``end`` (the record's last
+    sample). A change that only clears a fault, or one undone before it acted, did not act.
+    """
+    out = []
+    for i, (_, onset) in enumerate(changes):
+        after = changes[i + 1][0] if i + 1 < len(changes) else math.inf
+        if onset is not None and onset < after and onset <= end + _EPS:
+            out.append(i)
+    return out
+
+
+def fault_onset(
+    scheduled: float | None,
+    acting: Iterable[float] = (),
+    changes: Sequence[tuple[float, float | None]] = (),
+    end: float = math.inf,
+) -> float | None:
+    """A run's fault time (``fault_time_s``, where the post-fault metrics start): the earliest of
+    ``scheduled`` (the earliest start of a fault the scenario schedules, ``None``: none), the
+    first of ``acting`` (the times of the samples whose recorded truth shows a fault acting: the
+    actuator channel's, ``auv/fault_truth``) and the onset of each change in ``changes`` that
+    acted (:func:`acted_changes`: the plant's live changes, whose faults no per-sample topic
+    carries). ``None``: no fault, scheduled or live.
+    """
+    onsets = [] if scheduled is None else [scheduled]
+    onsets += [min(acting, default=math.inf)]
+    onsets += [onset for i in acted_changes(changes, end) if (onset := changes[i][1]) is not None]
+    first = min(onsets)
+    return first if math.isfinite(first) else None
 
 
 def compute_metrics(

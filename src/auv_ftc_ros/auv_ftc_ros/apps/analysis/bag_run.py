@@ -2,14 +2,15 @@
 
 The launcher (``auv-ftc sil``) and the offline simulator (``auv-ftc sim --bag``) both put two
 ``/diagnostics`` messages from ``/sil_supervisor`` into the bag: ``run_info`` (scenario,
-controller, variant, Ts, duration, fault time, ``l``) at the start and ``run_end`` (wall time,
-exit codes) at the end. Everything else comes from the recorded topics, so ``auv-ftc analyze``
-recomputes exactly the live run's metrics.
+controller, variant, Ts, duration, scheduled fault time, ``l``) at the start and ``run_end``
+(wall time, exit codes) at the end. Everything else comes from the recorded topics, so
+``auv-ftc analyze`` recomputes exactly the live run's metrics.
 """
 
 from __future__ import annotations
 
 import json
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -23,8 +24,9 @@ from auv_ftc_ros.apps.analysis.series import series_from_raw, switches_from_seri
 from auv_ftc_ros.builders.offline import assemble_metrics
 from auv_ftc_ros.builders.recording.bag import BagContents, read_bag
 from auv_ftc_ros.builders.recording.run_facts import RUN_END, RUN_INFO
+from auv_ftc_ros.core.metrics import acted_changes, fault_onset
 from auv_msgs_py import contract
-from auv_msgs_py.cdr import unpack_wrench
+from auv_msgs_py.cdr import unpack_labelled, unpack_wrench
 
 DIAGNOSTIC_ARRAY = contract.DIAGNOSTICS.type_name
 
@@ -89,7 +91,7 @@ def is_fault_parameter(name: str) -> bool:
 
 def _wall_to_simulated(contents: BagContents, namespace: str) -> Any:
     """Wall ns -> the simulated time of the last ``/clock`` the bag recorded by then (the
-    sample under way; 0 before the first).
+    sample under way; 0 before the first; the recorder logs what it receives at wall time).
     """
     from auv_msgs_py.cdr import unpack_clock
 
@@ -104,18 +106,79 @@ def _wall_to_simulated(contents: BagContents, namespace: str) -> Any:
     return convert
 
 
+# a parameter event stamped within this of the wall time the recorder logged it at is stamped
+# with the wall clock (the graph's own nodes keep it: apps/launcher/graph.py, OWN_NODE_PARAMS);
+# a node on /clock stamps simulated time, which starts at 0
+_WALL_STAMP_WINDOW_NS = 3600 * 1_000_000_000
+
+
+def channel_fault_times(contents: BagContents, namespace: str = "") -> list[float]:
+    """The simulated times of the samples whose recorded fault truth (``auv/fault_truth``)
+    shows a fault acting on a channel (:attr:`auv_msgs_py.contract.FaultTruth.acting`).
+    """
+    out = []
+    for data in contents.messages(contract.resolve(contract.FAULT_TRUTH.name, namespace)):
+        values = unpack_labelled(data)
+        (u, r), _, _ = contract.fault_truth_parts(values)
+        if u.acting or r.acting:
+            out.append(values["stamp_s"])
+    return out
+
+
+def plant_fault_changes(
+    contents: BagContents, namespace: str = ""
+) -> list[tuple[float, float | None, str]]:
+    """The plant's announced live changes of its faults (contract.FAULTS_CHANGED), in the order
+    they took effect: ``(acts_from, onset, changed names)``, simulated seconds.
+    """
+    plant = contract.resolve("plant", namespace)
+    out = []
+    for _, st in _statuses(contents, contract.resolve(contract.DIAGNOSTICS.name, namespace)):
+        if st.name == plant and st.message == contract.FAULTS_CHANGED:
+            vals = {kv.key: kv.value for kv in st.values}
+            onset = vals[contract.ONSET_KEY]
+            out.append(
+                (
+                    float(vals[contract.ACTS_FROM_KEY]),
+                    None if onset == "none" else float(onset),
+                    vals.get("changed", ""),
+                )
+            )
+    return sorted(out, key=lambda c: c[0])
+
+
+def run_fault_time(
+    contents: BagContents,
+    scheduled: float | None,
+    series: dict[str, np.ndarray] | None,
+    namespace: str = "",
+) -> float | None:
+    """The run's ``fault_time_s`` (:func:`auv_ftc_ros.core.metrics.fault_onset`): the scheduled
+    fault's start, the first sample the recorded channel truth shows faulted and the plant's
+    live changes that acted within the record, whichever is first.
+    """
+    end = float(series["t"][-1]) if series is not None and len(series["t"]) else math.inf
+    changes = [(a, o) for a, o, _ in plant_fault_changes(contents, namespace)]
+    return fault_onset(scheduled, channel_fault_times(contents, namespace), changes, end)
+
+
 def fault_timeline(
     contents: BagContents, series: dict[str, np.ndarray] | None, namespace: str = ""
 ) -> list[dict[str, Any]]:
-    """What was injected when: fault parameter changes of this graph's nodes from
-    ``/parameter_events`` (node clock = simulated time; the plant's, the wall clock, mapped to
-    the sample under way) and the ground-truth transitions of ``auv/fault_truth``.
+    """What was injected when, every entry at simulated time (``t``, s): the fault parameter
+    changes of this graph's nodes from ``/parameter_events`` (at the sample under way when the
+    node made the change; ``wall_time`` the wall clock's epoch seconds of it), the onsets of the
+    plant's live faults it announced (contract.FAULTS_CHANGED) and the ground-truth transitions
+    of ``auv/fault_truth``.
     """
+    from rclpy.parameter import parameter_value_to_python
+
     events: list[dict[str, Any]] = []
     ours = {contract.resolve(n, namespace) for n in contract.NODES}
-    plant = contract.resolve("plant", namespace)
     wall_to_sim = _wall_to_simulated(contents, namespace)
-    for data in contents.messages(contract.PARAMETER_EVENTS.name):
+    name = contract.PARAMETER_EVENTS.name
+    logged = contents.log_times.get(name, [])
+    for data, log_ns in zip(contents.messages(name), logged, strict=True):
         ev = deserialize_message(data, ParameterEvent)
         if ev.node not in ours:
             continue  # another graph on the same domain
@@ -124,18 +187,27 @@ def fault_timeline(
         ]
         if not changed:
             continue
-        from rclpy.parameter import parameter_value_to_python
-
-        t = ev.stamp.sec + ev.stamp.nanosec * 1e-9
-        if ev.node == plant:  # the clock of the graph keeps the wall clock: its sample then
-            t = wall_to_sim(ev.stamp.sec * 1_000_000_000 + ev.stamp.nanosec)
+        stamp = ev.stamp.sec * 1_000_000_000 + ev.stamp.nanosec
+        wall = abs(stamp - log_ns) < _WALL_STAMP_WINDOW_NS
         events.append(
             {
-                "t": t,
+                "t": wall_to_sim(stamp) if wall else stamp / 1e9,
+                "wall_time": (stamp if wall else log_ns) / 1e9,
                 "source": f"{ev.node} parameters",
                 "what": ", ".join(
                     f"{p.name}={parameter_value_to_python(p.value)}" for p in changed
                 ),
+            }
+        )
+    end = float(series["t"][-1]) if series is not None and len(series["t"]) else math.inf
+    changes = plant_fault_changes(contents, namespace)
+    for acted in acted_changes([(a, o) for a, o, _ in changes], end):
+        acts_from, onset, names = changes[acted]
+        events.append(
+            {
+                "t": onset,
+                "source": f"{contract.resolve('plant', namespace)} fault onset",
+                "what": f"a fault acts ({names}, set from t={acts_from:g} s)",
             }
         )
     if series is not None and len(series["t"]):
@@ -292,7 +364,7 @@ def analyze_bag(path: Path | str) -> BagRun:
             variant=info["variant"],
             duration_s=float(info["duration_s"]),
             control_period_s=float(info["control_period_s"]),
-            fault_time=info["fault_time_s"],
+            fault_time=run_fault_time(contents, info["fault_time_s"], series, namespace),
             switches=switches_from_series(series),
             diverged_at_s=diverged[0] if diverged else None,
             divergence_reason=diverged[1] if diverged else None,

@@ -76,7 +76,7 @@ def divergence_note(label: str, metrics: Mapping[str, Any]) -> str | None:
 def _mark(ax: Axes, fault_time: float | None, timeline: Timeline = (), names: bool = False) -> None:
     """The fault time and the injected events; ``names`` writes each event's text beside it."""
     if fault_time is not None:
-        ax.axvline(fault_time, color="0.4", lw=0.8, ls=":", label="fault (scheduled)")
+        ax.axvline(fault_time, color="0.4", lw=0.8, ls=":", label="fault")
     for i, ev in enumerate(timeline):
         t = float(ev["t"])
         ax.axvline(
