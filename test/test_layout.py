@@ -27,6 +27,7 @@ BOTTOM = {
         "source_gate",
         "hull",
         "realtime",
+        "transport",
     )
 }
 ADAPTERS = {"auv_msgs_py." + m for m in ("node_tools", "cdr", "convert", "pinned")}

@@ -70,11 +70,9 @@ def test_a_stray_commander_changes_nothing_and_is_named(tmp_path):
     # ends before the graph has discovered a stray says nothing about the pinning (CI saw one).
     env = dict(os.environ, ROS_DOMAIN_ID=str(fresh_domain()))
     out = tmp_path / "run"
-    # a new participant on a loaded 2-core host can stall the graph for more than the channel's
-    # 0.5 s watchdog (seen: it failed safe for 10 s of samples, as designed, and the run was no
-    # longer the offline one): this test is about the pinning, so the watchdog waits longer
-    patient = ("--set", "actuator_channel.failsafe.timeout=30.0")
-    with long_sil_run(out, "--no-figures", *patient, env=env) as proc:
+    # with the channel's default watchdog (0.5 s): the intruder joining no longer stalls the
+    # graph (auv_msgs_py/transport.py), so the run stays the offline one
+    with long_sil_run(out, "--no-figures", env=env) as proc:
         _run_intruder_until_dropped(env, {"/actuator_channel", "/plant"})
         proc.send_signal(signal.SIGINT)
         _, err = proc.communicate(timeout=180)

@@ -43,6 +43,7 @@ from auv_msgs_py.params import ParamSpec, check_value
 from auv_msgs_py.realtime import RealtimeStatus, apply_realtime
 from auv_msgs_py.source_gate import DEFAULT_RESOLVE_TIMEOUT_S, NO_PUBLISHER
 from auv_msgs_py.timebase import stamp_parts, steady_ns
+from auv_msgs_py.transport import loopback_environment
 
 
 def init_context(
@@ -54,18 +55,23 @@ def init_context(
     """``rclpy.init`` of an in-process context (a tool's, not a node process's) on ``domain_id``
     with discovery limited to ``discovery_range``, without touching the process environment
     for longer than the call: rclpy takes the domain id as an argument but the discovery range
-    only from ``ROS_AUTOMATIC_DISCOVERY_RANGE``, which rcl reads at init.
+    (and Fast DDS its profile) only from the environment, which rcl reads at init. A LOCALHOST
+    participant goes on the local graph's loopback UDP (:mod:`auv_msgs_py.transport`), so that a
+    tool joining the graph does not stall it, and is not stalled by others joining.
     """
-    key = "ROS_AUTOMATIC_DISCOVERY_RANGE"
-    saved = os.environ.get(key)
-    os.environ[key] = discovery_range
+    settings = {"ROS_AUTOMATIC_DISCOVERY_RANGE": discovery_range}
+    if discovery_range == "LOCALHOST":
+        settings.update(loopback_environment(os.environ))
+    saved = {key: os.environ.get(key) for key in settings}
+    os.environ.update(settings)
     try:
         rclpy.init(context=context, domain_id=domain_id, **kwargs)
     finally:
-        if saved is None:
-            del os.environ[key]
-        else:
-            os.environ[key] = saved
+        for key, value in saved.items():
+            if value is None:
+                del os.environ[key]
+            else:
+                os.environ[key] = value
 
 
 def msg_class(type_name: str) -> Any:

@@ -20,7 +20,13 @@ def run_bench(args: argparse.Namespace) -> int:
     return code
 
 
-MODULES = {"sim": "sim", "sil": "sil", "recorder": "sil", "campaign": "campaign"}
+MODULES = {
+    "sim": "sim",
+    "sil": "sil",
+    "recorder": "sil",
+    "campaign": "campaign",
+    "live": "live",
+}
 
 
 def add_bench_parser(sub: Any, add_run_options: Callable[[Any], None]) -> None:
@@ -72,3 +78,29 @@ def add_bench_parser(sub: Any, add_run_options: Callable[[Any], None]) -> None:
         "and measure its memory per run",
     )
     bcamp.set_defaults(func=run_bench)
+    blive = bench_sub.add_parser(
+        "live",
+        help="a graph with live parameter changes and participants joining and leaving beside it",
+    )
+    add_run_options(blive)
+    blive.add_argument("--mode", choices=("lockstep", "realtime"), default="realtime")
+    blive.add_argument("--cli", type=int, default=20, help="auv-ftc param set calls (default 20)")
+    blive.add_argument(
+        "--clients", type=int, default=20, help="rclpy parameter-client calls (default 20)"
+    )
+    blive.add_argument(
+        "--join-period", type=float, default=5.0, help="s between visitors (default 5)"
+    )
+    blive.add_argument(
+        "--span",
+        type=float,
+        default=60.0,
+        help="lock-step: wall s the calls are spread over (default 60)",
+    )
+    blive.add_argument(
+        "--transport",
+        choices=("udp", "shm"),
+        default="udp",
+        help="the graph's DDS transport (AUV_FTC_DDS_TRANSPORT; default udp)",
+    )
+    blive.set_defaults(func=run_bench)

@@ -21,6 +21,7 @@ from auv_ftc_ros.apps.launcher.codes import EXIT_NO_GRAPH, EXIT_NODE_DIED, Launc
 from auv_msgs_py import contract
 from auv_msgs_py.params import ScenarioError
 from auv_msgs_py.realtime import POLICIES
+from auv_msgs_py.transport import loopback_environment
 
 NODE_MODULES = {
     "plant": "auv_plant_sim.plant_node",
@@ -92,13 +93,14 @@ def pick_domain_id() -> int:
 
 def child_environment(domain_id: int, external: Sequence[str] = ()) -> dict[str, str]:
     """The environment of every process the launcher starts: this one's, on ``domain_id``,
-    discovery as far as :func:`discovery_range` says.
+    discovery as far as :func:`discovery_range` says; a local graph (LOCALHOST) on loopback UDP
+    (:mod:`auv_msgs_py.transport`: a participant joining would stall shared memory).
     """
-    return dict(
-        os.environ,
-        ROS_DOMAIN_ID=str(domain_id),
-        ROS_AUTOMATIC_DISCOVERY_RANGE=discovery_range(external),
-    )
+    reach = discovery_range(external)
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id), ROS_AUTOMATIC_DISCOVERY_RANGE=reach)
+    if reach == DISCOVERY_RANGE:
+        env.update(loopback_environment(env))
+    return env
 
 
 # --- bring-up -----------------------------------------------------------------------------
