@@ -28,6 +28,7 @@ BOTTOM = {
         "hull",
         "realtime",
         "yaml_io",
+        "transport",
     )
 }
 ADAPTERS = {"auv_msgs_py." + m for m in ("node_tools", "cdr", "convert", "pinned", "lifecycle")}
