@@ -119,9 +119,9 @@ def test_the_launch_files_real_time_nodes_run_at_fifo_with_memory_locked(tmp_pat
     from importlib.metadata import entry_points
 
     import yaml
-    from test_yaml_numbers import _launch_module
 
     from auv_msgs_py.realtime import DEFAULT_PRIORITIES
+    from test_yaml_numbers import _launch_module
 
     launch = _launch_module(monkeypatch)
     config = tmp_path / "paper.yaml"

@@ -367,6 +367,9 @@ def run(factory: Callable[[], Node], args: Sequence[str] | None = None, niceness
         events = os.environ.get("AUV_FTC_EXECUTOR", "events") == "events"
         executor = EventsExecutor() if events else SingleThreadedExecutor()
         executor.add_node(node)
+        # before the first sample: rclpy's logger finds its caller with inspect, whose first
+        # call maps every loaded module (43 ms here); a live change's log line would pay it
+        node.get_logger().info(f"spinning ({'events' if events else 'single-threaded'} executor)")
         spin_while(executor, lambda: rclpy.ok() and not stop)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
