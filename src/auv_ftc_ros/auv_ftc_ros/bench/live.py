@@ -29,6 +29,7 @@ from auv_ftc_ros.bench.common import stage
 # makes the run fail safe; cycled so that every call changes it
 PARAMETER = ("/actuator_channel", "failsafe.timeout", (0.6, 0.7, 0.8, 0.9))
 START_S = 6.0  # s after the launch before the first call: the graph is up and running
+AUV_FTC = (sys.executable, "-m", "auv_ftc_ros.apps.cli")  # this install's, whatever PATH says
 
 
 def _cli_calls(out: list[str], n: int, span: float, domain: int) -> None:
@@ -36,7 +37,7 @@ def _cli_calls(out: list[str], n: int, span: float, domain: int) -> None:
     start = time.monotonic()
     for i in range(n):
         time.sleep(max(0.0, start + (i + 0.5) * span / n - time.monotonic()))
-        cmd = ["auv-ftc", "param", "set", node, name, str(values[i % len(values)])]
+        cmd = [*AUV_FTC, "param", "set", node, name, str(values[i % len(values)])]
         cmd += ["--domain-id", str(domain)]
         done = subprocess.run(cmd, capture_output=True, text=True, timeout=60)
         out.append("ok" if done.returncode == 0 else done.stderr.strip()[-200:])
@@ -107,7 +108,7 @@ def bench_live(args: argparse.Namespace) -> int:
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp) / "run"
-        cmd = ["auv-ftc", "sil", "--mode", args.mode, "--duration", str(args.duration)]
+        cmd = [*AUV_FTC, "sil", "--mode", args.mode, "--duration", str(args.duration)]
         cmd += ["--scenario", args.scenario, "--out", str(out), "--no-figures"]
         cmd += [f"--set={s}" for s in args.overrides or ()]  # --vehicle among them
         stage(f"bench live: {' '.join(cmd)} (transport {args.transport}, domain {domain})")
