@@ -46,6 +46,13 @@ def _pytest(tmp_path: Path, source: str, *opts: str) -> tuple[subprocess.Complet
     return res, time.monotonic() - start
 
 
+def _reports(out: str) -> str:
+    """A run's output before its short summary, whose lines repeat each report (cut to the
+    terminal's width, but whole where the environment says ``CI``: pytest's rule).
+    """
+    return out.split("short test summary info")[0]
+
+
 def test_a_hung_test_fails_within_its_limit_with_its_stack_and_the_session_goes_on(tmp_path):
     res, wall = _pytest(
         tmp_path,
@@ -70,7 +77,7 @@ def test_a_hung_test_fails_within_its_limit_with_its_stack_and_the_session_goes_
     assert res.returncode == 1, out
     assert wall < 2 * LIMIT_S + STARTUP_S, f"{wall:.0f} s"
     assert "2 failed, 1 passed" in out, out
-    assert out.count(f"Failed: Timeout (>{LIMIT_S}s) from pytest-timeout") == 2, out
+    assert _reports(out).count(f"Failed: Timeout (>{LIMIT_S}s) from pytest-timeout") == 2, out
     # the stack of the hung test, down to the line it hung on, and of every other thread
     assert ">       time.sleep(1000)\nE       Failed: Timeout" in out, out
     assert ">       lock.acquire()\nE       Failed: Timeout" in out, out
@@ -148,7 +155,8 @@ def test_a_node_or_context_left_for_the_collector_fails_the_test_that_left_it(tm
     report = f"{name}test_leaves_a_node_and_its_context left ROS objects for the garbage collector"
     assert report in out, out
     assert f"node 'forgotten' (Node), made by test {name}test_leaves_a_node" in out, out
-    assert out.count("context of domain") == 2, out  # the forgotten node's and the held one's
+    # the forgotten node's and the held one's
+    assert _reports(out).count("context of domain") == 2, out
     assert f"node 'half_built' (HalfBuilt), made by test {name}test_a_node_whose_init" in out, out
     # a module's fixture: not while it is in use, at the end of its scope
     assert f"ERROR {name}test_uses_it_last" in out and f"ERROR {name}test_uses_it_first" not in out
