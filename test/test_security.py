@@ -64,6 +64,20 @@ def _run_intruder_until_dropped(env: dict[str, str], readers: set[str]) -> None:
         stray.communicate()
 
 
+def _no_shared_memory(out: Path) -> None:
+    """No process of the graph in ``out`` runs Fast DDS's shared-memory transport, every one
+    its UDP (auv_msgs_py/transport.py); Fast DDS names its receive threads by transport and
+    port (``dds.udp.7410``, ``dds.shm.N``).
+    """
+    pids = json.loads((out / "pids.json").read_text())
+    for node, pid in pids.items():
+        if node == "domain_id":
+            continue
+        threads = {(t / "comm").read_text().strip() for t in Path(f"/proc/{pid}/task").iterdir()}
+        assert any(t.startswith("dds.udp.") for t in threads), (node, threads)
+        assert not any(t.startswith("dds.shm.") for t in threads), (node, threads)
+
+
 def test_a_stray_commander_changes_nothing_and_is_named(tmp_path):
     # The intruder joins the running graph (discovery as every node on this host has it) and the
     # run goes on until both readers of the command topics have dropped its samples: a run that
@@ -73,6 +87,8 @@ def test_a_stray_commander_changes_nothing_and_is_named(tmp_path):
     # with the channel's default watchdog (0.5 s): the intruder joining no longer stalls the
     # graph (auv_msgs_py/transport.py), so the run stays the offline one
     with long_sil_run(out, "--no-figures", env=env) as proc:
+        _no_shared_memory(out)
+        # the intruder has ROS's own setup (LOCALHOST: shared memory and UDP): found all the same
         _run_intruder_until_dropped(env, {"/actuator_channel", "/plant"})
         proc.send_signal(signal.SIGINT)
         _, err = proc.communicate(timeout=180)
