@@ -9,8 +9,6 @@ from __future__ import annotations
 
 import json
 import math
-import subprocess
-import sys
 from pathlib import Path
 from typing import Any
 
@@ -34,13 +32,13 @@ WALL0_NS = 1_798_151_600_000_000_000  # a wall clock's epoch ns, as the graph's 
 
 
 def analyzed(bag: Path, out: Path) -> tuple[dict[str, Any], list[dict[str, Any]]]:
-    """``auv-ftc analyze BAG --out OUT --no-figures``: its ``metrics.json`` and timeline."""
-    res = subprocess.run(
-        [sys.executable, "-m", "auv_ftc_ros.apps.cli", "analyze", str(bag), "--out", str(out),
-         "--no-figures"],
-        capture_output=True, text=True, timeout=300,
-    )  # fmt: skip
-    assert res.returncode == 0, res.stderr
+    """``auv-ftc analyze BAG --out OUT --no-figures`` (its entry point, in this process: the
+    same code as the command, without a second interpreter's start-up): its ``metrics.json``
+    and timeline.
+    """
+    from auv_ftc_ros.apps.cli import main
+
+    assert main(["analyze", str(bag), "--out", str(out), "--no-figures"]) == 0
     return (
         json.loads((out / "metrics.json").read_text()),
         json.loads((out / "fault_timeline.json").read_text()),
