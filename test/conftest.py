@@ -622,13 +622,18 @@ EXIT_LIMIT_S = 120.0  # s from the session's end to the process's exit (the last
 _STDERR: list[int] = []  # a copy of the terminal's stderr: pytest captures fd 2 during tests
 
 
-def hard_limit(timeout: float) -> float:
+# s of room for the teardown a timed-out test still runs; the meta-tests' own sessions
+# (test_harness.py) take less, so that a hang they provoke is over sooner
+TEARDOWN_ROOM_S = float(os.environ.get("AUV_FTC_TEARDOWN_ROOM_S", "10"))
+
+
+def hard_limit(timeout: float, room: float = TEARDOWN_ROOM_S) -> float:
     """The seconds after which faulthandler ends the process of a test whose pytest-timeout
     limit is ``timeout`` and which is still running: the signal had no Python frame to run in
-    (stuck in C with the GIL held, or a teardown that hangs after it); twice the limit and ten
-    seconds, room for the teardown a timed-out test still runs.
+    (stuck in C with the GIL held, or a teardown that hangs after it); twice the limit and
+    ``room`` (:data:`TEARDOWN_ROOM_S`).
     """
-    return 2.0 * timeout + 10.0
+    return 2.0 * timeout + room
 
 
 def _watchdog(seconds: float) -> None:

@@ -17,6 +17,7 @@ from conftest import fresh_domain, hard_limit
 
 ROOT = Path(__file__).resolve().parents[1]
 LIMIT_S = 2.0  # the generated tests' time limit
+ROOM_S = 2.0  # and their teardown room (conftest.TEARDOWN_ROOM_S): a provoked hang ends sooner
 STARTUP_S = 60.0  # a pytest of its own starting on a loaded machine (imports, collection)
 
 
@@ -30,6 +31,7 @@ def _pytest(tmp_path: Path, source: str, *opts: str) -> tuple[subprocess.Complet
         os.environ,
         PYTHONPATH=os.pathsep.join([str(ROOT / "test"), os.environ.get("PYTHONPATH", "")]),
         ROS_DOMAIN_ID=str(fresh_domain()),
+        AUV_FTC_TEARDOWN_ROOM_S=str(ROOM_S),
     )
     cmd = [sys.executable, "-m", "pytest", "-c", str(ROOT / "pyproject.toml"), "-p", "conftest"]
     cmd += ["--rootdir", str(tmp_path), "-p", "no:cacheprovider", "-o", f"timeout={LIMIT_S}"]
@@ -41,7 +43,7 @@ def _pytest(tmp_path: Path, source: str, *opts: str) -> tuple[subprocess.Complet
         env=env,
         capture_output=True,
         text=True,
-        timeout=hard_limit(LIMIT_S) + 120,
+        timeout=hard_limit(LIMIT_S, ROOM_S) + 120,
     )
     return res, time.monotonic() - start
 
@@ -102,8 +104,12 @@ def test_a_test_stuck_in_c_with_the_gil_held_is_ended_with_every_threads_stack(t
     )
     out = res.stdout + res.stderr
     assert res.returncode == 1, out
-    assert hard_limit(LIMIT_S) < wall < hard_limit(LIMIT_S) + STARTUP_S, f"{wall:.0f} s"
-    assert f"Timeout (0:00:{hard_limit(LIMIT_S):02.0f})!" in res.stderr, res.stderr  # faulthandler
+    assert hard_limit(LIMIT_S, ROOM_S) < wall < hard_limit(LIMIT_S, ROOM_S) + STARTUP_S, (
+        f"{wall:.0f} s"
+    )
+    assert f"Timeout (0:00:{hard_limit(LIMIT_S, ROOM_S):02.0f})!" in res.stderr, (
+        res.stderr
+    )  # faulthandler
     assert "in test_blocked_in_c" in res.stderr, res.stderr
     assert res.stderr.count("Thread 0x") >= 2, res.stderr  # every thread: the sleeper too
 
