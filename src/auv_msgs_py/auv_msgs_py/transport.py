@@ -7,9 +7,13 @@ SUBNET discovery range, every participant that joins the domain (a ``ros2 param 
 graph's processes for about 330 ms at a time: the main thread waited in Fast DDS's
 ``RTPSWriter::send_nts`` for a lock held by the participant's event thread, which was opening the
 newcomer's shared-memory port and sleeping there (``SharedMemGlobal::open_port_internal``, seen
-with ``py-spy dump --native`` and ``/proc/PID/task/*/wchan``). A real-time run with 6 CLI calls,
-6 rclpy parameter clients and a participant joining every 5 s lost 100-200 deadlines; the same
-graph on loopback UDP lost 0-1, and ran lock-step no slower.
+with ``py-spy dump --native`` and ``/proc/PID/task/*/wchan``). A 120 s real-time run with 20 CLI
+calls, 20 rclpy parameter clients and a participant joining every 5 s (``auv-ftc bench live``)
+missed 686 deadlines and lost 379 samples from its bag; the same graph on loopback UDP missed
+none and lost none. The price: lock-step runs about 6 % slower than on shared memory.
+
+Fast DDS reads the profile file once per process, at its first participant: a process that
+mixes discovery ranges gets the first one's profile.
 
 So every process of a local graph (the launcher's and the launch file's nodes, and the tools'
 own participants) is started with :func:`loopback_environment`: ``ROS_AUTOMATIC_DISCOVERY_RANGE=
