@@ -146,11 +146,11 @@ def coefficient_specs(vehicle: str) -> list[ParamSpec]:
     return [replace(s, read_only=True) for s in specs]
 
 
-def vehicle_from_params(p: Params) -> Vehicle:
-    """The vehicle of ``p``: its file's with the coefficients of :func:`coefficient_specs`,
-    then the group factors ``vehicle.scale.*``.
+def vehicle_from_params(p: Params, filed: Vehicle | None = None) -> Vehicle:
+    """The vehicle of ``p``: its file's (``filed``, when the caller has read it already) with the
+    coefficients of :func:`coefficient_specs`, then the group factors ``vehicle.scale.*``.
     """
-    v = load_vehicle(p.get("vehicle"))
+    v = filed if filed is not None else load_vehicle(p.get("vehicle"))
     hydro = {f.name: p.get(f"vehicle.hydro.{f.name}") for f in fields(Hydrodynamics)}
 
     def actuator(a: Thruster | Fin) -> dict[str, Any]:
@@ -237,8 +237,9 @@ def plant_from_params(p: Params) -> PlantSimulator:
             check_rates(_hull_rates(hull), p.get("dt"), "the paper's hull (plant.mass, .damping)")
         else:
             where = f"vehicle {p.get('vehicle')}"
-            vehicle = vehicle_from_params(p)
-            if vehicle != load_vehicle(p.get("vehicle")):
+            filed = load_vehicle(p.get("vehicle"))  # read once: the file's, and p's on top
+            vehicle = vehicle_from_params(p, filed)
+            if vehicle != filed:
                 where += " with vehicle.hydro.*, actuator.* and vehicle.scale.*"
             check_vehicle(vehicle, where)
             check_step(vehicle, p.get("dt"), where)  # where the vehicle meets the plant's dt
